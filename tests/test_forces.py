@@ -478,10 +478,8 @@ def test_default_controller_translation_exact_even_with_relaxation(
         assert_allclose(cmd1.left, cmd0.left, atol=1e-9)
 
 
-# The default controller's safety filter (safety.project) converges to the closest feasible
-# command only up to a tolerance after its finite sweeps, so its output depends on the row
-# order (the robot labels) at about 1e-9; the full default preset is checked with a looser
-# tolerance, and the order test below checks the filter's convergence. kp = 0 as above.
+# The full default preset (safety filter included) is checked with a looser tolerance: the
+# filter picks among candidate points whose costs can tie to round-off. kp = 0 as above.
 PERMUTATION_VARIANTS = (
     ("paper", {}, 1e-9),
     ("default", {"governor": False, "kp": 0.0}, 1e-9),
@@ -513,24 +511,6 @@ def test_controller_forces_permute_with_robot_labels(
             assert_allclose(getattr(d1, name_), getattr(d0, name_)[p], atol=tol, err_msg=name_)
         assert_allclose(cmd1.left, cmd0.left[p], atol=tol)
         assert_allclose(cmd1.right, cmd0.right[p], atol=tol)
-
-
-def test_safety_project_is_the_closest_command_whatever_the_row_order() -> None:
-    # one robot, request u0 = (v, l omega) = (1, 0) with l = 1, half-planes v <= 0 and
-    # v + omega <= 0. The closest feasible point is (0, 0) (the projection on v <= 0 already
-    # satisfies v + omega = 0 <= 0). Plain cyclic projection (the filter's first version)
-    # got (0, 0) in the order (v <= 0, v + omega <= 0) but, in the other order, projected on
-    # v + omega <= 0 -> (0.5, -0.5), then on v <= 0 -> (0, -0.5), feasible, and stopped there:
-    # 0.5 rad/s of spurious turn that depended on the robot labels. Found by
-    # test_controller_forces_permute_with_robot_labels (seed=212487272, n=6, k=0, perm_seed=0).
-    from formation_control import safety
-
-    results = []
-    for rows in ([0, 1], [1, 0]):
-        a = np.array([[1.0, 0.0], [1.0, 1.0]])[rows]
-        v, w, _ = safety.project(arr(1.0), arr(0.0), idx(0, 0), a, np.zeros(2), 1.0)
-        results.append((float(v[0]), float(w[0])))
-    assert_allclose(results, [(0.0, 0.0), (0.0, 0.0)], atol=1e-6)
 
 
 @PROP

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import conflict, dynamics, forces, geometry, safety
+from formation_control import conflict, corners, dynamics, estimate, forces, geometry, safety
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.relax import approach_offset, relax_slots
@@ -34,6 +34,10 @@ BODY_REACH = 0.5
 """Footprint clearances (contact barrier, safety filter) are computed for robot pairs
 whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
 stopping distance at 0.5 m/s is 0.17 m)."""
+
+CORNER_REACH = 0.15
+"""Corners closer than this to another body (m) give the safety filter a row of their own
+(a corner turning at the top rate sweeps 0.05 m a tick)."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,8 @@ class ControllerMemory:
     stuck: NDArray[np.bool_]
     relax_side: NDArray[np.int8]
     relax_offset: Array
+    est_xy: Array | None = None
+    est_theta: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -144,6 +150,7 @@ class FleetController:
         """One control tick for the whole fleet (see the module docstring)."""
         p, rb = self.params, self.robot
         n = state.n
+        state, est = self._estimate(state, memory)
         heading = state.heading
         # the body centre (centre of mass) sits lever_arm ahead of the axle centre, so it
         # moves at v h + l omega J h (the paper's v_ir is this point's velocity)
@@ -205,19 +212,22 @@ class FleetController:
             exact=p.exact_linearisation,
             damping=p.damping,
         )
+        # --- eqs. 7-8 and limits; the safety filter over what the wheels can reach ----
+        cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
         governed = np.zeros(n, dtype=np.bool_)
         if p.governor:
+            near, obs_corners = self._corner_contacts(body, bodies, obstacles, oc)
             who, c_rows, c_bounds = safety.constraints(
                 state.xy,
                 heading,
                 vel,
                 state.omega,
-                bodies.i,
-                bodies.j,
-                bodies.clear,
-                bodies.normal,
-                bodies.point_i,
-                bodies.point_j,
+                near.i,
+                near.j,
+                near.clear,
+                near.normal,
+                near.point_i,
+                near.point_j,
                 oc,
                 on,
                 opa,
@@ -226,13 +236,31 @@ class FleetController:
                 p.governor_margin_obstacle,
                 p.dt,
                 lever=p.lever_arm,
+                obs_extra=obs_corners,
             )
-            v_new, w_new, governed = safety.project(
-                v_new, w_new, who, c_rows, c_bounds, rb.half_diagonal
+            box_a, box_b = safety.wheel_box(
+                memory.left,
+                memory.right,
+                rb.speed_max,
+                rb.wheel_speed_max,
+                rb.accel_max,
+                rb.wheel_base,
+                p.dt,
             )
-
-        # --- eqs. 7-8 and limits ----------------------------------------------------
-        cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
+            v_safe, w_safe, governed = safety.filter_command(
+                v_new,
+                w_new,
+                cmd.v,
+                cmd.omega,
+                who,
+                c_rows,
+                c_bounds,
+                box_a,
+                box_b,
+                rb.half_diagonal,
+            )
+            if np.any(governed):
+                cmd = dynamics.wheel_command(v_safe, w_safe, memory.left, memory.right, rb, p.dt)
 
         history = memory.history.copy()
         history[memory.head] = state.xy
@@ -252,6 +280,8 @@ class FleetController:
             stuck=stuck,
             relax_side=relax_side,
             relax_offset=relax_offset,
+            est_xy=est[0],
+            est_theta=est[1],
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -268,6 +298,30 @@ class FleetController:
         return cmd, new_memory, diag
 
     # -- stages of a step ----------------------------------------------------------
+    def _estimate(
+        self, state: FleetState, memory: ControllerMemory
+    ) -> tuple[FleetState, tuple[Array | None, Array | None]]:
+        """The pose the controller acts on: the measurement (gain 1), or odometry blended
+        with it (:mod:`estimate`); the first tick takes the measurement."""
+        gain = self.params.estimate_gain
+        if gain >= 1.0:
+            return state, (None, None)
+        if memory.est_xy is None or memory.est_theta is None:
+            xy, th = state.xy.copy(), state.theta.copy()
+        else:
+            xy, th = estimate.blend_pose(
+                memory.est_xy,
+                memory.est_theta,
+                state.xy,
+                state.theta,
+                state.v,
+                state.omega,
+                self.params.dt,
+                self.robot.axle_offset,
+                gain,
+            )
+        return replace(state, xy=xy, theta=th), (xy, th)
+
     def _body_pairs(self, xy: Array, body: Array, i: Index, j: Index) -> BodyPairs:
         """Footprint clearances of the neighbour pairs whose bodies can come within
         BODY_REACH (only the contact barrier and the safety filter need them)."""
@@ -283,6 +337,44 @@ class FleetController:
         rad = np.full(len(ci), rb.radius)
         c, nrm, pa, pb = geometry.clearance(body[ci], rad, body[cj], rad)
         return BodyPairs(ci, cj, c, nrm, pa, pb)
+
+    def _corner_contacts(
+        self, body: Array, bodies: BodyPairs, obstacles: geometry.Shapes, oc: Array
+    ) -> tuple[BodyPairs, tuple[Index, Array, Array, Array]]:
+        """The body pairs plus a contact for every corner within CORNER_REACH of another
+        body (robots and obstacles), for the safety filter (see :mod:`corners`)."""
+        rb = self.robot
+        close = np.flatnonzero(bodies.clear < CORNER_REACH)
+        if len(close):
+            c, nrm, pa, pb, idx = corners.pair_corner_contacts(
+                body[bodies.i[close]], body[bodies.j[close]], rb.radius
+            )
+            keep = c.reshape(-1) < CORNER_REACH
+            rows = close[idx.reshape(-1)[keep]]
+            bodies = BodyPairs(
+                np.concatenate([bodies.i, bodies.i[rows]]),
+                np.concatenate([bodies.j, bodies.j[rows]]),
+                np.concatenate([bodies.clear, c.reshape(-1)[keep]]),
+                np.concatenate([bodies.normal, nrm.reshape(-1, 2)[keep]]),
+                np.concatenate([bodies.point_i, pa.reshape(-1, 2)[keep]]),
+                np.concatenate([bodies.point_j, pb.reshape(-1, 2)[keep]]),
+            )
+        rob, obs = np.nonzero(oc < CORNER_REACH)
+        if len(rob) == 0:
+            e2 = np.zeros((0, 2))
+            return bodies, (np.zeros(0, np.intp), np.zeros(0), e2, e2)
+        c, nrm, _ = corners.point_polygon(
+            body[rob], obstacles.vertices[obs], obstacles.radius[obs] + rb.radius
+        )
+        point = body[rob] - rb.radius * nrm  # on the robot's rounded surface
+        keep = c.reshape(-1) < CORNER_REACH
+        who = np.repeat(rob, 4)[keep]
+        return bodies, (
+            who.astype(np.intp),
+            c.reshape(-1)[keep],
+            nrm.reshape(-1, 2)[keep],
+            point.reshape(-1, 2)[keep],
+        )
 
     def _relax(
         self, slots: SlotTargets, obstacles: geometry.Shapes, memory: ControllerMemory

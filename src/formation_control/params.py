@@ -191,6 +191,13 @@ class ControllerParams:
     governor_margin_obstacle: float = param(
         0.06, "m", "clearance the speed governor keeps in reserve from obstacles", ge=0
     )
+    estimate_gain: float = param(
+        1.0,
+        "1",
+        "pose estimate = odometry prediction + gain (measurement - prediction); 1 = raw",
+        gt=0,
+        le=1,
+    )
     attraction_limit: float = param(
         0.0, "N", "saturate eq. 1's distance term at this force (0 = no limit)", ge=0
     )
@@ -253,6 +260,7 @@ DEFAULT = ControllerParams(
     vortex_gain=1.5,
     damping=0.0,
     governor=True,
+    estimate_gain=0.25,
     governor_margin=0.02,
     attraction_limit=0.03,
     relax_slots=True,
@@ -284,6 +292,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     "governor_margin": "2 cm reserve between robots, twice the sensor noise's sigma",
     "relax_slots": "a slot inside an obstacle drags its robot into it; the default moves that"
     " slot sideways (formation squeezes around the obstacle) and back once clear",
+    "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
+    " margins at 3 sigma; blending odometry with the measurement leaves 38 % of it",
     "governor": "a velocity safety filter over footprint constraints (translation and"
     " rotation) keeps every approach slow enough to stop before contact",
 }

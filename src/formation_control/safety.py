@@ -33,6 +33,9 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
+MAX_ROWS = 12
+"""Safety rows a robot keeps (its tightest); more bodies than this nearby is a pile-up."""
+
 
 def approach_cap(clearance: Array, margin: float, accel: float, reach: Array) -> Array:
     """Largest closing speed (m/s) that can still stop within clearance - margin - reach,
@@ -66,6 +69,8 @@ def constraints(
     lever: float = 0.0,
     reach_robot: float = 0.5,
     reach_obstacle: float = 0.5,
+    obs_extra: tuple[Index, Array, Array, Array] | None = None,
+    reciprocal: bool = True,
 ) -> tuple[Index, Array, Array]:
     """Half-planes a . (v, omega) <= b, one row per (robot, nearby body).
 
@@ -79,6 +84,8 @@ def constraints(
     lever : distance from the axle centre (the centre of rotation) forward to the body
         centre xy, m.
     reach_* : only bodies closer than this (m) give a row.
+    obs_extra : more robot-obstacle contacts as flat arrays (who (E,), clearance (E,),
+        normal (E, 2), point on the robot (E, 2)), e.g. the robots' corners.
 
     Returns ``(who (R,), a (R, 2), b (R,))``.
     """
@@ -97,13 +104,17 @@ def constraints(
         cap = approach_cap(c, margin_robot, 0.5 * accel, 2.0 * dt * closing)
         whos.append(who)
         rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
-        rows_b.append(cap - other_in)
-    if obs_clear.size:
-        n_rob, m = obs_clear.shape
-        who = np.repeat(np.arange(n_rob), m)
-        c = obs_clear.reshape(-1)
-        n = obs_normal.reshape(-1, 2)
-        r = obs_pa.reshape(-1, 2) - xy[who] + lever * heading[who]
+        rows_b.append(cap if reciprocal else cap - other_in)
+    n_rob, m = obs_clear.shape
+    who = np.repeat(np.arange(n_rob), m)
+    c, n, pa = obs_clear.reshape(-1), obs_normal.reshape(-1, 2), obs_pa.reshape(-1, 2)
+    if obs_extra is not None:  # sparse contacts (e.g. corners): who, clear, normal, point
+        who = np.concatenate([who, obs_extra[0]])
+        c = np.concatenate([c, obs_extra[1]])
+        n = np.concatenate([n, obs_extra[2]])
+        pa = np.concatenate([pa, obs_extra[3]])
+    if c.size:
+        r = pa - xy[who] + lever * heading[who]
         keep = c < reach_obstacle
         who, c, n, r = who[keep], c[keep], n[keep], r[keep]
         closing = np.maximum(-np.einsum("ij,ij->i", vel[who], n), 0.0)
@@ -120,50 +131,156 @@ def constraints(
     )
 
 
-def project(
-    v: Array,
-    omega: Array,
+def wheel_box(
+    prev_left: Array,
+    prev_right: Array,
+    speed_max: float,
+    wheel_speed_max: float,
+    accel_max: float,
+    wheel_base: float,
+    dt: float,
+) -> tuple[Array, Array]:
+    """The commands (v, omega) the wheels can reach in one tick, as 6 half-planes per robot.
+
+    Each wheel (v_L = v - omega D/2, v_R = v + omega D/2, eqs. 7-8) stays within
+    accel_max dt of its previous command (N,) and within +-wheel_speed_max, and the body
+    speed within +-speed_max (m/s, m/s^2, m, s). Returns ``a (N, 6, 2)``, ``b (N, 6)``
+    with a . (v, omega) <= b. The previous command is always inside (it met the limits).
+    """
+    n = prev_left.shape[0]
+    half = 0.5 * wheel_base
+    room = accel_max * dt
+    a = np.empty((n, 6, 2))
+    a[:, 0] = (1.0, -half)  # v_L <= ...
+    a[:, 1] = (-1.0, half)  # -v_L <= ...
+    a[:, 2] = (1.0, half)  # v_R <= ...
+    a[:, 3] = (-1.0, -half)
+    a[:, 4] = (1.0, 0.0)  # v <= speed_max
+    a[:, 5] = (-1.0, 0.0)
+    b = np.stack(
+        [
+            np.minimum(prev_left + room, wheel_speed_max),
+            -np.maximum(prev_left - room, -wheel_speed_max),
+            np.minimum(prev_right + room, wheel_speed_max),
+            -np.maximum(prev_right - room, -wheel_speed_max),
+            np.full(n, speed_max),
+            np.full(n, speed_max),
+        ],
+        axis=1,
+    )
+    return a, b
+
+
+def pad_rows(
+    who: Index, a: Array, b: Array, n: int, keep: int = MAX_ROWS
+) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """Sparse rows (R,) of robots ``who`` as padded per-robot arrays (n, K, 2), (n, K) and
+    a validity mask, K <= ``keep``: a robot with more rows keeps its ``keep`` tightest
+    (smallest b), which are the closest bodies."""
+    order = np.lexsort((b, who))
+    who_s = who[order]
+    first = np.searchsorted(who_s, who_s, side="left")
+    rank = np.arange(len(who)) - first
+    sel = rank < keep
+    k = int(min(keep, rank.max() + 1)) if len(who) else 0
+    aa = np.zeros((n, k, 2))
+    bb = np.zeros((n, k))
+    valid = np.zeros((n, k), dtype=np.bool_)
+    rows, cols = who_s[sel], rank[sel]
+    aa[rows, cols] = a[order][sel]
+    bb[rows, cols] = b[order][sel]
+    valid[rows, cols] = True
+    return aa, bb, valid
+
+
+def closest_feasible(
+    u: Array, a: Array, b: Array, valid: NDArray[np.bool_], hard: NDArray[np.bool_]
+) -> tuple[Array, NDArray[np.bool_]]:
+    """Exact solution of min |x - u|^2 s.t. a . x <= b, per robot in the plane.
+
+    u (M, 2); a (M, K, 2), b (M, K), valid (M, K) rows (padding is invalid); hard (K,)
+    marks the rows that must hold (the wheel box), the others are the safety rows. The
+    optimum of a 2-D QP lies at u, at u's projection on one line or at the meeting point
+    of two lines, so every such candidate is scored (no iteration, no tolerance on
+    convergence). When no candidate meets every row, the one meeting the hard rows with
+    the smallest worst safety violation (m/s) is returned. Returns (x (M, 2), feasible
+    (M,)).
+    """
+    m, k = b.shape
+    norm = np.sqrt(np.maximum(np.einsum("mkd,mkd->mk", a, a), 1e-24))
+    an, bn = a / norm[..., None], b / norm  # unit rows: violation in the units of u
+    viol_u = np.einsum("mkd,md->mk", an, u) - bn
+    proj = u[:, None, :] - viol_u[..., None] * an  # (M, K, 2)
+    p, q = np.triu_indices(k, 1)
+    ap, aq, bp, bq = an[:, p], an[:, q], bn[:, p], bn[:, q]
+    det = ap[..., 0] * aq[..., 1] - ap[..., 1] * aq[..., 0]
+    ok_pair = (np.abs(det) > 1e-9) & valid[:, p] & valid[:, q]
+    sdet = np.where(ok_pair, det, 1.0)
+    cross = np.stack(
+        [(bp * aq[..., 1] - bq * ap[..., 1]) / sdet, (ap[..., 0] * bq - aq[..., 0] * bp) / sdet],
+        axis=-1,
+    )
+    cand = np.concatenate([u[:, None, :], proj, cross], axis=1)  # (M, C, 2)
+    cand_ok = np.concatenate([np.ones((m, 1), np.bool_), valid, ok_pair], axis=1)
+    viol = np.einsum("mkd,mcd->mck", an, cand) - bn[:, None, :]
+    viol = np.where(valid[:, None, :], viol, -np.inf)
+    tol = 1e-9
+    hard_ok = np.max(np.where(hard, viol, -np.inf), axis=2) <= tol
+    safe_viol = np.max(np.where(hard, -np.inf, viol), axis=2)
+    cost = np.sum((cand - u[:, None, :]) ** 2, axis=2)
+    usable = cand_ok & hard_ok
+    feasible = usable & (safe_viol <= tol)
+    any_feasible = np.any(feasible, axis=1)
+    score = np.where(feasible, cost, np.inf)
+    # fallback: least worst safety violation, then the closest
+    fallback = np.where(usable, np.maximum(safe_viol, 0.0) * 1e6 + cost, np.inf)
+    pick = np.where(any_feasible, np.argmin(score, axis=1), np.argmin(fallback, axis=1))
+    return cand[np.arange(m), pick], any_feasible
+
+
+def filter_command(
+    v_req: Array,
+    omega_req: Array,
+    v_lim: Array,
+    omega_lim: Array,
     who: Index,
     a: Array,
     b: Array,
+    box_a: Array,
+    box_b: Array,
     lever: float,
-    sweeps: int = 30,
 ) -> tuple[Array, Array, NDArray[np.bool_]]:
-    """The command closest to (v, omega) (N,) inside every half-plane a . u <= b of its
-    robot, omega weighted by ``lever`` (m).
+    """The safety filter's decision for N robots.
 
-    Dykstra's alternating projection (unlike plain cyclic projection it converges to the
-    closest point, whatever the order of the rows), ``sweeps`` passes over the rows
-    grouped by rank within their robot, so no Python loop runs over robots. After a
-    finite number of sweeps the result is within a small tolerance of that point.
-    Returns (v, omega, changed (N,))."""
-    n = v.shape[0]
+    ``(v_lim, omega_lim)`` (N,) is the requested command ``(v_req, omega_req)`` after the
+    wheel limits. A robot whose limited command meets all its safety rows
+    ``a . (v, omega) <= b`` (from :func:`constraints`) keeps it. Every other robot gets
+    the command closest to its request (omega weighted by ``lever``, m, so both are m/s
+    at the corners) among those its wheels can reach this tick (``box_a``, ``box_b``
+    from :func:`wheel_box`) that meet its safety rows: an exact 2-D QP
+    (:func:`closest_feasible`), so what reaches the wheels is what the filter chose.
+    Returns (v, omega, governed (N,)).
+    """
+    n = v_req.shape[0]
+    governed = np.zeros(n, dtype=np.bool_)
     if len(who) == 0:
-        return v, omega, np.zeros(n, dtype=np.bool_)
-    # u = (v, lever * omega): the constraint a . (v, omega) becomes (a0, a1 / lever) . u
-    aa = np.stack([a[:, 0], a[:, 1] / lever], axis=1)
-    norm2 = np.maximum(np.einsum("ij,ij->i", aa, aa), 1e-12)
-    order = np.argsort(who, kind="stable")
-    who_s = who[order]
-    first = np.searchsorted(who_s, who_s, side="left")
-    rank = np.empty(len(who), dtype=np.intp)
-    rank[order] = np.arange(len(who)) - first
-    u = np.stack([v, lever * omega], axis=1)
-    u0 = u.copy()
-    groups = [np.flatnonzero(rank == k) for k in range(int(rank.max()) + 1)]
-    incr = np.zeros((len(who), 2))  # Dykstra's correction per row
-    if np.all(np.einsum("ij,ij->i", aa, u[who]) <= b):
-        return v, omega, np.zeros(n, dtype=np.bool_)  # already inside every half-plane
-    for _ in range(sweeps):
-        before = u.copy()
-        for g in groups:
-            rob = who[g]
-            y = u[rob] + incr[g]
-            viol = np.einsum("ij,ij->i", aa[g], y) - b[g]
-            proj = y - np.where(viol > 0, viol / norm2[g], 0.0)[:, None] * aa[g]
-            incr[g] = y - proj
-            u[rob] = proj
-        if np.max(np.abs(u - before)) < 1e-12:
-            break
-    changed = np.any(np.abs(u - u0) > 1e-12, axis=1)
-    return u[:, 0], u[:, 1] / lever, changed
+        return v_lim, omega_lim, governed
+    over = a[:, 0] * v_lim[who] + a[:, 1] * omega_lim[who] - b > 1e-9
+    if not np.any(over):
+        return v_lim, omega_lim, governed
+    governed[who[over]] = True
+    bad = np.flatnonzero(governed)
+    slot = np.full(n, -1, dtype=np.intp)
+    slot[bad] = np.arange(len(bad))
+    mine = governed[who]
+    scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
+    sa, sb, sv = pad_rows(slot[who[mine]], a[mine] * scale, b[mine], len(bad))
+    rows_a = np.concatenate([box_a[bad] * scale, sa], axis=1)
+    rows_b = np.concatenate([box_b[bad], sb], axis=1)
+    valid = np.concatenate([np.ones(box_b[bad].shape, np.bool_), sv], axis=1)
+    hard = np.arange(rows_b.shape[1]) < box_b.shape[1]
+    u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)
+    x, _ = closest_feasible(u, rows_a, rows_b, valid, hard)
+    v_out, w_out = v_lim.copy(), omega_lim.copy()
+    v_out[bad], w_out[bad] = x[:, 0], x[:, 1] / lever
+    return v_out, w_out, governed
