@@ -17,7 +17,9 @@ Sets of shapes are stored as a struct of arrays with the vertex arrays padded to
 count ``V`` by repeating the last vertex; the padding creates zero-length edges, which every
 function here ignores.  All functions are pure, work on float64 arrays with the shapes
 stated in their docstrings (shapes on the leading axis), use metres and radians, and contain
-no Python loop over shapes, robots or pairs.
+no Python loop over shapes, robots or pairs.  ``polygon_distance`` and ``clearance`` run a
+compiled numba kernel (``geometry_kernels``, one loop over the rows in machine code);
+``polygon_distance_numpy`` is the vectorised numpy reference it reproduces.
 
 Sign convention: a *signed distance* / *clearance* is ``> 0`` when the shapes are apart (the
 Euclidean gap) and ``<= 0`` when they touch or overlap (minus the penetration depth, i.e.
@@ -30,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +52,7 @@ __all__ = [
     "pairwise_clearance",
     "polygon",
     "polygon_distance",
+    "polygon_distance_numpy",
     "rect_vertices",
     "rectangle",
     "wall",
@@ -367,6 +371,35 @@ def _edge_normals(verts: Array) -> tuple[Array, NDArray[np.bool_]]:
     return n, valid
 
 
+_KERNELS: ModuleType | None = None
+
+
+def _kernels() -> ModuleType:
+    """The compiled kernels (module ``geometry_kernels``), imported - and so compiled or
+    loaded from numba's on-disk cache - on the first distance query, not with this module."""
+    global _KERNELS
+    if _KERNELS is None:
+        from formation_control import geometry_kernels
+
+        _KERNELS = geometry_kernels
+    return _KERNELS
+
+
+def _radii(r: ArrayLike, k: int) -> Array:
+    """Radii (K,) or a scalar as a float64 (K,) array (a read-only broadcast view)."""
+    arr = np.asarray(r, dtype=np.float64)
+    return arr if arr.shape == (k,) else np.broadcast_to(arr, (k,))
+
+
+def _as_pair(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array]:
+    """Validated float64 batches a (K, Va, 2) and b (K, Vb, 2) with the same K."""
+    pa_v = _as_batch(a, "a")
+    pb_v = _as_batch(b, "b")
+    if pa_v.shape[0] != pb_v.shape[0]:
+        raise ValueError(f"a and b must have the same K, got {pa_v.shape[0]} and {pb_v.shape[0]}")
+    return pa_v, pb_v
+
+
 def polygon_distance(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array, Array, Array]:
     """Signed distance between row-paired convex polygons (no rounding).
 
@@ -395,13 +428,28 @@ def polygon_distance(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array, Array, A
     -----
     Disjoint/intersecting is decided exactly (up to rounding) also for degenerate
     polygons: the rows are disjoint iff the boundary distance is positive and either an
-    edge normal or the closest-points direction separates the projections.  Memory is
-    O(K * Va * Vb).
+    edge normal or the closest-points direction separates the projections.  Runs the
+    compiled kernel ``geometry_kernels.polygon_distance_rows`` (time O(K * (Va + Vb)^2),
+    memory O(K)); ``polygon_distance_numpy`` is the numpy reference it matches to rounding.
     """
-    pa_v = _as_batch(a, "a")
-    pb_v = _as_batch(b, "b")
-    if pa_v.shape[0] != pb_v.shape[0]:
-        raise ValueError(f"a and b must have the same K, got {pa_v.shape[0]} and {pb_v.shape[0]}")
+    pa_v, pb_v = _as_pair(a, b)
+    if pa_v.shape[0] == 0:
+        z = np.zeros((0, 2))
+        return np.zeros(0), z, z.copy(), z.copy()
+    dist, pa, pb, normal = _kernels().polygon_distance_rows(
+        np.ascontiguousarray(pa_v), np.ascontiguousarray(pb_v)
+    )
+    return dist, pa, pb, normal
+
+
+def polygon_distance_numpy(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array, Array, Array]:
+    """Vectorised numpy reference implementation of ``polygon_distance``.
+
+    Same parameters a (K, Va, 2) and b (K, Vb, 2), returns dist (K,), pa (K, 2), pb (K, 2)
+    and normal (K, 2) (m, m, m, unit vectors from b towards a) and raises the same errors;
+    kept to test the compiled kernel against.  Memory is O(K * Va * Vb).
+    """
+    pa_v, pb_v = _as_pair(a, b)
     k = pa_v.shape[0]
     if k == 0:
         z = np.zeros((0, 2))
@@ -489,14 +537,20 @@ def clearance(
     normal : (K, 2) unit vector from b towards a (as in ``polygon_distance``).
     pa : (K, 2) point on the rounded surface of a: core point ``- ra * normal``.
     pb : (K, 2) point on the rounded surface of b: core point ``+ rb * normal``.
+
+    One pass of the compiled kernel ``geometry_kernels.clearance_rows``; equal, up to
+    rounding, to ``polygon_distance_numpy`` followed by the three formulas above.
     """
-    dist, ca, cb, normal = polygon_distance(a_vertices, b_vertices)
-    k = dist.shape[0]
-    ra = np.broadcast_to(np.asarray(a_radius, dtype=np.float64), (k,))
-    rb = np.broadcast_to(np.asarray(b_radius, dtype=np.float64), (k,))
-    clear = dist - ra - rb
-    pa = ca - ra[:, None] * normal
-    pb = cb + rb[:, None] * normal
+    av, bv = _as_pair(a_vertices, b_vertices)
+    k = av.shape[0]
+    ra = _radii(a_radius, k)
+    rb = _radii(b_radius, k)
+    if k == 0:
+        z = np.zeros((0, 2))
+        return np.zeros(0), z, z.copy(), z.copy()
+    clear, normal, pa, pb = _kernels().clearance_rows(
+        np.ascontiguousarray(av), ra, np.ascontiguousarray(bv), rb
+    )
     return clear, normal, pa, pb
 
 
