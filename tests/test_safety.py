@@ -166,3 +166,64 @@ def test_filtered_steps_never_overlap_footprints(data: st.DataObject) -> None:
         body = geometry.rect_vertices(xy, th, rb.length, rb.width)
         c = geometry.clearance(body[i], np.zeros(len(i)), body[j], np.zeros(len(i)))[0]
         assert np.all(c > 0.0), f"overlap {c.min():.4f} m"
+
+
+# ------------------------------------------------------------ keep-right rule, estimator
+
+
+def test_passing_force_hand_values() -> None:
+    from formation_control import forces
+
+    # i at the origin pulled along +x at 0.03 N, j 0.5 m ahead pulled along -x: with
+    # gain 1 and distance 1, each gets 0.03 * (1 - 0.5) = 0.015 N to its own right
+    xy = np.array([[0.0, 0.0], [0.5, 0.0]])
+    att = np.array([[0.03, 0.0], [-0.03, 0.0]])
+    i, j = np.array([0]), np.array([1])
+    f = forces.passing_force(xy, att, i, j, 1.0, 1.0)
+    assert_allclose(f, [[0.0, -0.015], [0.0, 0.015]], atol=1e-15)
+    # pulled apart: no force; beyond the distance: no force
+    assert_allclose(forces.passing_force(xy, -att, i, j, 1.0, 1.0), 0.0, atol=1e-15)
+    assert_allclose(forces.passing_force(xy * 3, att, i, j, 1.0, 1.0), 0.0, atol=1e-15)
+
+
+def test_blend_pose_gain_and_reset() -> None:
+    from formation_control import estimate
+
+    est_xy, est_th = np.array([[0.0, 0.0], [0.0, 0.0]]), np.zeros(2)
+    meas_xy = np.array([[0.1, 0.0], [1.0, 0.0]])  # 1.0 m off: reset to the measurement
+    xy, th = estimate.blend_pose(
+        est_xy, est_th, meas_xy, np.array([0.2, 0.0]), np.zeros(2), np.zeros(2), 0.05, 0.1, 0.1
+    )
+    assert_allclose(xy, [[0.01, 0.0], [1.0, 0.0]], atol=1e-15)
+    assert_allclose(th, [0.02, 0.0], atol=1e-15)
+    # moving at 0.2 m/s along +x, measured exactly where the odometry puts it: no change
+    xy, _ = estimate.blend_pose(
+        est_xy[:1],
+        est_th[:1],
+        np.array([[0.01, 0.0]]),
+        np.zeros(1),
+        np.array([0.2]),
+        np.zeros(1),
+        0.05,
+        0.1,
+        0.1,
+    )
+    assert_allclose(xy, [[0.01, 0.0]], atol=1e-15)
+
+
+def test_estimator_reduces_the_measurement_noise_by_the_stated_factor() -> None:
+    from formation_control import estimate
+
+    rng = np.random.default_rng(0)
+    n = 20000
+    true = np.zeros((n, 2))
+    est = true.copy()
+    errs = []
+    for _ in range(200):
+        meas = true + 0.01 * rng.standard_normal((n, 2))
+        est, _ = estimate.blend_pose(
+            est, np.zeros(n), meas, np.zeros(n), np.zeros(n), np.zeros(n), 0.05, 0.1, 0.1
+        )
+        errs.append(est[:, 0].copy())
+    sigma = float(np.std(np.array(errs[100:])))
+    assert sigma == pytest.approx(0.01 * np.sqrt(0.1 / 1.9), rel=0.03)

@@ -35,7 +35,7 @@ BODY_REACH = 0.5
 whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
 stopping distance at 0.5 m/s is 0.17 m)."""
 
-CORNER_REACH = 0.15
+CORNER_REACH = 0.30
 """Corners closer than this to another body (m) give the safety filter a row of their own
 (a corner turning at the top rate sweeps 0.05 m a tick)."""
 
@@ -186,6 +186,7 @@ class FleetController:
         else:
             f_att = forces.attraction_paper(state.xy, vel, slots.xy, slots.vel, p.I1, p.mu)
         f_vortex, side = self._escape(state, slots, obstacles, oc, on, f_att, memory.side)
+        f_pass = self._passing(state.xy, f_att, i, j)
 
         # --- eq. 10: variable repulsive force feedback -----------------------------
         f_nb_rep = forces.neighbour_force(
@@ -195,7 +196,7 @@ class FleetController:
         f_fb, fb_active = conflict.repulsion_feedback(f_rep, memory.rep_prev, p.kp)
 
         # --- eq. 9: deadlock detection and random disturbance ----------------------
-        base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb)
+        base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass)
         stuck, disturbance, hold = self._deadlock(state, slots, base, memory, rng)
         total = forces.resultant(base, disturbance)
 
@@ -285,7 +286,7 @@ class FleetController:
         )
         diag = Diagnostics(
             attraction=f_att,
-            neighbour=f_nb + f_contact,
+            neighbour=f_nb + f_contact + f_pass,
             obstacle=f_obs + f_bar + f_vortex,
             disturbance=disturbance,
             feedback=f_fb,
@@ -419,6 +420,15 @@ class FleetController:
         )
         side_pm = np.where(side == 0, 1, side).astype(float)
         return forces.vortex_force(oc, on, f_att, side_pm, p.vortex_gain, p.influence), side
+
+    def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
+        """Keep-right force between robots of different formations (default)."""
+        p = self.params
+        if p.pass_gain == 0.0 or len(i) == 0:
+            return np.zeros_like(xy)
+        group = self.group if len(self.group) else np.zeros(xy.shape[0], np.intp)
+        other = group[i] != group[j]
+        return forces.passing_force(xy, f_att, i[other], j[other], p.pass_gain, p.pass_distance)
 
     def _deadlock(
         self,

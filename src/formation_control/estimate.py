@@ -5,7 +5,7 @@ model) and the encoder speeds of the last tick. Dead reckoning from the previous
 estimate with those speeds is nearly exact over one tick; blending it with the
 measurement by a constant gain (a steady-state Kalman filter for a random-walk-free
 model) keeps the estimate unbiased and divides the noise by sqrt(gain / (2 - gain)):
-gain 0.25 leaves 38 % of it. The safety filter's margins are a few centimetres, so this
+gain 0.1 (the default) leaves 23 % of it. The safety filter's margins are a few centimetres, so this
 is what makes them hold under the platform noise.
 """
 

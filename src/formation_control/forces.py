@@ -244,6 +244,39 @@ def vortex_force(
     return np.asarray(np.einsum("nk,nkd->nd", mag, tangent), dtype=np.float64)
 
 
+def passing_force(
+    xy: Array,
+    attraction: Array,
+    i: Index,
+    j: Index,
+    gain: float,
+    distance: float,
+) -> Array:
+    """Keep-right rule between robots on a collision course (default).
+
+    For a pair (i, j) closer than ``distance`` (m), e_ij the unit vector from i to j,
+    robot i gets gain * max(F_att,i . e_ij, 0) * (1 - d_ij / distance) along its right of
+    e_ij, (e_y, -e_x): the part of its attraction F_att,i (N, 2) that drives it into j,
+    turned to the right. The same for j with e_ji = -e_ij. Both step to their own
+    right, so head-on swaps and crowds crossing at one point circulate one way instead
+    of meeting in a symmetric deadlock. Pairs i, j (K,); xy (N, 2) m. Returns (N, 2), N.
+    """
+    out = np.zeros_like(xy)
+    if len(i) == 0 or gain == 0.0:
+        return out
+    d_vec = xy[j] - xy[i]
+    d = np.linalg.norm(d_vec, axis=1)
+    near = (d < distance) & (d > 1e-9)
+    e = d_vec[near] / d[near][:, None]
+    ii, jj, dn = i[near], j[near], d[near]
+    w = 1.0 - dn / distance
+    right = np.stack([e[:, 1], -e[:, 0]], axis=1)
+    for who, sign in ((ii, 1.0), (jj, -1.0)):
+        towards = np.maximum(np.einsum("kd,kd->k", attraction[who], sign * e), 0.0)
+        np.add.at(out, who, sign * (gain * towards * w)[:, None] * right)
+    return out
+
+
 def resultant(*parts: Array) -> Array:
     """Eq. 4: F_i = F_iR + sum_j F_ij - sum_k F_ik (+ eq. 9/10 terms), (N, 2).
 

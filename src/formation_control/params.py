@@ -181,6 +181,12 @@ class ControllerParams:
     vortex_gain: float = param(
         0.0, "1", "tangential escape force around obstacles, relative to repulsion (0 = off)", ge=0
     )
+    pass_gain: float = param(
+        0.0, "1", "keep-right force between robots on a collision course, relative to eq. 1", ge=0
+    )
+    pass_distance: float = param(
+        1.0, "m", "the keep-right rule acts between robot centres closer than this", gt=0
+    )
     damping: float = param(0.0, "N s/m", "virtual friction on the body centre's velocity", ge=0)
     governor: bool = param(
         False, "", "velocity safety filter: every approach must be able to stop in time"
@@ -260,11 +266,12 @@ DEFAULT = ControllerParams(
     vortex_gain=1.5,
     damping=0.0,
     governor=True,
-    estimate_gain=0.25,
-    governor_margin=0.02,
+    estimate_gain=0.1,
+    pass_gain=1.0,
+    governor_margin=0.03,
     attraction_limit=0.03,
     relax_slots=True,
-    relax_margin=0.10,
+    relax_margin=0.06,
     relax_lookahead=5.0,
 )
 
@@ -285,15 +292,19 @@ DEFAULT_CHANGES: dict[str, str] = {
     " potential-field local minimum (robot 3 behind the obstacle)",
     "attraction_limit": "eq. 1 grows without bound with the distance; saturating it at 0.03 N"
     " lets the obstacle and contact terms always win near a body",
-    "relax_margin": "0.10 m beside the obstacle: the relaxed slot keeps the robot outside"
-    " eq. 3's 0.10 m influence, so the repulsion does not push it further out",
+    "relax_margin": "0.06 m beside the obstacle: a slot whose robot keeps that body clearance"
+    " (the safety filter's obstacle reserve) is left in place, so a goal next to an obstacle"
+    " stays reachable; the safety filter guards the last centimetres",
     "relax_lookahead": "5 s (0.5 m at 0.1 m/s): the robot starts moving aside early enough"
     " to steer round before it reaches the obstacle's face",
-    "governor_margin": "2 cm reserve between robots, twice the sensor noise's sigma",
+    "governor_margin": "3 cm reserve between robots: 3 sigma of the estimated relative position"
+    " (2.3 mm per robot and axis after the estimator) plus the heading's 2 mm at a corner",
     "relax_slots": "a slot inside an obstacle drags its robot into it; the default moves that"
     " slot sideways (formation squeezes around the obstacle) and back once clear",
+    "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
+    " back, a symmetric deadlock; both stepping to their right breaks it one way",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
-    " margins at 3 sigma; blending odometry with the measurement leaves 38 % of it",
+    " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "governor": "a velocity safety filter over footprint constraints (translation and"
     " rotation) keeps every approach slow enough to stop before contact",
 }
