@@ -21,7 +21,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import conflict, corners, dynamics, estimate, forces, geometry, safety
+from formation_control import (
+    conflict,
+    corners,
+    dynamics,
+    estimate,
+    forces,
+    geometry,
+    navigate,
+    safety,
+)
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.relax import approach_offset, relax_slots
@@ -69,6 +78,8 @@ class ControllerMemory:
     relax_offset: Array
     est_xy: Array | None = None
     est_theta: Array | None = None
+    roadmap: navigate.Roadmap | None = None
+    roadmap_of: object = None
 
 
 @dataclass(frozen=True)
@@ -160,6 +171,8 @@ class FleetController:
 
         # --- slots relaxed around obstacles (default) ---------------------------------
         slots, relax_side, relax_offset = self._relax(slots, obstacles, memory)
+        # --- detours where the straight line to the slot is blocked (default) ---------
+        slots, roadmap = self._detour(state.xy, slots, obstacles, memory)
 
         # --- neighbours (eq. 2) and body clearances ---------------------------------
         i, j = neighbour_pairs(state.xy, p.P)
@@ -283,6 +296,8 @@ class FleetController:
             relax_offset=relax_offset,
             est_xy=est[0],
             est_theta=est[1],
+            roadmap=roadmap,
+            roadmap_of=obstacles if roadmap is not None else None,
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -376,6 +391,31 @@ class FleetController:
             nrm.reshape(-1, 2)[keep],
             point.reshape(-1, 2)[keep],
         )
+
+    def _detour(
+        self, xy: Array, slots: SlotTargets, obstacles: geometry.Shapes, memory: ControllerMemory
+    ) -> tuple[SlotTargets, navigate.Roadmap | None]:
+        """Blocked robots aim along the shortest free path (:mod:`navigate`): their target
+        becomes the point at the path's length along the way to its first node, at rest."""
+        p, rb = self.params, self.robot
+        if not (p.navigate and len(obstacles)):
+            return slots, None
+        rm = memory.roadmap
+        pts = np.concatenate([xy, slots.xy])
+        if rm is None or memory.roadmap_of is not obstacles or not rm.covers(pts):
+            rm = navigate.build_roadmap(
+                obstacles,
+                pts,
+                rb.half_diagonal + p.navigate_clearance,
+                rb.half_diagonal + p.navigate_node_clearance,
+            )
+        aim, length, blocked = navigate.detour(rm, xy, slots.xy)
+        if not np.any(blocked):
+            return slots, rm
+        way, _ = forces.unit(aim - xy, forces.unit(slots.xy - xy)[0])
+        target = np.where(blocked[:, None], xy + way * length[:, None], slots.xy)
+        still = np.where(blocked[:, None], 0.0, 1.0)
+        return replace(slots, xy=target, vel=slots.vel * still, acc=slots.acc * still), rm
 
     def _relax(
         self, slots: SlotTargets, obstacles: geometry.Shapes, memory: ControllerMemory

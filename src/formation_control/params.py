@@ -181,6 +181,15 @@ class ControllerParams:
     vortex_gain: float = param(
         0.0, "1", "tangential escape force around obstacles, relative to repulsion (0 = off)", ge=0
     )
+    navigate: bool = param(
+        False, "", "aim along the shortest free path where the line to the slot is blocked"
+    )
+    navigate_clearance: float = param(
+        0.03, "m", "detours keep the robot's half-diagonal plus this from obstacles", ge=0
+    )
+    navigate_node_clearance: float = param(
+        0.09, "m", "detour corners lie the half-diagonal plus this outside obstacles", gt=0
+    )
     pass_gain: float = param(
         0.0, "1", "keep-right force between robots on a collision course, relative to eq. 1", ge=0
     )
@@ -268,6 +277,7 @@ DEFAULT = ControllerParams(
     governor=True,
     estimate_gain=0.1,
     pass_gain=1.0,
+    navigate=True,
     governor_margin=0.03,
     attraction_limit=0.03,
     relax_slots=True,
@@ -301,6 +311,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     " (2.3 mm per robot and axis after the estimator) plus the heading's 2 mm at a corner",
     "relax_slots": "a slot inside an obstacle drags its robot into it; the default moves that"
     " slot sideways (formation squeezes around the obstacle) and back once clear",
+    "navigate": "behind a wall or inside a U the straight line to the slot is blocked and every"
+    " local rule ends in a minimum; the robot follows the shortest free path instead",
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
     " back, a symmetric deadlock; both stepping to their right breaks it one way",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"

@@ -1,0 +1,190 @@
+"""Detours round obstacles: where the straight line to a slot is blocked, go round.
+
+A potential field pulls a robot straight at its slot; behind a wall or inside a U that
+line is blocked and every local rule (repulsion, vortex, random force) ends in a minimum.
+The default controller then aims each blocked robot along the shortest free path:
+
+1. a clearance field: the distance from every cell centre of a grid (``CELL`` m) over the
+   robots, their slots and a margin, to the nearest obstacle surface (exact, per cell);
+2. path nodes round every obstacle, ``node_clearance`` m out from its surface, at each
+   corner along both edge normals and their bisector (8 round a disc), dropped where they
+   fall inside another obstacle's reach; a straight segment is free where the field stays
+   at or above the robot's ``clearance`` (or its end points' own, when they start closer);
+3. the shortest paths between all nodes over the free segments (Dijkstra, scipy);
+4. per tick, vectorised over robots: a robot whose straight line to its slot is not free
+   takes the free node pair (a, b) minimising |x - a| + path(a, b) + |b - slot| and heads
+   for node a; the distance to go is the whole path's length.
+
+The grid, nodes and node paths are built once per obstacle set (they are rebuilt when
+the obstacles object changes or a robot or slot leaves the grid).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from formation_control import corners, geometry
+
+Array = NDArray[np.float64]
+
+CELL = 0.04
+"""Grid cell side of the clearance field, m."""
+
+MARGIN = 3.0
+"""The grid reaches this far (m) beyond the robots, slots and obstacles."""
+
+TOL = 0.02
+"""A segment is free when its clearance is within this (m) of the required one (the
+field is sampled at cell centres)."""
+
+
+@dataclass(frozen=True)
+class Roadmap:
+    """A clearance field and the shortest paths between the path nodes."""
+
+    origin: Array  # (2,) lower-left corner of the grid, m
+    field: Array  # (H, W) clearance of each cell centre to the nearest obstacle, m
+    nodes: Array  # (V, 2) path nodes, m
+    dist: Array  # (V, V) shortest free path between nodes, m (inf: none)
+    clearance: float  # required clearance of a robot's centre, m
+
+    def lookup(self, pts: Array) -> Array:
+        """Clearance at points (..., 2), m: the nearest cell's value (+inf off the grid)."""
+        ij = np.floor((pts - self.origin) / CELL).astype(np.intp)
+        h, w = self.field.shape
+        inside = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
+        col = np.clip(ij[..., 0], 0, w - 1)
+        row = np.clip(ij[..., 1], 0, h - 1)
+        return np.where(inside, self.field[row, col], np.inf)
+
+    def covers(self, pts: Array) -> bool:
+        """True when every point (M, 2) lies on the grid."""
+        h, w = self.field.shape
+        hi = self.origin + CELL * np.array([w, h])
+        return bool(np.all(pts >= self.origin) and np.all(pts < hi))
+
+    def segment_free(self, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:
+        """Whether segments a -> b ((..., 2) each) keep the clearance ``need`` (...) m."""
+        length = np.linalg.norm(b - a, axis=-1)
+        steps = max(2, int(np.ceil(np.max(length, initial=0.0) / (0.5 * CELL))) + 1)
+        s = np.linspace(0.0, 1.0, steps)
+        pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]
+        return np.asarray(np.min(self.lookup(pts), axis=-1) >= need - TOL)
+
+
+def clearance_field(obstacles: geometry.Shapes, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Distance from every cell centre of the grid over [lo, hi] (m) to the nearest
+    obstacle surface (negative inside), (H, W) m, and the grid's origin (2,)."""
+    w = max(1, int(np.ceil((hi[0] - lo[0]) / CELL)))
+    h = max(1, int(np.ceil((hi[1] - lo[1]) / CELL)))
+    xs = lo[0] + CELL * (np.arange(w) + 0.5)
+    ys = lo[1] + CELL * (np.arange(h) + 0.5)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    field = np.full(len(pts), np.inf)
+    for k in range(len(obstacles)):  # once per obstacle set, not per tick
+        d, _, _ = corners.point_polygon(
+            pts[None], obstacles.vertices[k : k + 1], obstacles.radius[k : k + 1]
+        )
+        field = np.minimum(field, d[0])
+    return field.reshape(h, w), lo.copy()
+
+
+def path_nodes(obstacles: geometry.Shapes, offset: float) -> Array:
+    """Candidate path nodes (M, 2) ``offset`` m outside every obstacle's surface."""
+    out: list[Array] = []
+    for k in range(len(obstacles)):
+        v = obstacles.vertices[k]
+        keep = np.ones(len(v), dtype=np.bool_)
+        keep[1:] = np.any(np.abs(np.diff(v, axis=0)) > 1e-12, axis=1)
+        v = v[keep]
+        if len(v) > 1 and np.allclose(v[0], v[-1]):
+            v = v[:-1]
+        reach = offset + obstacles.radius[k]
+        if len(v) < 3:  # a disc or a segment's ends: a ring round each point
+            ang = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+            ring = np.stack([np.cos(ang), np.sin(ang)], axis=1) * reach
+            out.extend(p + ring for p in v)
+            continue
+        e_in = v - np.roll(v, 1, axis=0)
+        e_out = np.roll(v, -1, axis=0) - v
+        n_in = np.stack([e_in[:, 1], -e_in[:, 0]], axis=1)
+        n_out = np.stack([e_out[:, 1], -e_out[:, 0]], axis=1)
+        n_in /= np.linalg.norm(n_in, axis=1, keepdims=True)
+        n_out /= np.linalg.norm(n_out, axis=1, keepdims=True)
+        mid = n_in + n_out
+        mid /= np.maximum(np.linalg.norm(mid, axis=1, keepdims=True), 1e-12)
+        out.extend([v + reach * n_in, v + reach * mid, v + reach * n_out])
+    return np.concatenate(out) if out else np.zeros((0, 2))
+
+
+def build_roadmap(
+    obstacles: geometry.Shapes, points: Array, clearance: float, node_clearance: float
+) -> Roadmap:
+    """The roadmap over the obstacles for robots whose centres must keep ``clearance``
+    (m) from every surface, with nodes ``node_clearance`` m out; the grid covers
+    ``points`` (M, 2) (robots, slots) and the obstacles, plus :data:`MARGIN`."""
+    b = obstacles.bounds()
+    lo = np.minimum(points.min(axis=0), b[:, :2].min(axis=0)) - MARGIN
+    hi = np.maximum(points.max(axis=0), b[:, 2:].max(axis=0)) + MARGIN
+    field, origin = clearance_field(obstacles, lo, hi)
+    empty = Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
+    nodes = path_nodes(obstacles, node_clearance)
+    nodes = nodes[empty.lookup(nodes) >= clearance]
+    v = len(nodes)
+    if v == 0:
+        return empty
+    rm = Roadmap(origin, field, nodes, np.zeros((v, v)), clearance)
+    i, j = np.triu_indices(v, 1)
+    free = rm.segment_free(nodes[i], nodes[j], np.full(len(i), clearance))
+    length = np.linalg.norm(nodes[i] - nodes[j], axis=1)
+    graph = csr_matrix((length[free], (i[free], j[free])), shape=(v, v))
+    dist = shortest_path(graph, method="D", directed=False)
+    return Roadmap(origin, field, nodes, dist, clearance)
+
+
+def detour(rm: Roadmap, xy: Array, goal: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
+    """Where each robot heads and how far it has to go.
+
+    xy, goal : (N, 2) robot centres and their slots, m.
+    Returns (aim (N, 2): the goal, or for a robot whose straight line is blocked the
+    first node of its shortest free path; length (N,) of the path, m; blocked (N,)).
+    A robot with no free path keeps its straight line.
+    """
+    n = xy.shape[0]
+    aim, length = goal.copy(), np.linalg.norm(goal - xy, axis=1)
+    blocked = np.zeros(n, dtype=np.bool_)
+    if len(rm.nodes) == 0 or n == 0:
+        return aim, length, blocked
+    c_x, c_g = rm.lookup(xy), rm.lookup(goal)
+    need = np.minimum(rm.clearance, np.minimum(c_x, c_g))
+    direct = rm.segment_free(xy, goal, need)
+    idx = np.flatnonzero(~direct)
+    if len(idx) == 0:
+        return aim, length, blocked
+    x, g = xy[idx], goal[idx]
+    v = len(rm.nodes)
+    nodes = np.broadcast_to(rm.nodes, (len(idx), v, 2))
+    from_x = rm.segment_free(
+        np.broadcast_to(x[:, None], nodes.shape), nodes, np.minimum(rm.clearance, c_x[idx])[:, None]
+    )
+    to_g = rm.segment_free(
+        nodes, np.broadcast_to(g[:, None], nodes.shape), np.minimum(rm.clearance, c_g[idx])[:, None]
+    )
+    d_x = np.where(from_x, np.linalg.norm(nodes - x[:, None], axis=2), np.inf)  # (B, V)
+    d_g = np.where(to_g, np.linalg.norm(nodes - g[:, None], axis=2), np.inf)
+    total = d_x[:, :, None] + rm.dist[None] + d_g[:, None, :]  # (B, V, V)
+    flat = np.argmin(total.reshape(len(idx), -1), axis=1)
+    best = total.reshape(len(idx), -1)[np.arange(len(idx)), flat]
+    found = np.isfinite(best)
+    first = flat // v
+    sel = idx[found]
+    aim[sel] = rm.nodes[first[found]]
+    length[sel] = best[found]
+    blocked[sel] = True
+    return aim, length, blocked
