@@ -416,10 +416,13 @@ PRESET_NAMES = ("paper", "default")
 # kp (F^ip_t+1 - F^ip_t) term of ~0.01 N on or off (see test_conflict.py,
 # test_repulsion_feedback_not_triggered_by_round_off). Found here with seed=140042, n=4,
 # k=0, ("default", {"relax_slots": False}), phi=0, (dx, dy) = (0, 1).
+#
+# navigate = False: the detour's clearance field is sampled on an axis-aligned grid, so a
+# detour rotates with the world only to the grid's resolution (test_navigate.py checks that).
 VARIANTS = (
     ("paper", {}, 1e-9),
-    ("default", {"relax_slots": False, "kp": 0.0}, 1e-9),
-    ("default", {"kp": 0.0}, 5e-4),
+    ("default", {"relax_slots": False, "navigate": False, "kp": 0.0}, 1e-9),
+    ("default", {"navigate": False, "kp": 0.0}, 5e-4),
 )
 
 

@@ -63,3 +63,19 @@ def test_detour_out_of_a_u() -> None:
     # out through the open side (x < 3.5) and round: at least back to x = 3.5 and over
     assert aim[0, 0] < 4.5
     assert length[0] > 2 * (4.5 - 3.5) + 2.5
+
+
+@pytest.mark.parametrize("phi", [0.3, 1.1, 2.5])
+def test_detour_length_rotates_with_the_world_to_the_grid_resolution(phi: float) -> None:
+    wall = _box(-0.05, -1.0, 0.05, 1.0)
+    xy, goal = np.array([[-1.0, 0.2]]), np.array([[1.0, -0.1]])
+    c, s = np.cos(phi), np.sin(phi)
+    r = np.array([[c, -s], [s, c]])
+    turned = geometry.Shapes(wall.vertices @ r.T, wall.radius, wall.kind)
+    lengths = []
+    for shapes, a, b in ((wall, xy, goal), (turned, xy @ r.T, goal @ r.T)):
+        rm = navigate.build_roadmap(shapes, np.concatenate([a, b]), 0.24, 0.30)
+        _, length, blocked = navigate.detour(rm, a, b)
+        assert blocked[0]
+        lengths.append(length[0])
+    assert lengths[1] == pytest.approx(lengths[0], abs=2 * navigate.CELL)

@@ -227,3 +227,19 @@ def test_estimator_reduces_the_measurement_noise_by_the_stated_factor() -> None:
         errs.append(est[:, 0].copy())
     sigma = float(np.std(np.array(errs[100:])))
     assert sigma == pytest.approx(0.01 * np.sqrt(0.1 / 1.9), rel=0.03)
+
+
+@PROP
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 6), k=st.integers(1, 9))
+def test_compiled_qp_equals_the_numpy_reference(seed: int, m: int, k: int) -> None:
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(m, k, 2))
+    b = rng.uniform(-0.5, 1.0, (m, k))  # some problems infeasible
+    valid = rng.uniform(size=(m, k)) < 0.8
+    hard = np.arange(k) < rng.integers(0, k + 1)
+    b[:, hard] = np.abs(b[:, hard])  # the hard rows alone always hold at the origin
+    u = rng.uniform(-2, 2, (m, 2))
+    x0, ok0 = safety.closest_feasible_numpy(u, a, b, valid, hard)
+    x1, ok1 = safety.closest_feasible(u, a, b, valid, hard)
+    assert_allclose(x1, x0, atol=1e-12)
+    assert ok1.tolist() == ok0.tolist()

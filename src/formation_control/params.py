@@ -277,6 +277,7 @@ DEFAULT = ControllerParams(
     governor=True,
     estimate_gain=0.1,
     pass_gain=1.0,
+    pass_distance=2.5,
     navigate=True,
     governor_margin=0.03,
     attraction_limit=0.03,
@@ -314,7 +315,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     "navigate": "behind a wall or inside a U the straight line to the slot is blocked and every"
     " local rule ends in a minimum; the robot follows the shortest free path instead",
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
-    " back, a symmetric deadlock; both stepping to their right breaks it one way",
+    " back, a symmetric deadlock; both stepping to their right (from 2.5 m, before a crowd has"
+    " packed) breaks it one way",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "governor": "a velocity safety filter over footprint constraints (translation and"

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-MAX_ROWS = 12
+MAX_ROWS = 32
 """Safety rows a robot keeps (its tightest); more bodies than this nearby is a pile-up."""
 
 
@@ -194,6 +194,23 @@ def pad_rows(
 
 
 def closest_feasible(
+    u: Array, a: Array, b: Array, valid: NDArray[np.bool_], hard: NDArray[np.bool_]
+) -> tuple[Array, NDArray[np.bool_]]:
+    """Exact solution of min |x - u|^2 s.t. a . x <= b, per robot in the plane (compiled;
+    see :func:`closest_feasible_numpy` for the definition and the shapes)."""
+    from formation_control import safety_kernels
+
+    f64 = np.float64
+    return safety_kernels.closest_feasible_rows(
+        np.ascontiguousarray(u, f64),
+        np.ascontiguousarray(a, f64),
+        np.ascontiguousarray(b, f64),
+        np.ascontiguousarray(valid, np.bool_),
+        np.ascontiguousarray(hard, np.bool_),
+    )
+
+
+def closest_feasible_numpy(
     u: Array, a: Array, b: Array, valid: NDArray[np.bool_], hard: NDArray[np.bool_]
 ) -> tuple[Array, NDArray[np.bool_]]:
     """Exact solution of min |x - u|^2 s.t. a . x <= b, per robot in the plane.
