@@ -317,6 +317,7 @@ DEFAULT_CHANGES: dict[str, str] = {
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
     " back, a symmetric deadlock; both stepping to their right (from 2.5 m, before a crowd has"
     " packed) breaks it one way",
+    "pass_distance": "2.5 m: a crowd crossing at one point starts circulating before it packs",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "governor": "a velocity safety filter over footprint constraints (translation and"
