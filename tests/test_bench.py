@@ -355,3 +355,17 @@ def test_default_success_floor_on_collinear(tmp_path):
     _, rows = _rows(out / "results.csv")
     ok = [int(r["success"]) for r in rows]
     assert len(ok) == 4 and sum(ok) >= 0.5 * len(ok), rows
+
+
+@pytest.mark.skipif(not HAVE_TRAPS, reason=NO_TRAPS)
+def test_default_floor_on_the_hard_traps(tmp_path):
+    """The default controller escapes the U, reaches a goal beside an obstacle and swaps
+    formations head-on, without a collision (trial 0 of each scenario; the full benchmark
+    runs 50 trials per scenario, see the README)."""
+    out = runner.run_traps(
+        ["u_trap", "gnron", "head_on"], ["default"], 1, tmp_path, jobs=2, progress=False
+    )
+    _, rows = _rows(out / "results.csv")
+    assert len(rows) == 6
+    assert all(r["collision"] == "0" and r["error"] == "" for r in rows), rows
+    assert sum(int(r["success"]) for r in rows) >= 5, rows

@@ -48,6 +48,11 @@ CORNER_REACH = 0.30
 """Corners closer than this to another body (m) give the safety filter a row of their own
 (a corner turning at the top rate sweeps 0.05 m a tick)."""
 
+CROWD_REACH = 0.15
+"""Bodies closer than this (m) count towards a crowd."""
+CROWD_COUNT = 2
+"""A robot with this many bodies that close is in a crowd."""
+
 
 @dataclass(frozen=True)
 class ControllerMemory:
@@ -252,6 +257,8 @@ class FleetController:
                 lever=p.lever_arm,
                 obs_extra=obs_corners,
             )
+            if p.crowd_speed > 0:
+                who, c_rows, c_bounds = self._crowd_rows(bodies, n, who, c_rows, c_bounds)
             box_a, box_b = safety.wheel_box(
                 memory.left,
                 memory.right,
@@ -353,6 +360,28 @@ class FleetController:
         rad = np.full(len(ci), rb.radius)
         c, nrm, pa, pb = geometry.clearance(body[ci], rad, body[cj], rad)
         return BodyPairs(ci, cj, c, nrm, pa, pb)
+
+    def _crowd_rows(
+        self, bodies: BodyPairs, n: int, who: Index, rows: Array, bounds: Array
+    ) -> tuple[Index, Array, Array]:
+        """Speed rows for robots in a crowd (default): with CROWD_COUNT or more other
+        bodies within CROWD_REACH, |v| and the corners' turning speed stay below
+        ``crowd_speed``, so nobody slides fast along a neighbour whose normal may turn."""
+        close = bodies.clear < CROWD_REACH
+        count = np.bincount(bodies.i[close], minlength=n) + np.bincount(
+            bodies.j[close], minlength=n
+        )
+        crowded = np.flatnonzero(count >= CROWD_COUNT)
+        if len(crowded) == 0:
+            return who, rows, bounds
+        r = self.robot.half_diagonal + self.params.lever_arm
+        extra = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, r], [0.0, -r]])
+        k = len(crowded)
+        return (
+            np.concatenate([who, np.repeat(crowded, 4)]).astype(np.intp),
+            np.concatenate([rows, np.tile(extra, (k, 1))]),
+            np.concatenate([bounds, np.full(4 * k, self.params.crowd_speed)]),
+        )
 
     def _corner_contacts(
         self, body: Array, bodies: BodyPairs, obstacles: geometry.Shapes, oc: Array

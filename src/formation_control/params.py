@@ -190,6 +190,9 @@ class ControllerParams:
     navigate_node_clearance: float = param(
         0.09, "m", "detour corners lie the half-diagonal plus this outside obstacles", gt=0
     )
+    crowd_speed: float = param(
+        0.0, "m/s", "speed cap of a robot with two bodies within 0.15 m (0 = none)", ge=0
+    )
     pass_gain: float = param(
         0.0, "1", "keep-right force between robots on a collision course, relative to eq. 1", ge=0
     )
@@ -278,6 +281,7 @@ DEFAULT = ControllerParams(
     estimate_gain=0.1,
     pass_gain=1.0,
     pass_distance=2.5,
+    crowd_speed=0.08,
     navigate=True,
     governor_margin=0.03,
     attraction_limit=0.03,
@@ -314,6 +318,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     " slot sideways (formation squeezes around the obstacle) and back once clear",
     "navigate": "behind a wall or inside a U the straight line to the slot is blocked and every"
     " local rule ends in a minimum; the robot follows the shortest free path instead",
+    "crowd_speed": "in a packed crowd a robot sliding fast along a neighbour meets a normal that"
+    " turns faster than the filter's first-order rows; 0.08 m/s there keeps footprints apart",
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
     " back, a symmetric deadlock; both stepping to their right (from 2.5 m, before a crowd has"
     " packed) breaks it one way",
