@@ -1,0 +1,313 @@
+"""``SwarmController``: the fleet controller as one compiled step, for large fleets.
+
+Same ``initial_memory`` / ``step`` interface and memory as
+:class:`formation_control.controller.FleetController`, and the same results (to
+floating-point round-off) for the parameters it supports: the ``paper`` preset and every
+switch of the default that needs no robot footprint (vector_pd, accel_feedforward,
+attraction_limit, exact_linearisation, damping, formation_rest_lengths,
+neighbour_repulsive_only, the gains). Eq. 3 (obstacles) is computed by the numpy
+functions of :mod:`formation_control.forces` and passed into the kernel. The safety
+filter (governor), slot relaxation, the tangential escape (vortex) and the contact
+barrier need footprints and are refused with a one-line error.
+
+Memory semantics: the returned memory is a new :class:`ControllerMemory`, but its
+deadlock window ``history`` is the same (W, N, 2) ring buffer as the input memory's,
+updated in place (row ``head`` replaced by the measured positions) instead of copied.
+An old memory must therefore not be stepped again; every other field is fresh.
+
+:func:`make_controller` picks this controller or the numpy one by fleet size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from formation_control import forces, geometry
+from formation_control.controller import (
+    ControllerMemory,
+    Diagnostics,
+    FleetController,
+    obstacle_clearance,
+)
+from formation_control.params import ControllerParams, RobotParams
+from formation_control.state import FleetState, SlotTargets, WheelCommand
+from formation_control.swarm import kernel as K
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+COMPILED_MIN_ROBOTS = 64
+"""``make_controller(backend="auto")`` compiles the step for fleets of at least this many
+robots (when the parameters allow it); below, the numpy controller is as fast."""
+
+_UNSUPPORTED = (
+    ("governor", "the safety filter"),
+    ("relax_slots", "slot relaxation"),
+    ("vortex_gain", "the tangential escape"),
+    ("contact_gain", "the contact barrier"),
+)
+
+
+def unsupported(params: ControllerParams) -> str | None:
+    """The first switched-on field the compiled step does not implement, or None."""
+    for name, _ in _UNSUPPORTED:
+        if getattr(params, name):
+            return name
+    return None
+
+
+def check_supported(params: ControllerParams) -> None:
+    """Raise a one-line ValueError naming the first field the compiled step lacks."""
+    name = unsupported(params)
+    if name is not None:
+        what = dict(_UNSUPPORTED)[name]
+        value = getattr(params, name)
+        raise ValueError(
+            f"ControllerParams.{name}={value!r}: {what} is not implemented by the compiled "
+            f"swarm controller; switch it off or use the numpy FleetController"
+        )
+
+
+def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, NDArray[np.int64]]:
+    """The kernel's parameter vector (K.N_PRM,) and flag vector (K.N_FLAGS,)."""
+    p = params
+    prm = np.zeros(K.N_PRM)
+    prm[K.K_I1], prm[K.K_I2], prm[K.K_MU], prm[K.K_RHO] = p.I1, p.I2, p.mu, p.rho
+    prm[K.K_L], prm[K.K_P], prm[K.K_DT], prm[K.K_MASS] = p.L, p.P, p.dt, p.mass
+    prm[K.K_LEVER], prm[K.K_INERTIA], prm[K.K_TAU] = p.lever_arm, p.inertia, p.tau
+    prm[K.K_KP], prm[K.K_AWAY] = p.kp, p.deadlock_away
+    prm[K.K_FORCE_EPS], prm[K.K_PROGRESS_EPS] = p.deadlock_force, p.deadlock_progress
+    prm[K.K_HOLD], prm[K.K_DAMPING], prm[K.K_ATT_LIMIT] = (
+        p.disturbance_hold,
+        p.damping,
+        p.attraction_limit,
+    )
+    prm[K.K_WHEEL_BASE], prm[K.K_SPEED_MAX] = robot.wheel_base, robot.speed_max
+    prm[K.K_WHEEL_MAX], prm[K.K_ACCEL_MAX] = robot.wheel_speed_max, robot.accel_max
+    prm[K.K_CELL] = p.P
+    flags = np.zeros(K.N_FLAGS, np.int64)
+    flags[K.F_PD] = p.vector_pd
+    flags[K.F_FEEDFORWARD] = p.accel_feedforward
+    flags[K.F_EXACT] = p.exact_linearisation
+    flags[K.F_REST] = p.formation_rest_lengths
+    flags[K.F_REP_ONLY] = p.neighbour_repulsive_only
+    return prm, flags
+
+
+def _c(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=dtype)
+
+
+@dataclass(frozen=True)
+class SwarmController:
+    """The multi-input feedback controller for N robots as one compiled step.
+
+    Parameters as :class:`formation_control.controller.FleetController`, plus
+    ``scene`` (N,): scenario index of each robot for batched runs (robots of different
+    scenes never interact; see :mod:`formation_control.swarm.batch`), non-decreasing;
+    empty = one scene. With several scenes ``step`` takes one numpy Generator per scene.
+    """
+
+    params: ControllerParams
+    robot: RobotParams
+    offsets: Array
+    group: Index = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    scene: Index = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+
+    def __post_init__(self) -> None:
+        check_supported(self.params)
+        n = self.offsets.shape[0]
+        prm, flags = pack_params(self.params, self.robot)
+        group = self.group if len(self.group) else np.zeros(n, np.intp)
+        scene = self.scene if len(self.scene) else np.zeros(n, np.intp)
+        if len(group) != n or len(scene) != n:
+            raise ValueError(f"SwarmController: offsets, group and scene need {n} rows each")
+        if n and (np.any(np.diff(scene) < 0) or scene[0] < 0):
+            raise ValueError("SwarmController.scene: expected non-decreasing indices >= 0")
+        n_scene = int(scene[-1]) + 1 if n else 1
+        bounds = np.searchsorted(scene, np.arange(n_scene + 1))
+        object.__setattr__(self, "_prm", prm)
+        object.__setattr__(self, "_flags", flags)
+        object.__setattr__(self, "_group", _c(group, np.intp))
+        object.__setattr__(self, "_scene", _c(scene, np.intp))
+        object.__setattr__(self, "_offsets", _c(self.offsets))
+        object.__setattr__(self, "_n_scene", n_scene)
+        object.__setattr__(self, "_bounds", bounds)
+
+    @property
+    def n_scene(self) -> int:
+        """Number of independent scenes."""
+        return int(self._n_scene)  # type: ignore[attr-defined]
+
+    def initial_memory(self, state: FleetState) -> ControllerMemory:
+        """As :meth:`FleetController.initial_memory` (the same fields and values)."""
+        return FleetController(self.params, self.robot, self.offsets).initial_memory(state)
+
+    def step(
+        self,
+        state: FleetState,
+        slots: SlotTargets,
+        obstacles: geometry.Shapes,
+        memory: ControllerMemory,
+        rng: np.random.Generator | Sequence[np.random.Generator],
+    ) -> tuple[WheelCommand, ControllerMemory, Diagnostics]:
+        """One control tick for the whole fleet (or every scene of a batch)."""
+        n = state.n
+        if n != self.offsets.shape[0]:
+            raise ValueError(
+                f"SwarmController.step: state has {n} robots, expected {self.offsets.shape[0]}"
+            )
+        rngs = [rng] if isinstance(rng, np.random.Generator) else list(rng)
+        if len(rngs) != self.n_scene:
+            raise ValueError(
+                f"SwarmController.step: {self.n_scene} scene(s) need as many Generators, "
+                f"got {len(rngs)}"
+            )
+        xy, theta = _c(state.xy), _c(state.theta)
+        f_obs = self._obstacle_force(state, obstacles)
+        history = memory.history
+        if not (history.flags.c_contiguous and history.flags.writeable):
+            raise ValueError("SwarmController: memory.history must be a writable C array")
+        draws, frc, cmds, masks = K.forces_and_commands(
+            xy,
+            theta,
+            _c(state.v),
+            _c(state.omega),
+            _c(slots.xy),
+            _c(slots.vel),
+            _c(slots.acc),
+            self._offsets,  # type: ignore[attr-defined]
+            self._group,  # type: ignore[attr-defined]
+            self._scene,  # type: ignore[attr-defined]
+            self.n_scene,
+            f_obs,
+            _c(memory.v),
+            _c(memory.omega),
+            _c(memory.left),
+            _c(memory.right),
+            _c(memory.rep_prev),
+            history,
+            memory.head,
+            memory.filled >= history.shape[0],
+            _c(memory.disturbance),
+            _c(memory.hold),
+            _c(memory.stuck, np.bool_),
+            self._prm,  # type: ignore[attr-defined]
+            self._flags,  # type: ignore[attr-defined]
+        )
+        if draws < 0:
+            raise ValueError("SwarmController.step: measured positions must be finite")
+        att, nb, rep, fb, base, dist, total = frc
+        hold, left, right, v, omega = cmds
+        stuck, new, active, draw = masks
+        if draws:
+            self._draw(draw, theta, memory, base, dist, total, cmds, rngs)
+        cmd = WheelCommand(left=left, right=right, v=v, omega=omega)
+        new_memory = replace(
+            memory,
+            v=v,
+            omega=omega,
+            left=left,
+            right=right,
+            rep_prev=rep,
+            history=history,
+            filled=min(memory.filled + 1, history.shape[0]),
+            head=(memory.head + 1) % history.shape[0],
+            disturbance=dist,
+            hold=hold,
+            stuck=stuck,
+        )
+        diag = Diagnostics(
+            attraction=att,
+            neighbour=nb,
+            obstacle=f_obs,
+            disturbance=dist,
+            feedback=fb,
+            total=total,
+            deadlocked=stuck,
+            new_deadlocks=new,
+            feedback_active=active,
+            governed=np.zeros(n, dtype=np.bool_),
+        )
+        return cmd, new_memory, diag
+
+    def _draw(
+        self,
+        draw: NDArray[np.bool_],
+        theta: Array,
+        memory: ControllerMemory,
+        base: Array,
+        dist: Array,
+        total: Array,
+        cmds: tuple[Array, ...],
+        rngs: list[np.random.Generator],
+    ) -> None:
+        """Eq. 9 draws: every scene with a robot to draw takes one uniform angle per robot
+        of the scene from its Generator (the call FleetController makes), then the drawing
+        robots' commands are recomputed."""
+        bounds = self._bounds  # type: ignore[attr-defined]
+        angle = np.zeros(len(draw))
+        if len(rngs) == 1:
+            angle = rngs[0].uniform(0.0, 2.0 * np.pi, size=len(draw))
+        else:
+            scene = self._scene  # type: ignore[attr-defined]
+            per_scene = np.bincount(scene[draw], minlength=len(rngs))
+            for s in np.flatnonzero(per_scene):  # only scenes with a stuck robot
+                lo, hi = bounds[s], bounds[s + 1]
+                angle[lo:hi] = rngs[s].uniform(0.0, 2.0 * np.pi, size=hi - lo)
+        who = np.flatnonzero(draw).astype(np.intp)
+        K.redo_drawn(
+            who,
+            angle,
+            theta,
+            _c(memory.v),
+            _c(memory.omega),
+            _c(memory.left),
+            _c(memory.right),
+            self._prm,  # type: ignore[attr-defined]
+            self._flags,  # type: ignore[attr-defined]
+            base,
+            dist,
+            total,
+            cmds,
+        )
+
+    def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> Array:
+        """Eq. 3 (plus the obstacle barrier, zero here) through the numpy functions, (N, 2)."""
+        n = state.n
+        if len(obstacles) == 0:
+            return np.zeros((n, 2))
+        p, rb = self.params, self.robot
+        heading = state.heading
+        jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
+        vel = state.v[:, None] * heading + (p.lever_arm * state.omega)[:, None] * jh
+        body = geometry.rect_vertices(state.xy, state.theta, rb.length, rb.width)
+        oc, on, _ = obstacle_clearance(body, obstacles, rb.radius)
+        f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
+        f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
+        return _c(f_obs + f_bar)
+
+
+def make_controller(
+    params: ControllerParams,
+    robot: RobotParams,
+    offsets: Array,
+    group: Index | None = None,
+    backend: str = "auto",
+) -> FleetController | SwarmController:
+    """The controller for a fleet: ``"numpy"`` (FleetController), ``"compiled"``
+    (SwarmController; ValueError if the parameters need the numpy one) or ``"auto"``:
+    compiled for at least :data:`COMPILED_MIN_ROBOTS` robots when the parameters allow."""
+    grp = np.zeros(0, np.intp) if group is None else group
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected auto, numpy or compiled, got {backend!r}")
+    if backend == "auto":
+        ok = unsupported(params) is None and offsets.shape[0] >= COMPILED_MIN_ROBOTS
+        backend = "compiled" if ok else "numpy"
+    if backend == "compiled":
+        return SwarmController(params, robot, offsets, grp)
+    return FleetController(params, robot, offsets, grp)

@@ -1,0 +1,539 @@
+"""The fused compiled step: eqs. 1-10 and 5-8 for every robot in one numba call.
+
+``forces_and_commands`` bins the robots (:mod:`.cells`), walks every neighbour pair once
+(eq. 2, Newton's third law), then for each robot computes eq. 1, eq. 10, eq. 4, eq. 9's
+detection, eqs. 5-6 and eqs. 7-8 with the wheel limits, and writes the deadlock window
+(a ring buffer, in place). Robots that draw a fresh eq. 9 disturbance this tick are
+flagged; the caller draws their angles from its numpy Generator exactly as
+:class:`formation_control.controller.FleetController` does, and ``redo_drawn`` recomputes
+those robots' total force and commands. Every formula is the one of
+:mod:`formation_control.forces`, :mod:`~formation_control.conflict` and
+:mod:`~formation_control.dynamics`, written per robot (one function per equation).
+
+Parameters travel as one float64 vector (indices below) and one int64 flag vector.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from formation_control.swarm.cells import cell_sort, scene_grids
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+# indices into the parameter vector ``prm``
+(
+    K_I1,
+    K_I2,
+    K_MU,
+    K_RHO,
+    K_L,
+    K_P,
+    K_DT,
+    K_MASS,
+    K_LEVER,
+    K_INERTIA,
+    K_TAU,
+    K_KP,
+    K_AWAY,
+    K_FORCE_EPS,
+    K_PROGRESS_EPS,
+    K_HOLD,
+    K_DAMPING,
+    K_ATT_LIMIT,
+    K_WHEEL_BASE,
+    K_SPEED_MAX,
+    K_WHEEL_MAX,
+    K_ACCEL_MAX,
+    K_CELL,
+) = range(23)
+N_PRM = 23
+# indices into the flag vector ``flags``
+F_PD, F_FEEDFORWARD, F_EXACT, F_REST, F_REP_ONLY = range(5)
+N_FLAGS = 5
+
+_EPS = 1e-12
+
+
+# --- one function per equation (scalars in, scalars out) --------------------------------
+@njit(cache=True)
+def attraction_paper(
+    dx: float, dy: float, vx: float, vy: float, svx: float, svy: float, I1: float, mu: float
+) -> tuple[float, float]:
+    """Eq. 1 as printed for one robot: (I1 ||d|| + mu (v_r - v_ir)) along u = d / ||d||.
+    d = slot - robot (m), v robot velocity, sv slot velocity (m/s); returns N (zero on the
+    slot). Same formula as :func:`formation_control.forces.attraction_paper`."""
+    dist = math.sqrt(dx * dx + dy * dy)
+    if dist > _EPS:
+        ux, uy = dx / dist, dy / dist
+    else:
+        ux, uy = 0.0, 0.0
+    v_r = svx * ux + svy * uy
+    v_ir = vx * ux + vy * uy
+    mag = I1 * dist + mu * (v_r - v_ir)
+    return mag * ux, mag * uy
+
+
+@njit(cache=True)
+def attraction_pd(
+    dx: float,
+    dy: float,
+    vx: float,
+    vy: float,
+    svx: float,
+    svy: float,
+    ax: float,
+    ay: float,
+    I1: float,
+    mu: float,
+    mass: float,
+    limit: float,
+) -> tuple[float, float]:
+    """Eq. 1, default variant for one robot: sat(I1 d) + mu (v* - v) + M a*, N
+    (:func:`formation_control.forces.attraction_pd`); a = (0, 0) without feed-forward."""
+    spx, spy = I1 * dx, I1 * dy
+    if limit > 0:
+        mag = math.sqrt(spx * spx + spy * spy)
+        k = min(1.0, limit / max(mag, 1e-12))
+        spx, spy = spx * k, spy * k
+    return spx + mu * (svx - vx) + mass * ax, spy + mu * (svy - vy) + mass * ay
+
+
+@njit(cache=True)
+def neighbour_magnitude(
+    d: float, closing: float, rest: float, I2: float, rho: float, repulsive_only: bool
+) -> float:
+    """Eq. 2 signed magnitude I2 (d - rest) - rho closing for one pair (positive
+    attracts), N; with ``repulsive_only`` the spring only pushes and the damper acts only
+    while closing and pushing (:func:`formation_control.forces.neighbour_force`)."""
+    spring = I2 * (d - rest)
+    damper = -rho * closing
+    if repulsive_only:
+        spring = min(spring, 0.0)
+        if not closing > 0.0:
+            damper = 0.0
+        if not spring < 0.0:
+            damper = 0.0
+    return spring + damper
+
+
+@njit(cache=True)
+def feedback(rx: float, ry: float, px: float, py: float, kp: float) -> tuple[float, float, bool]:
+    """Eq. 10 for one robot: kp (F^ip_now - F^ip_prev) where |F^ip| grows by more than a
+    relative 1e-9 (:func:`formation_control.conflict.repulsion_feedback`); N, and the flag."""
+    now2 = rx * rx + ry * ry
+    prev2 = px * px + py * py
+    if now2 > prev2 * (1.0 + 1e-9) + 1e-24 and kp > 0:
+        return kp * (rx - px), kp * (ry - py), True
+    return 0.0, 0.0, False
+
+
+@njit(cache=True)
+def deadlocked(
+    force_norm: float,
+    error: float,
+    progress: float,
+    window_full: bool,
+    away: float,
+    force_eps: float,
+    progress_eps: float,
+) -> bool:
+    """Eq. 9 detection for one robot (:func:`formation_control.conflict.deadlock_mask`)."""
+    stuck = force_norm < force_eps
+    if window_full:
+        stuck = stuck or (progress < progress_eps)
+    return (error >= away) and stuck
+
+
+@njit(cache=True)
+def finite_or_zero(a: float) -> float:
+    """eq. 4's guard: non-finite force components become 0 (``np.nan_to_num``)."""
+    return a if np.isfinite(a) else 0.0
+
+
+@njit(cache=True)
+def force_to_velocity(
+    fx: float,
+    fy: float,
+    c: float,
+    s: float,
+    v: float,
+    w: float,
+    prm: Array,
+    exact: bool,
+) -> tuple[float, float]:
+    """Eqs. 5-6 (eq. 6 with sin) for one robot: heading (c, s), previous (v, w) ->
+    (v, w) at t + dt (:func:`formation_control.dynamics.force_to_velocity`)."""
+    lever = prm[K_LEVER]
+    damping = prm[K_DAMPING]
+    f_long = fx * c + fy * s
+    f_lat = -fx * s + fy * c
+    if damping != 0.0:
+        f_long = f_long - damping * v
+        f_lat = f_lat - damping * lever * w
+    dv = f_long / prm[K_MASS]
+    dw = f_lat * lever / prm[K_INERTIA]
+    if exact:
+        dv = dv + lever * w**2
+        dw = dw - v * w / lever
+    dt = prm[K_DT]
+    return v + dv * dt, w + dw * dt
+
+
+@njit(cache=True)
+def _clip(a: float, lo: float, hi: float) -> float:
+    return min(max(a, lo), hi)
+
+
+@njit(cache=True)
+def wheel_command(
+    v: float, w: float, prev_left: float, prev_right: float, prm: Array
+) -> tuple[float, float, float, float]:
+    """Eqs. 7-8 and the limits for one robot: (left, right, v, omega) of the limited
+    wheels (:func:`formation_control.dynamics.wheel_command` and ``limit_wheels``)."""
+    base = prm[K_WHEEL_BASE]
+    wmax = prm[K_WHEEL_MAX]
+    half = 0.5 * base * w
+    left, right = v - half, v + half
+    if not (np.isfinite(left) and np.isfinite(right)):
+        left, right = prev_left, prev_right
+    big = 1e3 * wmax
+    left = _clip(left, -big, big)
+    right = _clip(right, -big, big)
+    vb = 0.5 * (left + right)
+    wb = (right - left) / base
+    vb = _clip(vb, -prm[K_SPEED_MAX], prm[K_SPEED_MAX])
+    half = 0.5 * base * wb
+    left, right = vb - half, vb + half
+    peak = max(abs(left), abs(right))
+    if peak > wmax:
+        k = wmax / max(peak, 1e-12)
+        left, right = left * k, right * k
+    dl, dr = left - prev_left, right - prev_right
+    step = max(abs(dl), abs(dr))
+    room = prm[K_ACCEL_MAX] * prm[K_DT]
+    k = room / max(step, 1e-12) if step > room else 1.0
+    left, right = prev_left + dl * k, prev_right + dr * k
+    return left, right, 0.5 * (left + right), (right - left) / base
+
+
+# --- the fused step ---------------------------------------------------------------------
+@njit(cache=True)
+def _pair_forces(
+    sx: Array,
+    sy: Array,
+    svx: Array,
+    svy: Array,
+    sgrp: Index,
+    sox: Array,
+    soy: Array,
+    sslx: Array,
+    ssly: Array,
+    sid: Index,
+    start: Index,
+    nx: Index,
+    ny: Index,
+    base: Index,
+    prm: Array,
+    flags: NDArray[np.int64],
+    fnb: Array,
+    frep: Array,
+) -> None:
+    """Eq. 2 over every pair closer than P, each once, in sorted order (robots of one
+    cell are contiguous). Adds the force on a (+f) and b (-f) into fnb (N, 2) and its
+    pushing part (eq. 10's F^ip) into frep (N, 2)."""
+    p2 = prm[K_P] * prm[K_P]
+    I2, rho, L = prm[K_I2], prm[K_RHO], prm[K_L]
+    rest_by_slot = flags[F_REST] != 0
+    rep_only = flags[F_REP_ONLY] != 0
+    for s in range(nx.shape[0]):
+        w, h = nx[s], ny[s]
+        for cy in range(h):
+            for cx in range(w):
+                c = base[s] + cy * w + cx
+                for a in range(start[c], start[c + 1]):
+                    xa, ya, vxa, vya = sx[a], sy[a], svx[a], svy[a]
+                    ida = sid[a]
+                    fax = fay = rax = ray = 0.0
+                    for t in range(5):
+                        if t == 0:
+                            lo, hi = a + 1, start[c + 1]
+                        else:
+                            ox = (1, -1, 0, 1)[t - 1]
+                            oy = (0, 1, 1, 1)[t - 1]
+                            qx, qy = cx + ox, cy + oy
+                            if qx < 0 or qx >= w or qy >= h:
+                                continue
+                            q = base[s] + qy * w + qx
+                            lo, hi = start[q], start[q + 1]
+                        for b in range(lo, hi):
+                            dx = sx[b] - xa
+                            dy = sy[b] - ya
+                            d2 = dx * dx + dy * dy
+                            if not d2 < p2:
+                                continue
+                            d = math.sqrt(d2)
+                            if d > _EPS:
+                                ux, uy = dx / d, dy / d
+                            else:  # coincident: (1, 0) from the lower robot index
+                                ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
+                            closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
+                            rest = L
+                            if rest_by_slot and sgrp[a] == sgrp[b]:
+                                ex, ey = sox[a] - sox[b], soy[a] - soy[b]
+                                gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
+                                rest = min(
+                                    math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy)
+                                )
+                            mag = neighbour_magnitude(d, closing, rest, I2, rho, rep_only)
+                            fx, fy = mag * ux, mag * uy
+                            fax += fx
+                            fay += fy
+                            fnb[b, 0] -= fx
+                            fnb[b, 1] -= fy
+                            if mag < 0.0:
+                                rx, ry = mag * ux, mag * uy
+                                rax += rx
+                                ray += ry
+                                frep[b, 0] -= rx
+                                frep[b, 1] -= ry
+                    fnb[a, 0] += fax
+                    fnb[a, 1] += fay
+                    frep[a, 0] += rax
+                    frep[a, 1] += ray
+
+
+@njit(cache=True)
+def forces_and_commands(
+    xy: Array,
+    theta: Array,
+    v: Array,
+    omega: Array,
+    slot_xy: Array,
+    slot_vel: Array,
+    slot_acc: Array,
+    offsets: Array,
+    group: Index,
+    scene: Index,
+    n_scene: int,
+    f_obs: Array,
+    mem_v: Array,
+    mem_omega: Array,
+    mem_left: Array,
+    mem_right: Array,
+    rep_prev: Array,
+    history: Array,
+    head: int,
+    window_full: bool,
+    dist_prev: Array,
+    hold_prev: Array,
+    stuck_prev: NDArray[np.bool_],
+    prm: Array,
+    flags: NDArray[np.int64],
+) -> tuple[int, tuple[Array, ...], tuple[Array, ...], tuple[NDArray[np.bool_], ...]]:
+    """One control tick for N robots (see the module docstring).
+
+    Inputs: measured pose xy (N, 2), theta (N,), v, omega (N,); slots xy / vel / acc
+    (N, 2); offsets (N, 2) and group (N,) (rest lengths); scene (N,) in [0, n_scene);
+    f_obs (N, 2) eq. 3 force computed outside (zeros without obstacles); the memory
+    arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
+    is read at ``head`` and overwritten there with xy (the ring buffer).
+
+    Returns (draws, forces, commands, flags): draws = robots drawing a fresh eq. 9
+    disturbance (-1 if a position is not finite); forces = (N, 2) attraction,
+    neighbour, F^ip (the new rep_prev), feedback, base resultant (before eq. 9),
+    disturbance, total; commands = (N,) hold, left, right, v, omega; flags = (N,) stuck,
+    new deadlock, feedback active, draws.
+    """
+    n = xy.shape[0]
+    att = np.empty((n, 2))
+    nb = np.empty((n, 2))
+    rep = np.empty((n, 2))
+    fb = np.empty((n, 2))
+    bs = np.empty((n, 2))
+    dist = np.empty((n, 2))
+    total = np.empty((n, 2))
+    hold_out = np.empty(n)
+    left_out = np.empty(n)
+    right_out = np.empty(n)
+    v_out = np.empty(n)
+    w_out = np.empty(n)
+    stuck_out = np.empty(n, np.bool_)
+    new_out = np.empty(n, np.bool_)
+    active_out = np.empty(n, np.bool_)
+    draw_out = np.empty(n, np.bool_)
+    forces = (att, nb, rep, fb, bs, dist, total)
+    commands = (hold_out, left_out, right_out, v_out, w_out)
+    masks = (stuck_out, new_out, active_out, draw_out)
+
+    x = np.empty(n)
+    y = np.empty(n)
+    for i in range(n):
+        x[i], y[i] = xy[i, 0], xy[i, 1]
+    x0, y0, cell, nx, ny, base, finite = scene_grids(x, y, scene, n_scene, prm[K_CELL])
+    if not finite:
+        return -1, forces, commands, masks
+    perm, rank, start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base)
+    lever = prm[K_LEVER]
+    # robot velocities (body centre) in input order, and the sorted copies
+    cs = np.empty((n, 2))
+    vel = np.empty((n, 2))
+    for i in range(n):
+        c, s = math.cos(theta[i]), math.sin(theta[i])
+        cs[i, 0], cs[i, 1] = c, s
+        lw = lever * omega[i]
+        vel[i, 0] = v[i] * c + lw * -s
+        vel[i, 1] = v[i] * s + lw * c
+    sx = np.empty(n)
+    sy = np.empty(n)
+    svx = np.empty(n)
+    svy = np.empty(n)
+    sgrp = np.empty(n, np.intp)
+    sox = np.empty(n)
+    soy = np.empty(n)
+    sslx = np.empty(n)
+    ssly = np.empty(n)
+    for k in range(n):
+        i = perm[k]
+        sx[k], sy[k] = x[i], y[i]
+        svx[k], svy[k] = vel[i, 0], vel[i, 1]
+        sgrp[k] = group[i]
+        sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
+        sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
+    fnb = np.zeros((n, 2))
+    frep = np.zeros((n, 2))
+    _pair_forces(
+        sx,
+        sy,
+        svx,
+        svy,
+        sgrp,
+        sox,
+        soy,
+        sslx,
+        ssly,
+        perm,
+        start,
+        nx,
+        ny,
+        base,
+        prm,
+        flags,
+        fnb,
+        frep,
+    )
+
+    I1, mu, mass, dt = prm[K_I1], prm[K_MU], prm[K_MASS], prm[K_DT]
+    pd = flags[F_PD] != 0
+    ff = flags[F_FEEDFORWARD] != 0
+    exact = flags[F_EXACT] != 0
+    draws = 0
+    for i in range(n):
+        r = rank[i]
+        xi, yi = x[i], y[i]
+        dx, dy = slot_xy[i, 0] - xi, slot_xy[i, 1] - yi
+        if pd:
+            ax, ay = (slot_acc[i, 0], slot_acc[i, 1]) if ff else (0.0, 0.0)
+            fax, fay = attraction_pd(
+                dx,
+                dy,
+                vel[i, 0],
+                vel[i, 1],
+                slot_vel[i, 0],
+                slot_vel[i, 1],
+                ax,
+                ay,
+                I1,
+                mu,
+                mass,
+                prm[K_ATT_LIMIT],
+            )
+        else:
+            fax, fay = attraction_paper(
+                dx, dy, vel[i, 0], vel[i, 1], slot_vel[i, 0], slot_vel[i, 1], I1, mu
+            )
+        nbx, nby = fnb[r, 0], fnb[r, 1]
+        rpx = f_obs[i, 0] + frep[r, 0]
+        rpy = f_obs[i, 1] + frep[r, 1]
+        fbx, fby, active = feedback(rpx, rpy, rep_prev[i, 0], rep_prev[i, 1], prm[K_KP])
+        bx = finite_or_zero(fax + nbx + f_obs[i, 0] + fbx)
+        by = finite_or_zero(fay + nby + f_obs[i, 1] + fby)
+        # eq. 9: progress over the window, then the window row is replaced by xy
+        hx, hy = xi - history[head, i, 0], yi - history[head, i, 1]
+        history[head, i, 0], history[head, i, 1] = xi, yi
+        stuck = deadlocked(
+            math.sqrt(bx * bx + by * by),
+            math.sqrt(dx * dx + dy * dy),
+            math.sqrt(hx * hx + hy * hy),
+            window_full,
+            prm[K_AWAY],
+            prm[K_FORCE_EPS],
+            prm[K_PROGRESS_EPS],
+        )
+        hold = max(hold_prev[i] - dt, 0.0)
+        draw = stuck and hold <= 0.0
+        if hold > 0:
+            ddx, ddy = dist_prev[i, 0], dist_prev[i, 1]
+        else:
+            ddx, ddy = 0.0, 0.0
+        draws += draw
+        tx = finite_or_zero(bx + ddx)
+        ty = finite_or_zero(by + ddy)
+        vn, wn = force_to_velocity(tx, ty, cs[i, 0], cs[i, 1], mem_v[i], mem_omega[i], prm, exact)
+        left, right, vc, wc = wheel_command(vn, wn, mem_left[i], mem_right[i], prm)
+        att[i, 0], att[i, 1] = fax, fay
+        nb[i, 0], nb[i, 1] = nbx, nby
+        rep[i, 0], rep[i, 1] = rpx, rpy
+        fb[i, 0], fb[i, 1] = fbx, fby
+        bs[i, 0], bs[i, 1] = bx, by
+        dist[i, 0], dist[i, 1] = ddx, ddy
+        total[i, 0], total[i, 1] = tx, ty
+        hold_out[i] = hold
+        left_out[i], right_out[i], v_out[i], w_out[i] = left, right, vc, wc
+        stuck_out[i] = stuck
+        new_out[i] = stuck and not stuck_prev[i]
+        active_out[i] = active
+        draw_out[i] = draw
+    return draws, forces, commands, masks
+
+
+@njit(cache=True)
+def redo_drawn(
+    who: Index,
+    angle: Array,
+    theta: Array,
+    mem_v: Array,
+    mem_omega: Array,
+    mem_left: Array,
+    mem_right: Array,
+    prm: Array,
+    flags: NDArray[np.int64],
+    base: Array,
+    dist: Array,
+    total: Array,
+    commands: tuple[Array, ...],
+) -> None:
+    """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
+    a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
+    disturbance, total force and commands (eqs. 4-8) are rewritten in place in the
+    outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands)."""
+    tau = prm[K_TAU]
+    exact = flags[F_EXACT] != 0
+    hold_out, left_out, right_out, v_out, w_out = commands
+    for k in range(who.shape[0]):
+        i = who[k]
+        ddx, ddy = tau * math.cos(angle[i]), tau * math.sin(angle[i])
+        tx = finite_or_zero(base[i, 0] + ddx)
+        ty = finite_or_zero(base[i, 1] + ddy)
+        c, s = math.cos(theta[i]), math.sin(theta[i])
+        vn, wn = force_to_velocity(tx, ty, c, s, mem_v[i], mem_omega[i], prm, exact)
+        left, right, vc, wc = wheel_command(vn, wn, mem_left[i], mem_right[i], prm)
+        dist[i, 0], dist[i, 1] = ddx, ddy
+        total[i, 0], total[i, 1] = tx, ty
+        hold_out[i] = prm[K_HOLD]
+        left_out[i], right_out[i], v_out[i], w_out[i] = left, right, vc, wc
