@@ -1,0 +1,222 @@
+"""The compiled swarm controller equals the numpy fleet controller; cell-list pairs equal
+all-pairs / cKDTree pairs; batched scenes equal scenes run one by one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from formation_control import geometry
+from formation_control.bench.scale import field
+from formation_control.controller import FleetController
+from formation_control.neighbours import all_pairs, tree_pairs
+from formation_control.params import ControllerParams, RobotParams, preset
+from formation_control.reference import LeaderSet, slot_targets
+from formation_control.sim.noise import IDEAL
+from formation_control.sim.plant import DiffDrivePlant
+from formation_control.state import FleetState
+from formation_control.swarm import SwarmController, make_controller
+from formation_control.swarm.batch import batch_controller, split, stack_slots, stack_states
+from formation_control.swarm.cells import cell_pairs
+
+ROBOT = RobotParams()
+DEFAULT_LIKE = preset("default").replace(
+    governor=False, relax_slots=False, vortex_gain=0.0, contact_gain=0.0
+)
+EAGER = {"deadlock_force": 0.5, "deadlock_window": 0.25, "disturbance_hold": 0.2}
+"""Deadlock settings under which many robots are stuck and draw every few ticks."""
+
+FIELDS_CMD = ("left", "right", "v", "omega")
+FIELDS_MEM = ("v", "omega", "rep_prev", "disturbance", "hold", "history")
+FIELDS_DIAG = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")
+FLAGS_DIAG = ("deadlocked", "new_deadlocks", "feedback_active", "governed")
+
+
+def _fleet(n: int, seed: int = 1):
+    """A perturbed paper-density field of n robots (slots, start state, leaders)."""
+    offsets, group, leaders = field(n, "paper")
+    ls = LeaderSet(leaders)
+    slots = slot_targets(ls, group, offsets, 0.0)
+    rs = np.random.default_rng(seed)
+    state = FleetState.at_rest(
+        slots.xy + rs.normal(0.0, 0.3, slots.xy.shape), slots.heading + rs.normal(0.0, 0.5, n)
+    )
+    return offsets, group, ls, state
+
+
+def _compare(params: ControllerParams, n: int, steps: int, obstacles=None) -> int:
+    """Step both controllers side by side from the same inputs; return the draws seen."""
+    offsets, group, ls, state = _fleet(n)
+    obstacles = geometry.empty_shapes() if obstacles is None else obstacles
+    a = FleetController(params, ROBOT, offsets, group)
+    b = SwarmController(params, ROBOT, offsets, group)
+    ma, mb = a.initial_memory(state), b.initial_memory(state)
+    ra, rb = np.random.default_rng(7), np.random.default_rng(7)
+    plant = DiffDrivePlant(ROBOT, IDEAL)
+    left = right = np.zeros(n)
+    draws = 0
+    for k in range(steps):
+        slots = slot_targets(ls, group, offsets, k * params.dt)
+        ca, ma, da = a.step(state, slots, obstacles, ma, ra)
+        cb, mb, db = b.step(state, slots, obstacles, mb, rb)
+        for name in FIELDS_CMD:
+            np.testing.assert_allclose(getattr(cb, name), getattr(ca, name), rtol=0, atol=1e-9)
+        for name in FIELDS_MEM:
+            np.testing.assert_allclose(getattr(mb, name), getattr(ma, name), rtol=0, atol=1e-9)
+        for name in FIELDS_DIAG:
+            np.testing.assert_allclose(getattr(db, name), getattr(da, name), rtol=0, atol=1e-9)
+        for name in FLAGS_DIAG:
+            np.testing.assert_array_equal(getattr(db, name), getattr(da, name))
+        np.testing.assert_array_equal(mb.stuck, ma.stuck)
+        assert (mb.filled, mb.head) == (ma.filled, ma.head)
+        draws += int(np.sum(ma.hold == params.disturbance_hold))
+        state, left, right = plant.step(state, ca.left, ca.right, left, right, params.dt, ra)
+    assert ra.bit_generator.state == rb.bit_generator.state  # the same draws were made
+    return draws
+
+
+@pytest.mark.parametrize("n", [10, 300, 2000])
+def test_paper_preset_matches_fleet_controller(n):
+    _compare(preset("paper"), n, 45)
+
+
+@pytest.mark.parametrize("n", [10, 300])
+def test_paper_preset_with_deadlock_draws_matches(n):
+    assert _compare(preset("paper").replace(**EAGER), n, 30) > 0
+
+
+@pytest.mark.parametrize("n", [10, 300, 2000])
+def test_default_like_preset_matches_fleet_controller(n):
+    _compare(DEFAULT_LIKE.replace(damping=0.01), n, 30)
+
+
+def test_default_like_with_deadlock_draws_matches():
+    assert _compare(DEFAULT_LIKE.replace(**EAGER), 300, 30) > 0
+
+
+def test_obstacles_match_fleet_controller():
+    obstacles = geometry.concat(
+        geometry.circle([0.6, 0.2], 0.3), geometry.rectangle([1.5, 1.4], 0.6, 0.3, 0.4)
+    )
+    _compare(preset("paper"), 30, 30, obstacles)
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [("governor", True), ("relax_slots", True), ("vortex_gain", 1.0), ("contact_gain", 1e-4)],
+)
+def test_unsupported_switches_are_refused(name, value):
+    params = preset("paper").replace(**{name: value})
+    with pytest.raises(ValueError, match=f"ControllerParams.{name}="):
+        SwarmController(params, ROBOT, np.zeros((3, 2)))
+    assert isinstance(make_controller(params, ROBOT, np.zeros((500, 2))), FleetController)
+    with pytest.raises(ValueError, match=name):
+        make_controller(params, ROBOT, np.zeros((500, 2)), backend="compiled")
+
+
+def test_make_controller_chooses_by_fleet_size():
+    p = preset("paper")
+    assert isinstance(make_controller(p, ROBOT, np.zeros((10, 2))), FleetController)
+    assert isinstance(make_controller(p, ROBOT, np.zeros((500, 2))), SwarmController)
+    assert isinstance(
+        make_controller(p, ROBOT, np.zeros((500, 2)), backend="numpy"), FleetController
+    )
+    with pytest.raises(ValueError, match="backend"):
+        make_controller(p, ROBOT, np.zeros((5, 2)), backend="gpu")
+
+
+def test_non_finite_positions_are_refused():
+    offsets, group, ls, state = _fleet(10)
+    ctrl = SwarmController(preset("paper"), ROBOT, offsets, group)
+    memory = ctrl.initial_memory(state)
+    xy = state.xy.copy()
+    xy[3, 0] = np.nan
+    bad = FleetState(xy, state.theta, state.v, state.omega)
+    slots = slot_targets(ls, group, offsets, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        ctrl.step(bad, slots, geometry.empty_shapes(), memory, np.random.default_rng(0))
+
+
+def _as_set(i, j):
+    return set(zip(i.tolist(), j.tolist(), strict=True))
+
+
+@pytest.mark.parametrize("n, side", [(0, 1.0), (1, 1.0), (50, 3.0), (600, 12.0), (3000, 30.0)])
+def test_cell_pairs_equal_all_pairs_and_tree(n, side):
+    rs = np.random.default_rng(n)
+    xy = rs.uniform(-side, side, (n, 2))
+    if n > 10:
+        xy[5] = xy[4]  # coincident robots
+        xy[7] = xy[6] + [2.1, 0.0]  # exactly at P: not a pair
+    i, j = cell_pairs(xy, 2.1)
+    ref = all_pairs(xy, 2.1) if n <= 600 else tree_pairs(xy, 2.1)
+    assert _as_set(i, j) == _as_set(*ref)
+    assert np.all(i < j)
+    if n > 600:
+        assert _as_set(*tree_pairs(xy, 2.1)) == _as_set(*all_pairs(xy, 2.1))
+
+
+def test_cell_pairs_never_cross_scenes_and_handle_spread_scenes():
+    rs = np.random.default_rng(3)
+    xy = np.concatenate(
+        [rs.uniform(0, 5, (40, 2)), rs.uniform(0, 5, (40, 2)), [[0, 0], [1e5, 1e5]]]
+    )
+    scene = np.repeat([0, 1, 2], [40, 40, 2])
+    i, j = cell_pairs(xy, 2.1, scene)
+    want = set()
+    for s in range(3):
+        idx = np.flatnonzero(scene == s)
+        a, b = all_pairs(xy[idx], 2.1)
+        want |= _as_set(idx[a], idx[b])
+    assert _as_set(i, j) == want
+
+
+def test_batch_equals_scenes_one_by_one():
+    params = preset("paper").replace(**EAGER)
+    scenes = [_fleet(k, seed=k) for k in (3, 4, 5, 4, 3)]
+    sizes = [len(s[0]) for s in scenes]
+    batch = batch_controller(params, ROBOT, [s[0] for s in scenes], [s[1] for s in scenes])
+    alone = [SwarmController(params, ROBOT, s[0], s[1]) for s in scenes]
+    numpy_alone = [FleetController(params, ROBOT, s[0], s[1]) for s in scenes]
+    states = [s[3] for s in scenes]
+    mem_b = batch.initial_memory(stack_states(states))
+    mem_a = [c.initial_memory(st) for c, st in zip(alone, states, strict=True)]
+    mem_n = [c.initial_memory(st) for c, st in zip(numpy_alone, states, strict=True)]
+    rng_b = [np.random.default_rng(100 + k) for k in range(5)]
+    rng_a = [np.random.default_rng(100 + k) for k in range(5)]
+    rng_n = [np.random.default_rng(100 + k) for k in range(5)]
+    obstacles = geometry.empty_shapes()
+    plant = DiffDrivePlant(ROBOT, IDEAL)
+    lr = [(np.zeros(k), np.zeros(k)) for k in sizes]
+    draws = 0
+    for k in range(40):
+        slots = [slot_targets(s[2], s[1], s[0], k * params.dt) for s in scenes]
+        cmd_b, mem_b, diag_b = batch.step(
+            stack_states(states), stack_slots(slots), obstacles, mem_b, rng_b
+        )
+        for s in range(5):
+            ca, mem_a[s], _ = alone[s].step(states[s], slots[s], obstacles, mem_a[s], rng_a[s])
+            cn, mem_n[s], _ = numpy_alone[s].step(
+                states[s], slots[s], obstacles, mem_n[s], rng_n[s]
+            )
+            for name in FIELDS_CMD:
+                got = split(getattr(cmd_b, name), sizes)[s]
+                np.testing.assert_array_equal(got, getattr(ca, name))
+                np.testing.assert_allclose(got, getattr(cn, name), rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(split(mem_b.hold, sizes)[s], mem_a[s].hold)
+            draws += int(np.sum(mem_a[s].hold == params.disturbance_hold))
+            states[s], *lr[s] = plant.step(
+                states[s], ca.left, ca.right, *lr[s], params.dt, rng_n[s]
+            )
+    assert draws > 0
+    for s in range(5):
+        assert rng_b[s].bit_generator.state == rng_a[s].bit_generator.state
+
+
+def test_batch_needs_one_generator_per_scene():
+    scenes = [_fleet(3), _fleet(4)]
+    ctrl = batch_controller(preset("paper"), ROBOT, [s[0] for s in scenes])
+    state = stack_states([s[3] for s in scenes])
+    slots = stack_slots([slot_targets(s[2], s[1], s[0], 0.0) for s in scenes])
+    with pytest.raises(ValueError, match="2 scene"):
+        ctrl.step(state, slots, geometry.empty_shapes(), ctrl.initial_memory(state), [])
