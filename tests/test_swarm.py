@@ -220,3 +220,37 @@ def test_batch_needs_one_generator_per_scene():
     slots = stack_slots([slot_targets(s[2], s[1], s[0], 0.0) for s in scenes])
     with pytest.raises(ValueError, match="2 scene"):
         ctrl.step(state, slots, geometry.empty_shapes(), ctrl.initial_memory(state), [])
+
+
+def test_compiled_slot_targets_and_plant_match_numpy():
+    from formation_control.reference import PolylineLeader
+    from formation_control.swarm.plant import plant_step
+    from formation_control.swarm.slots import slot_targets as compiled_slots
+
+    leaders = [
+        PolylineLeader([[0, 0], [3, 0], [3, 4], [-1, 6]], speed=0.3, accel=0.2, turn_radius=0.8),
+        PolylineLeader([[1, 1], [2, 1]], speed=0.2, accel=0.1, stop_at_end=False),
+        PolylineLeader([[0, 5], [5, 5], [5, 0]], speed=0.4, accel=0.3, start_time=1.0),
+    ]
+    ls = LeaderSet(leaders)
+    rs = np.random.default_rng(4)
+    group = rs.integers(0, 3, 40).astype(np.intp)
+    offsets = rs.normal(0, 0.5, (40, 2))
+    for t in (0.0, 0.5, 1.2, 3.3, 7.0, 15.0, 40.0):
+        want, got = slot_targets(ls, group, offsets, t), compiled_slots(ls, group, offsets, t)
+        for name in ("xy", "vel", "acc", "heading", "rate"):
+            np.testing.assert_allclose(getattr(got, name), getattr(want, name), atol=1e-12)
+    plant = DiffDrivePlant(ROBOT, IDEAL)
+    state = FleetState(rs.normal(0, 3, (40, 2)), rs.uniform(-3, 3, 40), np.zeros(40), np.zeros(40))
+    left, right = np.zeros(40), np.zeros(40)
+    for k in range(20):
+        lc, rc = rs.normal(0, 0.5, 40), rs.normal(0, 0.5, 40)
+        if k == 3:
+            rc = lc.copy()  # straight motion
+        want = plant.step(state, lc, rc, left, right, 0.05, rs)
+        got = plant_step(ROBOT, state, lc, rc, left, right, 0.05)
+        for name in ("xy", "theta", "v", "omega"):
+            np.testing.assert_allclose(getattr(got[0], name), getattr(want[0], name), atol=1e-12)
+        np.testing.assert_allclose(got[1], want[1], atol=1e-15)
+        np.testing.assert_allclose(got[2], want[2], atol=1e-15)
+        state, left, right = want

@@ -3,9 +3,10 @@
 Each scene (independent scenario of a batch; one scene for a single fleet) gets its own
 grid over its robots' bounding box, so pairs never cross scenes and a scene's layout
 (hence the order of every floating-point sum) does not depend on the other scenes.
-Cell side is at least the search radius, so every pair closer than the radius lies in
-the same cell or in one of the 8 around it; visiting the cell itself and 4 of them
-(E, NW, N, NE) lists each pair exactly once.
+Cells are a fraction of the search radius wide (``CELL_DIVISIONS``), so a pair closer
+than the radius lies at most ``reach`` cells apart along each axis; robots of one grid
+row are contiguous in the sorted order, so each robot's candidates are a few contiguous
+ranges (its own row to the right, the rows above), and each pair is listed once.
 
 All functions are compiled with numba (``cache=True``) and run on one thread.
 """
@@ -23,20 +24,28 @@ MAX_CELLS_PER_ROBOT = 8
 holds more than this many cells per robot (plus 16)."""
 
 
+CELL_DIVISIONS = 2
+"""Cells are radius / CELL_DIVISIONS wide: finer cells test fewer candidate pairs
+(3.1 P^2 of area per robot with 2 divisions against 4.5 P^2 with cells of side P)."""
+
+
 @njit(cache=True)
 def scene_grids(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
     scene: Index,
     n_scene: int,
-    side: float,
+    radius: float,
+    divisions: int,
 ) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], Index, Index, Index, bool
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], Index, Index, Index, Index, bool
 ]:
-    """Grid of each scene: origin (S,) x0, y0, cell side (S,), columns nx (S,),
-    rows ny (S,), first global cell index base (S + 1,), and whether every position was
-    finite. ``side`` (m) is the smallest cell side; robots of scene s are x (N,), y (N,)
-    with ``scene == s``."""
+    """Grid of each scene: origin (S,) x0, y0, cell side (S,), columns nx (S,), rows
+    ny (S,), reach (S,) in cells (a pair closer than ``radius`` is at most this many
+    cells apart along x and along y), first global cell index base (S + 1,), and whether
+    every position was finite. Cells are radius / divisions wide (wider for a scene
+    whose bounding box would need more than MAX_CELLS_PER_ROBOT cells a robot); robots
+    of scene s are x (N,), y (N,) with ``scene == s``."""
     n = x.shape[0]
     inf = np.inf
     x0 = np.full(n_scene, inf)
@@ -60,7 +69,10 @@ def scene_grids(
             y0[s] = yi
         if yi > y1[s]:
             y1[s] = yi
+    # a hair wider than radius / divisions, so that ``divisions`` cells always span radius
+    side = radius / divisions * (1.0 + 1e-9)
     cell = np.full(n_scene, side)
+    reach = np.full(n_scene, divisions)
     nx = np.ones(n_scene, np.intp)
     ny = np.ones(n_scene, np.intp)
     base = np.zeros(n_scene + 1, np.intp)
@@ -73,13 +85,14 @@ def scene_grids(
             while (int(w / c) + 1) * (int(h / c) + 1) > cap:
                 c *= 1.5
             cell[s] = c
+            reach[s] = int(np.ceil(radius / c))
             nx[s] = int(w / c) + 1
             ny[s] = int(h / c) + 1
         else:
             x0[s] = 0.0
             y0[s] = 0.0
         base[s + 1] = base[s] + nx[s] * ny[s]
-    return x0, y0, cell, nx, ny, base, finite
+    return x0, y0, cell, nx, ny, reach, base, finite
 
 
 @njit(cache=True)
@@ -123,40 +136,57 @@ def cell_sort(
 
 
 @njit(cache=True)
+def pair_ranges(
+    a: int, cx: int, cy: int, w: int, h: int, r: int, first: int, start: Index, ranges: Index
+) -> int:
+    """The candidate partners of robot a (sorted position) in cell (cx, cy) of a scene
+    grid w x h with reach r whose first global cell is ``first``, as contiguous ranges of
+    sorted positions (cells of one row are consecutive): the rest of its row up to r cells
+    to the right, then r rows above, each r cells either side. Writes (lo, hi) pairs into
+    ranges (2 (r + 1),) and returns how many; every pair is visited from one end only."""
+    row = first + cy * w
+    ranges[0] = a + 1
+    ranges[1] = start[row + min(cx + r, w - 1) + 1]
+    k = 1
+    lo_x, hi_x = max(cx - r, 0), min(cx + r, w - 1)
+    for dy in range(1, r + 1):
+        if cy + dy >= h:
+            break
+        row += w
+        ranges[2 * k] = start[row + lo_x]
+        ranges[2 * k + 1] = start[row + hi_x + 1]
+        k += 1
+    return k
+
+
+@njit(cache=True)
 def _count_pairs(
     sx: NDArray[np.float64],
     sy: NDArray[np.float64],
     start: Index,
     nx: Index,
     ny: Index,
+    reach: Index,
     base: Index,
     r2: float,
     out_a: Index,
     out_b: Index,
 ) -> int:
-    """Walk every pair once (cell, then E, NW, N, NE); write sorted positions into
-    out_a/out_b when they are large enough; return the pair count."""
+    """Walk every pair once; write sorted positions into out_a/out_b when they are large
+    enough; return the pair count."""
     k = 0
     cap = out_a.shape[0]
+    ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
     for s in range(nx.shape[0]):
-        w, h = nx[s], ny[s]
+        w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
             for cx in range(w):
                 c = base[s] + cy * w + cx
                 for a in range(start[c], start[c + 1]):
                     xa, ya = sx[a], sy[a]
-                    for t in range(5):
-                        if t == 0:
-                            lo, hi = a + 1, start[c + 1]
-                        else:
-                            ox = (1, -1, 0, 1)[t - 1]
-                            oy = (0, 1, 1, 1)[t - 1]
-                            qx, qy = cx + ox, cy + oy
-                            if qx < 0 or qx >= w or qy >= h:
-                                continue
-                            q = base[s] + qy * w + qx
-                            lo, hi = start[q], start[q + 1]
-                        for b in range(lo, hi):
+                    m = pair_ranges(a, cx, cy, w, h, r, base[s], start, ranges)
+                    for t in range(m):
+                        for b in range(ranges[2 * t], ranges[2 * t + 1]):
                             dx = sx[b] - xa
                             dy = sy[b] - ya
                             if dx * dx + dy * dy < r2:
@@ -168,7 +198,10 @@ def _count_pairs(
 
 
 def cell_pairs(
-    xy: NDArray[np.float64], radius: float, scene: Index | None = None
+    xy: NDArray[np.float64],
+    radius: float,
+    scene: Index | None = None,
+    divisions: int = CELL_DIVISIONS,
 ) -> tuple[Index, Index]:
     """Every pair (i < j) of robots of the same scene closer than ``radius`` (m), through
     the cell list; same result as :func:`formation_control.neighbours.neighbour_pairs`
@@ -178,15 +211,18 @@ def cell_pairs(
     sc = np.zeros(n, np.intp) if scene is None else np.asarray(scene, dtype=np.intp)
     n_scene = int(sc.max()) + 1 if n else 1
     x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
-    x0, y0, cell, nx, ny, base, finite = scene_grids(x, y, sc, n_scene, float(radius))
+    x0, y0, cell, nx, ny, reach, base, finite = scene_grids(
+        x, y, sc, n_scene, float(radius), divisions
+    )
     if not finite:
         raise ValueError("cell_pairs: positions must be finite")
     perm, _, start = cell_sort(x, y, sc, x0, y0, cell, nx, ny, base)
     sx, sy = x[perm], y[perm]
     empty = np.zeros(0, np.intp)
-    k = _count_pairs(sx, sy, start, nx, ny, base, radius * radius, empty, empty)
+    r2 = radius * radius
+    k = _count_pairs(sx, sy, start, nx, ny, reach, base, r2, empty, empty)
     a, b = np.empty(k, np.intp), np.empty(k, np.intp)
-    _count_pairs(sx, sy, start, nx, ny, base, radius * radius, a, b)
+    _count_pairs(sx, sy, start, nx, ny, reach, base, r2, a, b)
     i, j = perm[a], perm[b]
     i, j = np.minimum(i, j), np.maximum(i, j)
     order = np.lexsort((j, i))

@@ -36,6 +36,7 @@ from formation_control.controller import (
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand
 from formation_control.swarm import kernel as K
+from formation_control.swarm.cells import CELL_DIVISIONS
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -88,7 +89,7 @@ def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, ND
     )
     prm[K.K_WHEEL_BASE], prm[K.K_SPEED_MAX] = robot.wheel_base, robot.speed_max
     prm[K.K_WHEEL_MAX], prm[K.K_ACCEL_MAX] = robot.wheel_speed_max, robot.accel_max
-    prm[K.K_CELL] = p.P
+    prm[K.K_DIVISIONS] = CELL_DIVISIONS
     flags = np.zeros(K.N_FLAGS, np.int64)
     flags[K.F_PD] = p.vector_pd
     flags[K.F_FEEDFORWARD] = p.accel_feedforward

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.swarm.cells import cell_sort, scene_grids
+from formation_control.swarm.cells import cell_sort, pair_ranges, scene_grids
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -50,7 +50,7 @@ Index = NDArray[np.intp]
     K_SPEED_MAX,
     K_WHEEL_MAX,
     K_ACCEL_MAX,
-    K_CELL,
+    K_DIVISIONS,
 ) = range(23)
 N_PRM = 23
 # indices into the flag vector ``flags``
@@ -238,6 +238,7 @@ def _pair_forces(
     start: Index,
     nx: Index,
     ny: Index,
+    reach: Index,
     base: Index,
     prm: Array,
     flags: NDArray[np.int64],
@@ -245,14 +246,17 @@ def _pair_forces(
     frep: Array,
 ) -> None:
     """Eq. 2 over every pair closer than P, each once, in sorted order (robots of one
-    cell are contiguous). Adds the force on a (+f) and b (-f) into fnb (N, 2) and its
-    pushing part (eq. 10's F^ip) into frep (N, 2)."""
+    grid row are contiguous, :func:`formation_control.swarm.cells.pair_ranges`). Adds
+    the force on a (+f) and b (-f) into fnb (N, 2) and its pushing part (eq. 10's F^ip)
+    into frep (N, 2). The unit vector is d_ab * (1 / |d_ab|) (one division a pair; it
+    differs from numpy's d_ab / |d_ab| by at most an ulp)."""
     p2 = prm[K_P] * prm[K_P]
     I2, rho, L = prm[K_I2], prm[K_RHO], prm[K_L]
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
+    ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
     for s in range(nx.shape[0]):
-        w, h = nx[s], ny[s]
+        w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
             for cx in range(w):
                 c = base[s] + cy * w + cx
@@ -260,18 +264,9 @@ def _pair_forces(
                     xa, ya, vxa, vya = sx[a], sy[a], svx[a], svy[a]
                     ida = sid[a]
                     fax = fay = rax = ray = 0.0
-                    for t in range(5):
-                        if t == 0:
-                            lo, hi = a + 1, start[c + 1]
-                        else:
-                            ox = (1, -1, 0, 1)[t - 1]
-                            oy = (0, 1, 1, 1)[t - 1]
-                            qx, qy = cx + ox, cy + oy
-                            if qx < 0 or qx >= w or qy >= h:
-                                continue
-                            q = base[s] + qy * w + qx
-                            lo, hi = start[q], start[q + 1]
-                        for b in range(lo, hi):
+                    m = pair_ranges(a, cx, cy, w, h, r, base[s], start, ranges)
+                    for t in range(m):
+                        for b in range(ranges[2 * t], ranges[2 * t + 1]):
                             dx = sx[b] - xa
                             dy = sy[b] - ya
                             d2 = dx * dx + dy * dy
@@ -279,7 +274,8 @@ def _pair_forces(
                                 continue
                             d = math.sqrt(d2)
                             if d > _EPS:
-                                ux, uy = dx / d, dy / d
+                                inv = 1.0 / d
+                                ux, uy = dx * inv, dy * inv
                             else:  # coincident: (1, 0) from the lower robot index
                                 ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
                             closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
@@ -297,11 +293,10 @@ def _pair_forces(
                             fnb[b, 0] -= fx
                             fnb[b, 1] -= fy
                             if mag < 0.0:
-                                rx, ry = mag * ux, mag * uy
-                                rax += rx
-                                ray += ry
-                                frep[b, 0] -= rx
-                                frep[b, 1] -= ry
+                                rax += fx
+                                ray += fy
+                                frep[b, 0] -= fx
+                                frep[b, 1] -= fy
                     fnb[a, 0] += fax
                     fnb[a, 1] += fay
                     frep[a, 0] += rax
@@ -375,7 +370,10 @@ def forces_and_commands(
     y = np.empty(n)
     for i in range(n):
         x[i], y[i] = xy[i, 0], xy[i, 1]
-    x0, y0, cell, nx, ny, base, finite = scene_grids(x, y, scene, n_scene, prm[K_CELL])
+    divisions = int(prm[K_DIVISIONS])
+    x0, y0, cell, nx, ny, reach, base, finite = scene_grids(
+        x, y, scene, n_scene, prm[K_P], divisions
+    )
     if not finite:
         return -1, forces, commands, masks
     perm, rank, start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base)
@@ -421,6 +419,7 @@ def forces_and_commands(
         start,
         nx,
         ny,
+        reach,
         base,
         prm,
         flags,

@@ -1,0 +1,97 @@
+"""The simulated robots of :class:`formation_control.sim.plant.DiffDrivePlant` without
+noise, compiled: wheel drivers' limits, eqs. 7-8 and the exact arc motion of the body
+centre, per robot in one call (the same formulas, equal to round-off)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from formation_control.params import RobotParams
+from formation_control.state import FleetState
+
+Array = NDArray[np.float64]
+
+
+@njit(cache=True)
+def arc_motion(
+    x: float, y: float, theta: float, v: float, w: float, dt: float, axle_offset: float
+) -> tuple[float, float, float]:
+    """Exact motion over dt of a body centre ``axle_offset`` (m) ahead of an axle moving
+    with constant (v, w): the axle follows an arc (straight where |w| < 1e-9)
+    (:func:`formation_control.sim.plant.integrate_body`). Returns (x', y', theta')."""
+    c0, s0 = math.cos(theta), math.sin(theta)
+    ax, ay = x - axle_offset * c0, y - axle_offset * s0
+    th1 = theta + w * dt
+    if abs(w) < 1e-9:
+        dx, dy = v * dt * c0, v * dt * s0
+    else:
+        dx = v / w * (math.sin(th1) - s0)
+        dy = -v / w * (math.cos(th1) - c0)
+    th = math.atan2(math.sin(th1), math.cos(th1))
+    return ax + dx + axle_offset * math.cos(th), ay + dy + axle_offset * math.sin(th), th
+
+
+@njit(cache=True)
+def _plant(
+    xy: Array,
+    theta: Array,
+    left_cmd: Array,
+    right_cmd: Array,
+    prev_left: Array,
+    prev_right: Array,
+    dt: float,
+    accel_max: float,
+    wheel_max: float,
+    wheel_base: float,
+    axle_offset: float,
+) -> tuple[Array, Array, Array, Array, Array, Array]:
+    n = xy.shape[0]
+    out_xy = np.empty((n, 2))
+    out_th = np.empty(n)
+    out_v = np.empty(n)
+    out_w = np.empty(n)
+    out_l = np.empty(n)
+    out_r = np.empty(n)
+    room = accel_max * dt
+    for i in range(n):
+        pl, pr = prev_left[i], prev_right[i]
+        left = min(max(min(max(left_cmd[i], pl - room), pl + room), -wheel_max), wheel_max)
+        right = min(max(min(max(right_cmd[i], pr - room), pr + room), -wheel_max), wheel_max)
+        v = 0.5 * (left + right)
+        w = (right - left) / wheel_base
+        x1, y1, th1 = arc_motion(xy[i, 0], xy[i, 1], theta[i], v, w, dt, axle_offset)
+        out_xy[i, 0], out_xy[i, 1], out_th[i] = x1, y1, th1
+        out_v[i], out_w[i], out_l[i], out_r[i] = v, w, left, right
+    return out_xy, out_th, out_v, out_w, out_l, out_r
+
+
+def plant_step(
+    robot: RobotParams,
+    state: FleetState,
+    left_cmd: Array,
+    right_cmd: Array,
+    prev_left: Array,
+    prev_right: Array,
+    dt: float,
+) -> tuple[FleetState, Array, Array]:
+    """:meth:`DiffDrivePlant.step` with the ideal noise model: the new true state and the
+    drivers' clipped commands (N,) each."""
+    c = np.ascontiguousarray
+    xy, th, v, w, left, right = _plant(
+        c(state.xy),
+        c(state.theta),
+        c(left_cmd),
+        c(right_cmd),
+        c(prev_left),
+        c(prev_right),
+        float(dt),
+        robot.accel_max,
+        robot.wheel_speed_max,
+        robot.wheel_base,
+        robot.axle_offset,
+    )
+    return FleetState(xy, th, v, w), left, right
