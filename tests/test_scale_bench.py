@@ -28,7 +28,7 @@ def test_batch_copies_multiply_the_fleet_without_touching() -> None:
 
 
 def test_run_scale_writes_the_table_and_the_plot(tmp_path) -> None:
-    rows = run_scale([10, 30], tmp_path, controllers=("paper",), steps=1)
+    rows = run_scale([10, 30], tmp_path, controllers=("paper",), steps=1, isolate=False)
     assert [r.n for r in rows] == [10, 30]
     with (tmp_path / "scale.csv").open() as fh:
         table = list(csv.DictReader(fh))

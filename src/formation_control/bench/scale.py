@@ -16,8 +16,12 @@ import csv
 import resource
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import partial
+from multiprocessing import get_context
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +33,10 @@ from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState
+from formation_control.swarm.batch import batch_controller
+from formation_control.swarm.controller import SwarmController, check_supported, unsupported
+from formation_control.swarm.plant import plant_step
+from formation_control.swarm.slots import slot_targets as compiled_slots
 
 Array = NDArray[np.float64]
 
@@ -43,6 +51,7 @@ class ScaleRow:
     n: int
     batch: int
     controller: str
+    backend: str
     density: str
     ms_per_step: float
     robot_steps_per_s: float
@@ -75,6 +84,71 @@ def field(n: int, density: str) -> tuple[Array, NDArray[np.intp], list[PolylineL
     return offsets, group.astype(np.intp), leaders
 
 
+def _stepper(
+    n: int, controller: str, density: str, batch: int, backend: str
+) -> tuple[Callable[[int], None], float, str]:
+    """Build one full step (slot targets, controller, plant) for ``batch`` scenes of n
+    robots; returns (step(k), dt, backend used)."""
+    offsets, group, leaders = field(n, density)
+    robot = RobotParams()
+    params = preset(controller)
+    if backend == "auto":
+        backend = "compiled" if unsupported(params) is None else "numpy"
+    ctrl: FleetController | SwarmController
+    plant_of: Callable[..., tuple[FleetState, Array, Array]]
+    if backend == "compiled":
+        check_supported(params)
+        # a real batch: B independent scenes at the same place, one kernel call a tick
+        g = len(leaders)
+        leader_set = LeaderSet(leaders * batch)
+        group_b = np.concatenate([group + k * g for k in range(batch)])
+        offsets_b = np.tile(offsets, (batch, 1))
+        ctrl = batch_controller(params, robot, [offsets] * batch, [group] * batch)
+        rngs: Any = [np.random.default_rng(k) for k in range(batch)]
+        slots_of = partial(compiled_slots, leader_set, group_b, offsets_b)
+        plant_of = partial(plant_step, robot)
+    else:
+        if batch > 1:  # numpy: copies of the field side by side, far enough apart never to meet
+            width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
+            shift = [np.array([k * (width + 300.0), 0.0]) for k in range(batch)]
+            leaders = [
+                PolylineLeader(ld.waypoints + s, 0.1, 0.1, stop_at_end=False)
+                for s in shift
+                for ld in leaders
+            ]
+            group = np.concatenate([group + k * (int(group.max()) + 1) for k in range(batch)])
+            offsets = np.tile(offsets, (batch, 1))
+        leader_set = LeaderSet(leaders)
+        group_b, offsets_b = group, offsets
+        ctrl = FleetController(params, robot, offsets_b, group_b)
+        rngs = np.random.default_rng(0)
+        slots_of = partial(slot_targets, leader_set, group_b, offsets_b)
+        plant = DiffDrivePlant(robot, IDEAL)
+        plant_rng = np.random.default_rng(1)
+
+        def numpy_plant(
+            state: FleetState, left: Array, right: Array, pl: Array, pr: Array, dt: float
+        ) -> tuple[FleetState, Array, Array]:
+            return plant.step(state, left, right, pl, pr, dt, plant_rng)
+
+        plant_of = numpy_plant
+
+    slots0 = slots_of(0.0)
+    box: dict[str, Any] = {"state": FleetState.at_rest(slots0.xy, slots0.heading)}
+    box["memory"] = ctrl.initial_memory(box["state"])
+    box["left"] = box["right"] = np.zeros(box["state"].n)
+    obstacles = geometry.empty_shapes()
+
+    def step(k: int) -> None:
+        slots = slots_of(k * params.dt)
+        cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rngs)
+        box["state"], box["left"], box["right"] = plant_of(
+            box["state"], cmd.left, cmd.right, box["left"], box["right"], params.dt
+        )
+
+    return step, params.dt, backend
+
+
 def measure(
     n: int,
     controller: str = "default",
@@ -82,57 +156,42 @@ def measure(
     batch: int = 1,
     steps: int = 10,
     warmup: int = 2,
+    backend: str = "auto",
 ) -> ScaleRow:
-    """Median wall time of one full step for ``n * batch`` robots (batch copies of an
-    n-robot field side by side, far enough apart never to interact)."""
-    offsets, group, leaders = field(n, density)
-    if batch > 1:
-        width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
-        shift = [np.array([k * (width + 300.0), 0.0]) for k in range(batch)]
-        leaders = [
-            PolylineLeader(ld.waypoints + s, 0.1, 0.1, stop_at_end=False)
-            for s in shift
-            for ld in leaders
-        ]
-        group = np.concatenate([group + k * (int(group.max()) + 1) for k in range(batch)])
-        offsets = np.tile(offsets, (batch, 1))
-    robot = RobotParams()
-    params = preset(controller)
-    leader_set = LeaderSet(leaders)
-    slots = slot_targets(leader_set, group, offsets, 0.0)
-    state = FleetState.at_rest(slots.xy, slots.heading)
-    ctrl = FleetController(params, robot, offsets, group)
-    plant = DiffDrivePlant(robot, IDEAL)
-    memory = ctrl.initial_memory(state)
-    rng = np.random.default_rng(0)
-    left = right = np.zeros(state.n)
-    obstacles = geometry.empty_shapes()
+    """Median wall time of one full step (slot targets + controller + plant) for
+    ``batch`` independent scenes of ``n`` robots each.
+
+    ``backend``: ``numpy`` (FleetController, numpy slot targets and plant; a batch is
+    copies side by side in one fleet), ``compiled`` (SwarmController, compiled slot
+    targets and plant; a batch is B scenes in one kernel call, see
+    :mod:`formation_control.swarm.batch`) or ``auto`` (compiled when the preset allows).
+    Peak memory is the process's maximum resident set size so far (run each size in a
+    fresh process, as :func:`run_scale` does, for a per-size figure)."""
+    step, dt, used = _stepper(n, controller, density, batch, backend)
     times = []
     for k in range(warmup + steps):
-        t = k * params.dt
         t0 = time.perf_counter()
-        slots = slot_targets(leader_set, group, offsets, t)
-        cmd, memory, _ = ctrl.step(state, slots, obstacles, memory, rng)
-        state, left, right = plant.step(state, cmd.left, cmd.right, left, right, params.dt, rng)
+        step(k)
         if k >= warmup:
             times.append(time.perf_counter() - t0)
     ms = 1000.0 * float(np.median(times))
-    total = state.n
+    total = n * batch
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return ScaleRow(
         n=n,
         batch=batch,
         controller=controller,
+        backend=used,
         density=density,
         ms_per_step=ms,
         robot_steps_per_s=total / (ms / 1000.0),
-        realtime_factor=(params.dt * 1000.0) / ms,
+        realtime_factor=(dt * 1000.0) / ms,
         peak_mem_mb=rss_kb / 1024.0,
     )
 
 
 def write_csv(rows: list[ScaleRow], path: Path) -> Path:
-    """``scale.csv`` with the columns n, batch, controller, density, ms_per_step,
+    """``scale.csv`` with the columns n, batch, controller, backend, density, ms_per_step,
     robot_steps_per_s, realtime_factor, peak_mem_mb."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
@@ -144,6 +203,7 @@ def write_csv(rows: list[ScaleRow], path: Path) -> Path:
                     r.n,
                     r.batch,
                     r.controller,
+                    r.backend,
                     r.density,
                     f"{r.ms_per_step:.3f}",
                     f"{r.robot_steps_per_s:.0f}",
@@ -154,30 +214,41 @@ def write_csv(rows: list[ScaleRow], path: Path) -> Path:
     return path
 
 
+def _label(r: ScaleRow) -> str:
+    return f"{r.controller} ({r.backend})" + (f", batches of {r.n}" if r.batch > 1 else "")
+
+
 def plot(rows: list[ScaleRow], path: Path) -> Path:
-    """Log-log plot of robot-steps per second against fleet size, one line per controller,
-    with the real-time line at 20 Hz."""
+    """Log-log plot of robot-steps per second against the robots stepped together
+    (n x batch), one line per controller / backend / scene size, with the real-time
+    line at 20 Hz."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(6.5, 4.2))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    for name in sorted({r.controller for r in rows}):
-        sel = sorted((r for r in rows if r.controller == name), key=lambda r: r.n * r.batch)
+    for name in sorted({_label(r) for r in rows}):
+        sel = sorted((r for r in rows if _label(r) == name), key=lambda r: r.n * r.batch)
         ns = [r.n * r.batch for r in sel]
         ax.plot(ns, [r.robot_steps_per_s for r in sel], "o-", label=name)
     ns_all = sorted({r.n * r.batch for r in rows})
     ax.plot(ns_all, [20.0 * n for n in ns_all], "k:", label="real time at 20 Hz")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("robots")
+    ax.set_xlabel("robots stepped together")
     ax.set_ylabel("robot-steps per second")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path
+
+
+def _measure_in_fresh_process(*args: Any) -> ScaleRow:
+    """:func:`measure` in a new interpreter, so that its peak memory is its own."""
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        return pool.submit(measure, *args).result()
 
 
 def run_scale(
@@ -187,15 +258,22 @@ def run_scale(
     density: str = "paper",
     batch: int = 1,
     steps: int = 10,
-    progress: Callable[[str], None] | None = None,
+    progress: bool = False,
+    backend: str = "auto",
+    isolate: bool = True,
 ) -> list[ScaleRow]:
-    """Measure every (n, controller) and write ``scale.csv`` and ``scale.png`` into out_dir."""
+    """Measure every (n, controller) and write ``scale.csv`` and ``scale.png`` into
+    out_dir. ``isolate``: each measurement in a fresh process (its own peak memory);
+    ``progress``: a progress bar on stderr."""
+    from tqdm import tqdm
+
+    jobs = [(n, name) for n in ns for name in controllers]
     rows = []
-    for n in ns:
-        for name in controllers:
-            if progress is not None:
-                progress(f"n = {n} x {batch}, {name}")
-            rows.append(measure(n, name, density, batch, steps))
-            write_csv(rows, out_dir / "scale.csv")  # nothing measured is lost
+    bar = tqdm(jobs, desc="bench scale", unit="run", disable=not progress, leave=False)
+    for n, name in bar:
+        bar.set_postfix_str(f"n={n} x {batch} {name}")
+        args = (n, name, density, batch, steps, 2, backend)
+        rows.append(_measure_in_fresh_process(*args) if isolate else measure(*args))
+        write_csv(rows, out_dir / "scale.csv")  # nothing measured is lost
     plot(rows, out_dir / "scale.png")
     return rows

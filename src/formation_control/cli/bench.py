@@ -92,7 +92,7 @@ def add_parser(sub: Any) -> None:
         type=_positive_int,
         default=1,
         metavar="B",
-        help="copies of the fleet stepped together",
+        help="independent scenes of N robots stepped together (one kernel call)",
     )
     sc.add_argument(
         "--controllers",
@@ -108,8 +108,15 @@ def add_parser(sub: Any) -> None:
         metavar="K",
         help="timed steps per size (after 2 warm-up steps)",
     )
+    sc.add_argument(
+        "--backend",
+        choices=["auto", "numpy", "compiled"],
+        default="auto",
+        help="controller implementation: compiled (numba) where the preset allows (auto), "
+        "or force one",
+    )
     sc.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
-    sc.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    sc.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     sc.set_defaults(func=run_scale_cmd)
 
 
@@ -132,20 +139,33 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_writable(out)
 
-    def say(text: str) -> None:
-        if not args.quiet:
-            print(f"bench scale: {text}", file=sys.stderr, flush=True)
+    if args.backend == "compiled":
+        from formation_control.swarm import unsupported
 
+        bad = [c for c in args.controllers if unsupported(PRESETS[c]) is not None]
+        if bad:
+            field = unsupported(PRESETS[bad[0]])
+            raise CLIError(
+                f"--backend compiled: preset {bad[0]!r} needs {field}, which only the numpy "
+                "controller implements"
+            )
     rows = run_scale(
-        args.n, out, tuple(args.controllers), args.density, args.batch, args.steps, progress=say
+        args.n,
+        out,
+        tuple(args.controllers),
+        args.density,
+        args.batch,
+        args.steps,
+        progress=not args.quiet,
+        backend=args.backend,
     )
     print(
-        f"{'n':>8} {'batch':>5} {'controller':>10} {'ms/step':>9} {'robot-steps/s':>14} "
-        f"{'x real time':>11} {'peak MB':>8}"
+        f"{'n':>8} {'batch':>5} {'controller':>10} {'backend':>8} {'ms/step':>9} "
+        f"{'robot-steps/s':>14} {'x real time':>11} {'peak MB':>8}"
     )
     for r in rows:
         print(
-            f"{r.n:>8} {r.batch:>5} {r.controller:>10} {r.ms_per_step:>9.2f} "
+            f"{r.n:>8} {r.batch:>5} {r.controller:>10} {r.backend:>8} {r.ms_per_step:>9.2f} "
             f"{r.robot_steps_per_s:>14.0f} {r.realtime_factor:>11.3f} {r.peak_mem_mb:>8.1f}"
         )
     print(f"wrote {out / 'scale.csv'} and {out / 'scale.png'}")
