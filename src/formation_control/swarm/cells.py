@@ -29,7 +29,7 @@ CELL_DIVISIONS = 2
 (3.1 P^2 of area per robot with 2 divisions against 4.5 P^2 with cells of side P)."""
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def scene_grids(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
@@ -95,7 +95,7 @@ def scene_grids(
     return x0, y0, cell, nx, ny, reach, base, finite
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_sort(
     x: NDArray[np.float64],
     y: NDArray[np.float64],
@@ -135,7 +135,7 @@ def cell_sort(
     return perm, rank, start
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_ranges(
     a: int, cx: int, cy: int, w: int, h: int, r: int, first: int, start: Index, ranges: Index
 ) -> int:
@@ -159,7 +159,7 @@ def pair_ranges(
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _count_pairs(
     sx: NDArray[np.float64],
     sy: NDArray[np.float64],

@@ -61,7 +61,7 @@ _EPS = 1e-12
 
 
 # --- one function per equation (scalars in, scalars out) --------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attraction_paper(
     dx: float, dy: float, vx: float, vy: float, svx: float, svy: float, I1: float, mu: float
 ) -> tuple[float, float]:
@@ -79,7 +79,7 @@ def attraction_paper(
     return mag * ux, mag * uy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attraction_pd(
     dx: float,
     dy: float,
@@ -104,7 +104,7 @@ def attraction_pd(
     return spx + mu * (svx - vx) + mass * ax, spy + mu * (svy - vy) + mass * ay
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def neighbour_magnitude(
     d: float, closing: float, rest: float, I2: float, rho: float, repulsive_only: bool
 ) -> float:
@@ -122,7 +122,7 @@ def neighbour_magnitude(
     return spring + damper
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def feedback(rx: float, ry: float, px: float, py: float, kp: float) -> tuple[float, float, bool]:
     """Eq. 10 for one robot: kp (F^ip_now - F^ip_prev) where |F^ip| grows by more than a
     relative 1e-9 (:func:`formation_control.conflict.repulsion_feedback`); N, and the flag."""
@@ -133,7 +133,7 @@ def feedback(rx: float, ry: float, px: float, py: float, kp: float) -> tuple[flo
     return 0.0, 0.0, False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def deadlocked(
     force_norm: float,
     error: float,
@@ -150,13 +150,13 @@ def deadlocked(
     return (error >= away) and stuck
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def finite_or_zero(a: float) -> float:
     """eq. 4's guard: non-finite force components become 0 (``np.nan_to_num``)."""
     return a if np.isfinite(a) else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def force_to_velocity(
     fx: float,
     fy: float,
@@ -185,12 +185,12 @@ def force_to_velocity(
     return v + dv * dt, w + dw * dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clip(a: float, lo: float, hi: float) -> float:
     return min(max(a, lo), hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wheel_command(
     v: float, w: float, prev_left: float, prev_right: float, prm: Array
 ) -> tuple[float, float, float, float]:
@@ -223,7 +223,7 @@ def wheel_command(
 
 
 # --- the fused step ---------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pair_forces(
     sx: Array,
     sy: Array,
@@ -255,6 +255,7 @@ def _pair_forces(
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
     ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
+    hit = np.empty(sx.shape[0] + 1, np.intp)
     for s in range(nx.shape[0]):
         w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
@@ -265,45 +266,49 @@ def _pair_forces(
                     ida = sid[a]
                     fax = fay = rax = ray = 0.0
                     m = pair_ranges(a, cx, cy, w, h, r, base[s], start, ranges)
+                    # branch-free compaction of the candidates closer than P (a branch
+                    # per candidate would be mispredicted about half the time)
+                    k = 0
                     for t in range(m):
                         for b in range(ranges[2 * t], ranges[2 * t + 1]):
                             dx = sx[b] - xa
                             dy = sy[b] - ya
-                            d2 = dx * dx + dy * dy
-                            if not d2 < p2:
-                                continue
-                            d = math.sqrt(d2)
-                            if d > _EPS:
-                                inv = 1.0 / d
-                                ux, uy = dx * inv, dy * inv
-                            else:  # coincident: (1, 0) from the lower robot index
-                                ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
-                            closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
-                            rest = L
-                            if rest_by_slot and sgrp[a] == sgrp[b]:
-                                ex, ey = sox[a] - sox[b], soy[a] - soy[b]
-                                gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
-                                rest = min(
-                                    math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy)
-                                )
-                            mag = neighbour_magnitude(d, closing, rest, I2, rho, rep_only)
-                            fx, fy = mag * ux, mag * uy
-                            fax += fx
-                            fay += fy
-                            fnb[b, 0] -= fx
-                            fnb[b, 1] -= fy
-                            if mag < 0.0:
-                                rax += fx
-                                ray += fy
-                                frep[b, 0] -= fx
-                                frep[b, 1] -= fy
+                            hit[k] = b
+                            k += dx * dx + dy * dy < p2
+                    for q in range(k):
+                        b = hit[q]
+                        dx = sx[b] - xa
+                        dy = sy[b] - ya
+                        d = math.sqrt(dx * dx + dy * dy)
+                        if d > _EPS:
+                            inv = 1.0 / d
+                            ux, uy = dx * inv, dy * inv
+                        else:  # coincident: (1, 0) from the lower robot index
+                            ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
+                        closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
+                        rest = L
+                        if rest_by_slot and sgrp[a] == sgrp[b]:
+                            ex, ey = sox[a] - sox[b], soy[a] - soy[b]
+                            gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
+                            rest = min(math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy))
+                        mag = neighbour_magnitude(d, closing, rest, I2, rho, rep_only)
+                        fx, fy = mag * ux, mag * uy
+                        fax += fx
+                        fay += fy
+                        fnb[b, 0] -= fx
+                        fnb[b, 1] -= fy
+                        if mag < 0.0:
+                            rax += fx
+                            ray += fy
+                            frep[b, 0] -= fx
+                            frep[b, 1] -= fy
                     fnb[a, 0] += fax
                     fnb[a, 1] += fay
                     frep[a, 0] += rax
                     frep[a, 1] += ray
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forces_and_commands(
     xy: Array,
     theta: Array,
@@ -501,7 +506,7 @@ def forces_and_commands(
     return draws, forces, commands, masks
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def redo_drawn(
     who: Index,
     angle: Array,

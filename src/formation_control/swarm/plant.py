@@ -16,7 +16,7 @@ from formation_control.state import FleetState
 Array = NDArray[np.float64]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def arc_motion(
     x: float, y: float, theta: float, v: float, w: float, dt: float, axle_offset: float
 ) -> tuple[float, float, float]:
@@ -35,7 +35,7 @@ def arc_motion(
     return ax + dx + axle_offset * math.cos(th), ay + dy + axle_offset * math.sin(th), th
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _plant(
     xy: Array,
     theta: Array,

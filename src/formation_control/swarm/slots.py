@@ -17,7 +17,7 @@ Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def trapezoid(
     t: float,
     start: float,
@@ -50,7 +50,7 @@ def trapezoid(
     return s, speed, acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _slots(
     t: float,
     p0: Array,
