@@ -44,10 +44,18 @@ from formation_control.params import RobotParams, preset
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState, SlotTargets
+from formation_control.swarm import SwarmController
+from formation_control.swarm.plant import plant_step
 
 HERE = Path(__file__).resolve().parent
 PEERS = ("irsim", "navground", "pyrvo")
-OURS = {"default": "formation-control default", "paper": "formation-control paper"}
+OURS = {
+    "default": "formation-control default",
+    "paper": "formation-control paper",
+    "compiled": "formation-control paper (compiled)",
+}
+"""This project's rows: the numpy controller with each preset, and the compiled
+SwarmController (paper preset) with the compiled plant."""
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -55,7 +63,10 @@ def time_ours(name: str, n: int, steps: int, warmup: int, seed: int) -> dict[str
     """One row for this project's controller preset ``name`` at fleet size ``n``."""
     w = wl.make_workload(n, seed)
     robot = RobotParams()
-    ctrl = FleetController(preset(name), robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp))
+    compiled = name == "compiled"
+    params = preset("paper" if compiled else name)
+    cls = SwarmController if compiled else FleetController
+    ctrl = cls(params, robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp))
     plant = DiffDrivePlant(robot, IDEAL)
     slots = SlotTargets(
         w.goals.copy(), np.zeros((n, 2)), np.zeros((n, 2)), w.theta.copy(), np.zeros(n)
@@ -67,6 +78,11 @@ def time_ours(name: str, n: int, steps: int, warmup: int, seed: int) -> dict[str
 
     def step() -> None:
         cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rng)
+        if compiled:
+            box["state"], box["left"], box["right"] = plant_step(
+                robot, box["state"], cmd.left, cmd.right, box["left"], box["right"], w.dt
+            )
+            return
         box["state"], box["left"], box["right"] = plant.step(
             box["state"], cmd.left, cmd.right, box["left"], box["right"], w.dt, rng
         )
@@ -112,7 +128,7 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
     """The Markdown table: every row with this project's two presets divided by it."""
     head = (
         "| n | simulator | version | steps | ms/step | robot-steps/s "
-        "| ratio (formation-control default / peer) | (paper / peer) |"
+        "| ratio (formation-control default / peer) | (paper / peer) | (paper compiled / peer) |"
     )
     lines = [
         "# Peer comparison: robot-steps per second, one thread",
@@ -120,20 +136,47 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
         "Workload: `benchmarks/peers/workload.py`. Ratios divide robot-steps per second"
         " (above 1: formation-control is faster).",
         "",
-        head,
-        "|---:|---|---|---:|---:|---:|---:|---:|",
     ]
-    for n in sorted({int(r["n"]) for r in rows}):
+    sizes = sorted({int(r["n"]) for r in rows})
+    headline = []
+    for n in sizes:
+        at_n = [r for r in rows if int(r["n"]) == n]
+        mine = {r["simulator"]: float(r["robot_steps_per_s"]) for r in at_n}
+        peer_rates = [
+            (float(r["robot_steps_per_s"]), str(r["simulator"]))
+            for r in at_n
+            if str(r["simulator"]) not in OURS.values()
+            and not str(r["simulator"]).endswith("do_step")
+        ]
+        compiled = mine.get(OURS["compiled"], float("nan"))
+        if peer_rates:
+            best, who = max(peer_rates)
+            headline.append(
+                f"| {n} | {compiled:,.0f} | {who} | {best:,.0f} | **{ratio(compiled, best)}** |"
+            )
+    if headline:
+        lines += [
+            "Headline: the compiled controller (paper preset) against the fastest peer of the"
+            " same run (whole user-facing step; pyrvo's bare `do_step` row left out):",
+            "",
+            "| n | paper compiled, robot-steps/s | fastest peer | its robot-steps/s | ratio |",
+            "|---:|---:|---|---:|---:|",
+            *headline,
+            "",
+        ]
+    lines += [head, "|---:|---|---|---:|---:|---:|---:|---:|---:|"]
+    for n in sizes:
         at_n = [r for r in rows if int(r["n"]) == n]
         mine = {r["simulator"]: float(r["robot_steps_per_s"]) for r in at_n}
         default = mine.get(OURS["default"], float("nan"))
         paper = mine.get(OURS["paper"], float("nan"))
+        compiled = mine.get(OURS["compiled"], float("nan"))
         for r in at_n:
             rate = float(r["robot_steps_per_s"])
             lines.append(
                 f"| {n} | {r['simulator']} | {r['version']} | {r.get('steps', '')} "
                 f"| {float(r['ms_per_step']):.2f} | {rate:,.0f} "
-                f"| {ratio(default, rate)} | {ratio(paper, rate)} |"
+                f"| {ratio(default, rate)} | {ratio(paper, rate)} | {ratio(compiled, rate)} |"
             )
     if notes:
         lines += ["", "Not measured:", ""] + [f"- {note}" for note in notes]
