@@ -106,13 +106,16 @@ def cell_sort(
     nx: Index,
     ny: Index,
     base: Index,
-) -> tuple[Index, Index, Index]:
+    key: Index,
+    perm: Index,
+    rank: Index,
+) -> Index:
     """Counting sort of N robots by global cell index (stable: robots of one cell keep
-    their input order). Returns perm (N,) (sorted position -> robot), rank (N,) (robot ->
-    sorted position) and start (C + 1,) (robots of cell c are perm[start[c]:start[c+1]])."""
+    their input order). Writes perm (N,) (sorted position -> robot) and rank (N,) (robot
+    -> sorted position), using key (N,) as scratch; returns start (C + 1,) (robots of
+    cell c are perm[start[c]:start[c+1]])."""
     n = x.shape[0]
     total = base[base.shape[0] - 1]
-    key = np.empty(n, np.intp)
     start = np.zeros(total + 1, np.intp)
     for i in range(n):
         s = scene[i]
@@ -124,15 +127,13 @@ def cell_sort(
     for c in range(total):
         start[c + 1] += start[c]
     fill = start[:total].copy()
-    perm = np.empty(n, np.intp)
-    rank = np.empty(n, np.intp)
     for i in range(n):
         k = key[i]
         pos = fill[k]
         fill[k] = pos + 1
         perm[pos] = i
         rank[i] = pos
-    return perm, rank, start
+    return start
 
 
 @njit(cache=True, error_model="numpy")
@@ -216,7 +217,8 @@ def cell_pairs(
     )
     if not finite:
         raise ValueError("cell_pairs: positions must be finite")
-    perm, _, start = cell_sort(x, y, sc, x0, y0, cell, nx, ny, base)
+    perm, rank, key = (np.empty(n, np.intp) for _ in range(3))
+    start = cell_sort(x, y, sc, x0, y0, cell, nx, ny, base, key, perm, rank)
     sx, sy = x[perm], y[perm]
     empty = np.zeros(0, np.intp)
     r2 = radius * radius

@@ -199,6 +199,7 @@ class SwarmController:
             _c(memory.stuck, np.bool_),
             self._prm,  # type: ignore[attr-defined]
             self._flags,  # type: ignore[attr-defined]
+            *self._workspace(n),
         )
         if draws < 0:
             raise ValueError("SwarmController.step: measured positions must be finite")
@@ -235,6 +236,14 @@ class SwarmController:
             governed=np.zeros(n, dtype=np.bool_),
         )
         return cmd, new_memory, diag
+
+    def _workspace(self, n: int) -> tuple[Array, Index, Array]:
+        """The kernel's scratch arrays, kept from tick to tick (private to this object)."""
+        ws = getattr(self, "_ws", None)
+        if ws is None or ws[2].shape[0] != n:
+            ws = K.workspace(n)
+            object.__setattr__(self, "_ws", ws)
+        return ws
 
     def _draw(
         self,

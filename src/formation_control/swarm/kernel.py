@@ -59,6 +59,18 @@ N_FLAGS = 5
 
 _EPS = 1e-12
 
+WS_FLOAT = 14
+"""Rows of the float workspace: x, y, cos, sin, velocity x, y (input order), then the
+sorted copies x, y, vx, vy, offset x, y, slot x, y."""
+WS_INT = 5
+"""Rows of the integer workspace: sorted group, perm, rank, key, hit (N + 1 each)."""
+
+
+def workspace(n: int) -> tuple[Array, Index, Array]:
+    """Scratch arrays of :func:`forces_and_commands` for n robots (allocated once and
+    reused, so a large fleet does not page-fault fresh temporaries every tick)."""
+    return np.zeros((WS_FLOAT, n)), np.zeros((WS_INT, n + 1), np.intp), np.zeros((n, 4))
+
 
 # --- one function per equation (scalars in, scalars out) --------------------------------
 @njit(cache=True, error_model="numpy")
@@ -242,8 +254,8 @@ def _pair_forces(
     base: Index,
     prm: Array,
     flags: NDArray[np.int64],
-    fnb: Array,
-    frep: Array,
+    hit: Index,
+    f: Array,
 ) -> None:
     """Eq. 2 over every pair closer than P, each once, in sorted order (robots of one
     grid row are contiguous, :func:`formation_control.swarm.cells.pair_ranges`). Adds
@@ -255,7 +267,6 @@ def _pair_forces(
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
     ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
-    hit = np.empty(sx.shape[0] + 1, np.intp)
     for s in range(nx.shape[0]):
         w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
@@ -295,17 +306,17 @@ def _pair_forces(
                         fx, fy = mag * ux, mag * uy
                         fax += fx
                         fay += fy
-                        fnb[b, 0] -= fx
-                        fnb[b, 1] -= fy
+                        f[b, 0] -= fx
+                        f[b, 1] -= fy
                         if mag < 0.0:
                             rax += fx
                             ray += fy
-                            frep[b, 0] -= fx
-                            frep[b, 1] -= fy
-                    fnb[a, 0] += fax
-                    fnb[a, 1] += fay
-                    frep[a, 0] += rax
-                    frep[a, 1] += ray
+                            f[b, 2] -= fx
+                            f[b, 3] -= fy
+                    f[a, 0] += fax
+                    f[a, 1] += fay
+                    f[a, 2] += rax
+                    f[a, 3] += ray
 
 
 @njit(cache=True, error_model="numpy")
@@ -335,6 +346,9 @@ def forces_and_commands(
     stuck_prev: NDArray[np.bool_],
     prm: Array,
     flags: NDArray[np.int64],
+    wsf: Array,
+    wsi: Index,
+    wsp: Array,
 ) -> tuple[int, tuple[Array, ...], tuple[Array, ...], tuple[NDArray[np.bool_], ...]]:
     """One control tick for N robots (see the module docstring).
 
@@ -342,7 +356,9 @@ def forces_and_commands(
     (N, 2); offsets (N, 2) and group (N,) (rest lengths); scene (N,) in [0, n_scene);
     f_obs (N, 2) eq. 3 force computed outside (zeros without obstacles); the memory
     arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
-    is read at ``head`` and overwritten there with xy (the ring buffer).
+    is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
+    (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
+    (WS_INT, N + 1), wsp (N, 4).
 
     Returns (draws, forces, commands, flags): draws = robots drawing a fresh eq. 9
     disturbance (-1 if a position is not finite); forces = (N, 2) attraction,
@@ -371,8 +387,18 @@ def forces_and_commands(
     commands = (hold_out, left_out, right_out, v_out, w_out)
     masks = (stuck_out, new_out, active_out, draw_out)
 
-    x = np.empty(n)
-    y = np.empty(n)
+    x, y, cos_t, sin_t, vel_x, vel_y = wsf[0], wsf[1], wsf[2], wsf[3], wsf[4], wsf[5]
+    sx, sy, svx, svy, sox, soy, sslx, ssly = (
+        wsf[6],
+        wsf[7],
+        wsf[8],
+        wsf[9],
+        wsf[10],
+        wsf[11],
+        wsf[12],
+        wsf[13],
+    )
+    sgrp, perm, rank, key, hit = wsi[0], wsi[1], wsi[2], wsi[3], wsi[4]
     for i in range(n):
         x[i], y[i] = xy[i, 0], xy[i, 1]
     divisions = int(prm[K_DIVISIONS])
@@ -381,35 +407,23 @@ def forces_and_commands(
     )
     if not finite:
         return -1, forces, commands, masks
-    perm, rank, start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base)
+    start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base, key, perm, rank)
     lever = prm[K_LEVER]
     # robot velocities (body centre) in input order, and the sorted copies
-    cs = np.empty((n, 2))
-    vel = np.empty((n, 2))
     for i in range(n):
         c, s = math.cos(theta[i]), math.sin(theta[i])
-        cs[i, 0], cs[i, 1] = c, s
+        cos_t[i], sin_t[i] = c, s
         lw = lever * omega[i]
-        vel[i, 0] = v[i] * c + lw * -s
-        vel[i, 1] = v[i] * s + lw * c
-    sx = np.empty(n)
-    sy = np.empty(n)
-    svx = np.empty(n)
-    svy = np.empty(n)
-    sgrp = np.empty(n, np.intp)
-    sox = np.empty(n)
-    soy = np.empty(n)
-    sslx = np.empty(n)
-    ssly = np.empty(n)
+        vel_x[i] = v[i] * c + lw * -s
+        vel_y[i] = v[i] * s + lw * c
     for k in range(n):
         i = perm[k]
         sx[k], sy[k] = x[i], y[i]
-        svx[k], svy[k] = vel[i, 0], vel[i, 1]
+        svx[k], svy[k] = vel_x[i], vel_y[i]
         sgrp[k] = group[i]
         sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
         sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
-    fnb = np.zeros((n, 2))
-    frep = np.zeros((n, 2))
+    wsp[:] = 0.0
     _pair_forces(
         sx,
         sy,
@@ -428,8 +442,8 @@ def forces_and_commands(
         base,
         prm,
         flags,
-        fnb,
-        frep,
+        hit,
+        wsp,
     )
 
     I1, mu, mass, dt = prm[K_I1], prm[K_MU], prm[K_MASS], prm[K_DT]
@@ -446,8 +460,8 @@ def forces_and_commands(
             fax, fay = attraction_pd(
                 dx,
                 dy,
-                vel[i, 0],
-                vel[i, 1],
+                vel_x[i],
+                vel_y[i],
                 slot_vel[i, 0],
                 slot_vel[i, 1],
                 ax,
@@ -459,11 +473,11 @@ def forces_and_commands(
             )
         else:
             fax, fay = attraction_paper(
-                dx, dy, vel[i, 0], vel[i, 1], slot_vel[i, 0], slot_vel[i, 1], I1, mu
+                dx, dy, vel_x[i], vel_y[i], slot_vel[i, 0], slot_vel[i, 1], I1, mu
             )
-        nbx, nby = fnb[r, 0], fnb[r, 1]
-        rpx = f_obs[i, 0] + frep[r, 0]
-        rpy = f_obs[i, 1] + frep[r, 1]
+        nbx, nby = wsp[r, 0], wsp[r, 1]
+        rpx = f_obs[i, 0] + wsp[r, 2]
+        rpy = f_obs[i, 1] + wsp[r, 3]
         fbx, fby, active = feedback(rpx, rpy, rep_prev[i, 0], rep_prev[i, 1], prm[K_KP])
         bx = finite_or_zero(fax + nbx + f_obs[i, 0] + fbx)
         by = finite_or_zero(fay + nby + f_obs[i, 1] + fby)
@@ -488,7 +502,7 @@ def forces_and_commands(
         draws += draw
         tx = finite_or_zero(bx + ddx)
         ty = finite_or_zero(by + ddy)
-        vn, wn = force_to_velocity(tx, ty, cs[i, 0], cs[i, 1], mem_v[i], mem_omega[i], prm, exact)
+        vn, wn = force_to_velocity(tx, ty, cos_t[i], sin_t[i], mem_v[i], mem_omega[i], prm, exact)
         left, right, vc, wc = wheel_command(vn, wn, mem_left[i], mem_right[i], prm)
         att[i, 0], att[i, 1] = fax, fay
         nb[i, 0], nb[i, 1] = nbx, nby

@@ -26,13 +26,14 @@ def arc_motion(
     c0, s0 = math.cos(theta), math.sin(theta)
     ax, ay = x - axle_offset * c0, y - axle_offset * s0
     th1 = theta + w * dt
+    c1, s1 = math.cos(th1), math.sin(th1)
     if abs(w) < 1e-9:
         dx, dy = v * dt * c0, v * dt * s0
     else:
-        dx = v / w * (math.sin(th1) - s0)
-        dy = -v / w * (math.cos(th1) - c0)
-    th = math.atan2(math.sin(th1), math.cos(th1))
-    return ax + dx + axle_offset * math.cos(th), ay + dy + axle_offset * math.sin(th), th
+        dx = v / w * (s1 - s0)
+        dy = -v / w * (c1 - c0)
+    # the new heading wrapped to (-pi, pi]; its cosine and sine are c1, s1 (to an ulp)
+    return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, math.atan2(s1, c1)
 
 
 @njit(cache=True, error_model="numpy")
