@@ -103,6 +103,13 @@ def _c(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=dtype)
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
+
+
 @dataclass(frozen=True)
 class SwarmController:
     """The multi-input feedback controller for N robots as one compiled step.
@@ -226,16 +233,29 @@ class SwarmController:
         diag = Diagnostics(
             attraction=att,
             neighbour=nb,
-            obstacle=f_obs,
+            obstacle=_frozen(f_obs),
             disturbance=dist,
             feedback=fb,
             total=total,
             deadlocked=stuck,
             new_deadlocks=new,
             feedback_active=active,
-            governed=np.zeros(n, dtype=np.bool_),
+            governed=_frozen(self._constant_zeros("governed", (n,), np.bool_)),
         )
         return cmd, new_memory, diag
+
+    def _constant_zeros(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        """Zeros kept between ticks (terms that are always zero here, e.g. ``governed``),
+        never written; step outputs get read-only views of them (:func:`_frozen`)."""
+        cache = getattr(self, "_zeros", None)
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_zeros", cache)
+        arr = cache.get(name)
+        if arr is None or arr.shape != shape:
+            arr = np.zeros(shape, dtype)
+            cache[name] = arr
+        return arr
 
     def _workspace(self, n: int) -> tuple[Array, Index, Array]:
         """The kernel's scratch arrays, kept from tick to tick (private to this object)."""
@@ -290,7 +310,7 @@ class SwarmController:
         """Eq. 3 (plus the obstacle barrier, zero here) through the numpy functions, (N, 2)."""
         n = state.n
         if len(obstacles) == 0:
-            return np.zeros((n, 2))
+            return self._constant_zeros("no_obstacles", (n, 2), np.float64)
         p, rb = self.params, self.robot
         heading = state.heading
         jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
