@@ -254,3 +254,20 @@ def test_compiled_slot_targets_and_plant_match_numpy():
         np.testing.assert_allclose(got[1], want[1], atol=1e-15)
         np.testing.assert_allclose(got[2], want[2], atol=1e-15)
         state, left, right = want
+
+
+def test_simulate_accepts_the_swarm_controller():
+    """simulate(controller=SwarmController(...)) gives the fleet controller's run (paper
+    preset, the paper's scenario past its obstacle, 40 s)."""
+    from formation_control.scenario.library import load_builtin
+    from formation_control.sim.simulator import simulate
+
+    _, setup, _, seed = load_builtin("simulation", duration=40.0)
+    params = preset("paper")
+    ctrl = SwarmController(params, setup.robot, setup.offsets, setup.group)
+    want = simulate(setup, params, seed=seed)
+    got = simulate(setup, params, seed=seed, controller=ctrl)
+    for name in ("xy", "theta", "left", "right", "f_total", "f_obstacle"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(got.deadlocked, want.deadlocked)
+    assert np.abs(want.f_obstacle).max() > 0  # the obstacle was met
