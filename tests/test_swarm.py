@@ -15,9 +15,10 @@ from formation_control.reference import LeaderSet, slot_targets
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState
-from formation_control.swarm import SwarmController, make_controller
+from formation_control.swarm import make_controller
 from formation_control.swarm.batch import batch_controller, split, stack_slots, stack_states
 from formation_control.swarm.cells import cell_pairs
+from formation_control.swarm.controller import SwarmController
 
 ROBOT = RobotParams()
 DEFAULT_LIKE = preset("default").replace(

@@ -44,7 +44,7 @@ from formation_control.params import RobotParams, preset
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState, SlotTargets
-from formation_control.swarm import SwarmController
+from formation_control.swarm.controller import SwarmController
 from formation_control.swarm.plant import plant_step
 
 HERE = Path(__file__).resolve().parent

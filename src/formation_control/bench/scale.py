@@ -34,9 +34,10 @@ from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState
 from formation_control.swarm.batch import batch_controller
-from formation_control.swarm.controller import SwarmController, check_supported, unsupported
+from formation_control.swarm.controller import SwarmController
 from formation_control.swarm.plant import plant_step
 from formation_control.swarm.slots import slot_targets as compiled_slots
+from formation_control.swarm.support import choose_backend
 
 Array = NDArray[np.float64]
 
@@ -92,12 +93,10 @@ def _stepper(
     offsets, group, leaders = field(n, density)
     robot = RobotParams()
     params = preset(controller)
-    if backend == "auto":
-        backend = "compiled" if unsupported(params) is None else "numpy"
+    backend = choose_backend(params, n * batch, backend)  # as make_controller decides
     ctrl: FleetController | SwarmController
     plant_of: Callable[..., tuple[FleetState, Array, Array]]
     if backend == "compiled":
-        check_supported(params)
         # a real batch: B independent scenes at the same place, one kernel call a tick
         g = len(leaders)
         leader_set = LeaderSet(leaders * batch)

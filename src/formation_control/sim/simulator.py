@@ -16,7 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.controller import Diagnostics, FleetController
+from formation_control.controller import Diagnostics
 from formation_control.geometry import Shapes
 from formation_control.params import ControllerParams
 from formation_control.sim.plant import DiffDrivePlant
@@ -24,6 +24,7 @@ from formation_control.sim.sensing import Sensing
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
 from formation_control.state import FleetState, SlotTargets, WheelCommand
+from formation_control.swarm.factory import make_controller
 
 Array = NDArray[np.float64]
 
@@ -92,13 +93,16 @@ def simulate(
     controller: Controller | None = None,
 ) -> SimResult:
     """Run ``setup`` with controller ``params`` (its dt is the tick); deterministic for a
-    given seed. ``controller`` replaces the fleet controller built from ``params``."""
+    given seed. ``controller`` replaces the fleet controller built from ``params``
+    (by default :func:`formation_control.swarm.make_controller`: the compiled controller
+    from a few dozen robots when ``params`` allow it, else the numpy one)."""
     dt = params.dt
     steps = int(round(setup.duration / dt))
     n = setup.n
     ss = np.random.SeedSequence(seed)
     rng_ctrl, rng_sense, rng_act = (np.random.default_rng(s) for s in ss.spawn(3))
-    ctrl: Controller = controller or FleetController(
+    # numpy FleetController, or the compiled one for large fleets (same results)
+    ctrl: Controller = controller or make_controller(
         params, setup.robot, setup.offsets, setup.group
     )
     plant = DiffDrivePlant(setup.robot, setup.noise)

@@ -15,7 +15,8 @@ deadlock window ``history`` is the same (W, N, 2) ring buffer as the input memor
 updated in place (row ``head`` replaced by the measured positions) instead of copied.
 An old memory must therefore not be stepped again; every other field is fresh.
 
-:func:`make_controller` picks this controller or the numpy one by fleet size.
+:func:`formation_control.swarm.make_controller` picks this controller or the numpy one
+by fleet size.
 """
 
 from __future__ import annotations
@@ -37,40 +38,10 @@ from formation_control.params import ControllerParams, RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand
 from formation_control.swarm import kernel as K
 from formation_control.swarm.cells import CELL_DIVISIONS
+from formation_control.swarm.support import check_supported
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
-
-COMPILED_MIN_ROBOTS = 64
-"""``make_controller(backend="auto")`` compiles the step for fleets of at least this many
-robots (when the parameters allow it); below, the numpy controller is as fast."""
-
-_UNSUPPORTED = (
-    ("governor", "the safety filter"),
-    ("relax_slots", "slot relaxation"),
-    ("vortex_gain", "the tangential escape"),
-    ("contact_gain", "the contact barrier"),
-)
-
-
-def unsupported(params: ControllerParams) -> str | None:
-    """The first switched-on field the compiled step does not implement, or None."""
-    for name, _ in _UNSUPPORTED:
-        if getattr(params, name):
-            return name
-    return None
-
-
-def check_supported(params: ControllerParams) -> None:
-    """Raise a one-line ValueError naming the first field the compiled step lacks."""
-    name = unsupported(params)
-    if name is not None:
-        what = dict(_UNSUPPORTED)[name]
-        value = getattr(params, name)
-        raise ValueError(
-            f"ControllerParams.{name}={value!r}: {what} is not implemented by the compiled "
-            f"swarm controller; switch it off or use the numpy FleetController"
-        )
 
 
 def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, NDArray[np.int64]]:
@@ -320,24 +291,3 @@ class SwarmController:
         f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
         f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
         return _c(f_obs + f_bar)
-
-
-def make_controller(
-    params: ControllerParams,
-    robot: RobotParams,
-    offsets: Array,
-    group: Index | None = None,
-    backend: str = "auto",
-) -> FleetController | SwarmController:
-    """The controller for a fleet: ``"numpy"`` (FleetController), ``"compiled"``
-    (SwarmController; ValueError if the parameters need the numpy one) or ``"auto"``:
-    compiled for at least :data:`COMPILED_MIN_ROBOTS` robots when the parameters allow."""
-    grp = np.zeros(0, np.intp) if group is None else group
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected auto, numpy or compiled, got {backend!r}")
-    if backend == "auto":
-        ok = unsupported(params) is None and offsets.shape[0] >= COMPILED_MIN_ROBOTS
-        backend = "compiled" if ok else "numpy"
-    if backend == "compiled":
-        return SwarmController(params, robot, offsets, grp)
-    return FleetController(params, robot, offsets, grp)
