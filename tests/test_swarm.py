@@ -272,3 +272,29 @@ def test_simulate_accepts_the_swarm_controller():
         np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-9)
     np.testing.assert_array_equal(got.deadlocked, want.deadlocked)
     assert np.abs(want.f_obstacle).max() > 0  # the obstacle was met
+
+
+def test_step_and_drive_equals_step_then_plant():
+    from formation_control.swarm.plant import plant_step
+
+    params = preset("paper").replace(**EAGER)
+    offsets, group, ls, state = _fleet(300)
+    a = SwarmController(params, ROBOT, offsets, group)
+    b = SwarmController(params, ROBOT, offsets, group)
+    ma, mb = a.initial_memory(state), b.initial_memory(state)
+    ra, rb = np.random.default_rng(3), np.random.default_rng(3)
+    sa = sb = state
+    la = ra_ = lb = rb_ = np.zeros(300)
+    obstacles = geometry.empty_shapes()
+    for k in range(30):
+        slots = slot_targets(ls, group, offsets, k * params.dt)
+        ca, ma, _ = a.step(sa, slots, obstacles, ma, ra)
+        sa, la, ra_ = plant_step(ROBOT, sa, ca.left, ca.right, la, ra_, params.dt)
+        cb, mb, _, sb, lb, rb_ = b.step_and_drive(sb, slots, obstacles, mb, rb, lb, rb_)
+        for name in ("xy", "theta", "v", "omega"):
+            np.testing.assert_array_equal(getattr(sb, name), getattr(sa, name))
+        np.testing.assert_array_equal(cb.left, ca.left)
+        np.testing.assert_array_equal((lb, rb_), (la, ra_))
+    assert np.any(ma.hold > 0)  # some robots drew
+    with pytest.raises(ValueError, match="exec_left"):
+        b.step_and_drive(sb, slots, obstacles, mb, rb, np.zeros(3), np.zeros(3))

@@ -4,7 +4,8 @@ Run with the project's venv, after installing the peers (see README.md):
 ``.venv/bin/python benchmarks/peers/compare.py --n 1000,10000``.
 
 For each fleet size it times ``FleetController.step`` + ``DiffDrivePlant.step``
-(presets ``default`` and ``paper``) on the workload of ``workload.py``: every robot
+(presets ``default`` and ``paper``), and the compiled ``SwarmController.step_and_drive``
+(preset ``paper``, controller and ideal plant in one numba call) on the workload of ``workload.py``: every robot
 its own group (offsets zero, group = its index), its slot fixed at its goal (zero
 velocity and acceleration), no obstacles, ideal sensing. Then it runs
 ``run_irsim.py``, ``run_navground.py`` and ``run_pyrvo.py`` with the peers'
@@ -45,7 +46,6 @@ from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.state import FleetState, SlotTargets
 from formation_control.swarm.controller import SwarmController
-from formation_control.swarm.plant import plant_step
 
 HERE = Path(__file__).resolve().parent
 PEERS = ("irsim", "navground", "pyrvo")
@@ -55,7 +55,7 @@ OURS = {
     "compiled": "formation-control paper (compiled)",
 }
 """This project's rows: the numpy controller with each preset, and the compiled
-SwarmController (paper preset) with the compiled plant."""
+SwarmController (paper preset) with the ideal plant in the same compiled call."""
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -66,7 +66,9 @@ def time_ours(name: str, n: int, steps: int, warmup: int, seed: int) -> dict[str
     compiled = name == "compiled"
     params = preset("paper" if compiled else name)
     cls = SwarmController if compiled else FleetController
-    ctrl = cls(params, robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp))
+    ctrl: SwarmController | FleetController = cls(
+        params, robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp)
+    )
     plant = DiffDrivePlant(robot, IDEAL)
     slots = SlotTargets(
         w.goals.copy(), np.zeros((n, 2)), np.zeros((n, 2)), w.theta.copy(), np.zeros(n)
@@ -77,12 +79,12 @@ def time_ours(name: str, n: int, steps: int, warmup: int, seed: int) -> dict[str
     box["memory"] = ctrl.initial_memory(box["state"])
 
     def step() -> None:
-        cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rng)
-        if compiled:
-            box["state"], box["left"], box["right"] = plant_step(
-                robot, box["state"], cmd.left, cmd.right, box["left"], box["right"], w.dt
+        if isinstance(ctrl, SwarmController):  # controller and ideal plant, one call
+            _, box["memory"], _, box["state"], box["left"], box["right"] = ctrl.step_and_drive(
+                box["state"], slots, obstacles, box["memory"], rng, box["left"], box["right"]
             )
             return
+        cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rng)
         box["state"], box["left"], box["right"] = plant.step(
             box["state"], cmd.left, cmd.right, box["left"], box["right"], w.dt, rng
         )

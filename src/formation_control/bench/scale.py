@@ -105,7 +105,7 @@ def _stepper(
         ctrl = batch_controller(params, robot, [offsets] * batch, [group] * batch)
         rngs: Any = [np.random.default_rng(k) for k in range(batch)]
         slots_of = partial(compiled_slots, leader_set, group_b, offsets_b)
-        plant_of = partial(plant_step, robot)
+        plant_of = partial(plant_step, robot)  # (fused into step_and_drive below)
     else:
         if batch > 1:  # numpy: copies of the field side by side, far enough apart never to meet
             width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
@@ -140,6 +140,11 @@ def _stepper(
 
     def step(k: int) -> None:
         slots = slots_of(k * params.dt)
+        if isinstance(ctrl, SwarmController):  # controller and plant in one compiled call
+            _, box["memory"], _, box["state"], box["left"], box["right"] = ctrl.step_and_drive(
+                box["state"], slots, obstacles, box["memory"], rngs, box["left"], box["right"]
+            )
+            return
         cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rngs)
         box["state"], box["left"], box["right"] = plant_of(
             box["state"], cmd.left, cmd.right, box["left"], box["right"], params.dt

@@ -61,6 +61,7 @@ def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, ND
     prm[K.K_WHEEL_BASE], prm[K.K_SPEED_MAX] = robot.wheel_base, robot.speed_max
     prm[K.K_WHEEL_MAX], prm[K.K_ACCEL_MAX] = robot.wheel_speed_max, robot.accel_max
     prm[K.K_DIVISIONS] = CELL_DIVISIONS
+    prm[K.K_AXLE] = robot.axle_offset
     flags = np.zeros(K.N_FLAGS, np.int64)
     flags[K.F_PD] = p.vector_pd
     flags[K.F_FEEDFORWARD] = p.accel_feedforward
@@ -68,6 +69,10 @@ def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, ND
     flags[K.F_REST] = p.formation_rest_lengths
     flags[K.F_REP_ONLY] = p.neighbour_repulsive_only
     return prm, flags
+
+
+_EMPTY = np.zeros(0)
+"""exec_left / exec_right of a tick without the plant."""
 
 
 def _c(a: np.ndarray, dtype: type = np.float64) -> np.ndarray:
@@ -135,6 +140,44 @@ class SwarmController:
         rng: np.random.Generator | Sequence[np.random.Generator],
     ) -> tuple[WheelCommand, ControllerMemory, Diagnostics]:
         """One control tick for the whole fleet (or every scene of a batch)."""
+        cmd, new_memory, diag, _ = self._tick(state, slots, obstacles, memory, rng, _EMPTY, _EMPTY)
+        return cmd, new_memory, diag
+
+    def step_and_drive(
+        self,
+        state: FleetState,
+        slots: SlotTargets,
+        obstacles: geometry.Shapes,
+        memory: ControllerMemory,
+        rng: np.random.Generator | Sequence[np.random.Generator],
+        exec_left: Array,
+        exec_right: Array,
+    ) -> tuple[WheelCommand, ControllerMemory, Diagnostics, FleetState, Array, Array]:
+        """:meth:`step` and then the ideal plant in the same compiled call (each robot's
+        plant right after its command): for runs whose measured pose is the true pose and
+        whose drivers add no noise or latency. Equals ``step`` followed by
+        :func:`formation_control.swarm.plant.plant_step` (or ``DiffDrivePlant`` with
+        ``IDEAL`` noise). exec_left / exec_right (N,): the wheel speeds executed last
+        tick. Returns (cmd, memory, diagnostics, new true state, executed left, right)."""
+        n = state.n
+        if exec_left.shape != (n,) or exec_right.shape != (n,):
+            raise ValueError(f"SwarmController.step_and_drive: exec_left/right need shape ({n},)")
+        cmd, new_memory, diag, plant = self._tick(
+            state, slots, obstacles, memory, rng, _c(exec_left), _c(exec_right)
+        )
+        xy, theta, v, omega, left, right = plant
+        return cmd, new_memory, diag, FleetState(xy, theta, v, omega), left, right
+
+    def _tick(
+        self,
+        state: FleetState,
+        slots: SlotTargets,
+        obstacles: geometry.Shapes,
+        memory: ControllerMemory,
+        rng: np.random.Generator | Sequence[np.random.Generator],
+        exec_left: Array,
+        exec_right: Array,
+    ) -> tuple[WheelCommand, ControllerMemory, Diagnostics, tuple[Array, ...]]:
         n = state.n
         if n != self.offsets.shape[0]:
             raise ValueError(
@@ -151,7 +194,7 @@ class SwarmController:
         history = memory.history
         if not (history.flags.c_contiguous and history.flags.writeable):
             raise ValueError("SwarmController: memory.history must be a writable C array")
-        draws, frc, cmds, masks = K.forces_and_commands(
+        draws, frc, cmds, masks, plant = K.forces_and_commands(
             xy,
             theta,
             _c(state.v),
@@ -178,6 +221,8 @@ class SwarmController:
             self._prm,  # type: ignore[attr-defined]
             self._flags,  # type: ignore[attr-defined]
             *self._workspace(n),
+            exec_left,
+            exec_right,
         )
         if draws < 0:
             raise ValueError("SwarmController.step: measured positions must be finite")
@@ -185,7 +230,9 @@ class SwarmController:
         hold, left, right, v, omega = cmds
         stuck, new, active, draw = masks
         if draws:
-            self._draw(draw, theta, memory, base, dist, total, cmds, rngs)
+            self._draw(
+                draw, xy, theta, memory, base, dist, total, cmds, rngs, exec_left, exec_right, plant
+            )
         cmd = WheelCommand(left=left, right=right, v=v, omega=omega)
         new_memory = replace(
             memory,
@@ -213,7 +260,7 @@ class SwarmController:
             feedback_active=active,
             governed=_frozen(self._constant_zeros("governed", (n,), np.bool_)),
         )
-        return cmd, new_memory, diag
+        return cmd, new_memory, diag, plant
 
     def _constant_zeros(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
         """Zeros kept between ticks (terms that are always zero here, e.g. ``governed``),
@@ -239,6 +286,7 @@ class SwarmController:
     def _draw(
         self,
         draw: NDArray[np.bool_],
+        xy: Array,
         theta: Array,
         memory: ControllerMemory,
         base: Array,
@@ -246,6 +294,9 @@ class SwarmController:
         total: Array,
         cmds: tuple[Array, ...],
         rngs: list[np.random.Generator],
+        exec_left: Array,
+        exec_right: Array,
+        plant: tuple[Array, ...],
     ) -> None:
         """Eq. 9 draws: every scene with a robot to draw takes one uniform angle per robot
         of the scene from its Generator (the call FleetController makes), then the drawing
@@ -275,6 +326,10 @@ class SwarmController:
             dist,
             total,
             cmds,
+            xy,
+            exec_left,
+            exec_right,
+            plant,
         )
 
     def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> Array:

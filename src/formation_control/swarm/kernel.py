@@ -22,6 +22,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.swarm.cells import cell_sort, pair_ranges, scene_grids
+from formation_control.swarm.plant import arc_motion, drive
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -51,8 +52,9 @@ Index = NDArray[np.intp]
     K_WHEEL_MAX,
     K_ACCEL_MAX,
     K_DIVISIONS,
-) = range(23)
-N_PRM = 23
+    K_AXLE,
+) = range(24)
+N_PRM = 24
 # indices into the flag vector ``flags``
 F_PD, F_FEEDFORWARD, F_EXACT, F_REST, F_REP_ONLY = range(5)
 N_FLAGS = 5
@@ -349,7 +351,15 @@ def forces_and_commands(
     wsf: Array,
     wsi: Index,
     wsp: Array,
-) -> tuple[int, tuple[Array, ...], tuple[Array, ...], tuple[NDArray[np.bool_], ...]]:
+    exec_left: Array,
+    exec_right: Array,
+) -> tuple[
+    int,
+    tuple[Array, ...],
+    tuple[Array, ...],
+    tuple[NDArray[np.bool_], ...],
+    tuple[Array, Array, Array, Array, Array, Array],
+]:
     """One control tick for N robots (see the module docstring).
 
     Inputs: measured pose xy (N, 2), theta (N,), v, omega (N,); slots xy / vel / acc
@@ -358,13 +368,16 @@ def forces_and_commands(
     arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
     is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
     (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
-    (WS_INT, N + 1), wsp (N, 4).
+    (WS_INT, N + 1), wsp (N, 4). With exec_left / exec_right (N,) (the wheel speeds
+    the drivers executed last tick) the ideal plant is stepped too, each robot right
+    after its command (measured pose = true pose); with (0,) arrays it is not.
 
-    Returns (draws, forces, commands, flags): draws = robots drawing a fresh eq. 9
+    Returns (draws, forces, commands, flags, plant): draws = robots drawing a fresh eq. 9
     disturbance (-1 if a position is not finite); forces = (N, 2) attraction,
     neighbour, F^ip (the new rep_prev), feedback, base resultant (before eq. 9),
     disturbance, total; commands = (N,) hold, left, right, v, omega; flags = (N,) stuck,
-    new deadlock, feedback active, draws.
+    new deadlock, feedback active, draws; plant = new xy (N, 2), theta, v, omega and the
+    executed left, right (N,) (empty without the plant).
     """
     n = xy.shape[0]
     att = np.empty((n, 2))
@@ -383,6 +396,8 @@ def forces_and_commands(
     new_out = np.empty(n, np.bool_)
     active_out = np.empty(n, np.bool_)
     draw_out = np.empty(n, np.bool_)
+    m = n if exec_left.shape[0] == n else 0
+    plant = (np.empty((m, 2)), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m))
     forces = (att, nb, rep, fb, bs, dist, total)
     commands = (hold_out, left_out, right_out, v_out, w_out)
     masks = (stuck_out, new_out, active_out, draw_out)
@@ -406,7 +421,7 @@ def forces_and_commands(
         x, y, scene, n_scene, prm[K_P], divisions
     )
     if not finite:
-        return -1, forces, commands, masks
+        return -1, forces, commands, masks, plant
     start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base, key, perm, rank)
     lever = prm[K_LEVER]
     # robot velocities (body centre) in input order, and the sorted copies
@@ -517,7 +532,11 @@ def forces_and_commands(
         new_out[i] = stuck and not stuck_prev[i]
         active_out[i] = active
         draw_out[i] = draw
-    return draws, forces, commands, masks
+        if m:
+            _drive_and_move(
+                i, left, right, x, y, cos_t[i], sin_t[i], theta, exec_left, exec_right, prm, plant
+            )
+    return draws, forces, commands, masks, plant
 
 
 @njit(cache=True, error_model="numpy")
@@ -535,11 +554,16 @@ def redo_drawn(
     dist: Array,
     total: Array,
     commands: tuple[Array, ...],
+    xy: Array,
+    exec_left: Array,
+    exec_right: Array,
+    plant: tuple[Array, ...],
 ) -> None:
     """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
     a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
     disturbance, total force and commands (eqs. 4-8) are rewritten in place in the
-    outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands)."""
+    outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands), and so
+    is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it)."""
     tau = prm[K_TAU]
     exact = flags[F_EXACT] != 0
     hold_out, left_out, right_out, v_out, w_out = commands
@@ -555,3 +579,40 @@ def redo_drawn(
         total[i, 0], total[i, 1] = tx, ty
         hold_out[i] = prm[K_HOLD]
         left_out[i], right_out[i], v_out[i], w_out[i] = left, right, vc, wc
+        if plant[1].shape[0]:
+            _drive_and_move(
+                i, left, right, xy[:, 0], xy[:, 1], c, s, theta, exec_left, exec_right, prm, plant
+            )
+
+
+@njit(cache=True, error_model="numpy")
+def _drive_and_move(
+    i: int,
+    left_cmd: float,
+    right_cmd: float,
+    x: Array,
+    y: Array,
+    c0: float,
+    s0: float,
+    theta: Array,
+    exec_left: Array,
+    exec_right: Array,
+    prm: Array,
+    plant: tuple[Array, ...],
+) -> None:
+    """The ideal plant for robot i (:func:`formation_control.swarm.plant.plant_step`):
+    drivers, eqs. 7-8, exact arc; writes row i of ``plant``."""
+    dt = prm[K_DT]
+    left, right, v, w = drive(
+        left_cmd,
+        right_cmd,
+        exec_left[i],
+        exec_right[i],
+        prm[K_ACCEL_MAX] * dt,
+        prm[K_WHEEL_MAX],
+        prm[K_WHEEL_BASE],
+    )
+    x1, y1, th1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
+    pxy, pth, pv, pw, pl, pr = plant
+    pxy[i, 0], pxy[i, 1], pth[i] = x1, y1, th1
+    pv[i], pw[i], pl[i], pr[i] = v, w, left, right

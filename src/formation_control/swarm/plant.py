@@ -18,12 +18,20 @@ Array = NDArray[np.float64]
 
 @njit(cache=True, error_model="numpy")
 def arc_motion(
-    x: float, y: float, theta: float, v: float, w: float, dt: float, axle_offset: float
+    x: float,
+    y: float,
+    c0: float,
+    s0: float,
+    theta: float,
+    v: float,
+    w: float,
+    dt: float,
+    axle_offset: float,
 ) -> tuple[float, float, float]:
     """Exact motion over dt of a body centre ``axle_offset`` (m) ahead of an axle moving
     with constant (v, w): the axle follows an arc (straight where |w| < 1e-9)
-    (:func:`formation_control.sim.plant.integrate_body`). Returns (x', y', theta')."""
-    c0, s0 = math.cos(theta), math.sin(theta)
+    (:func:`formation_control.sim.plant.integrate_body`). (c0, s0) = (cos, sin) theta.
+    Returns (x', y', theta')."""
     ax, ay = x - axle_offset * c0, y - axle_offset * s0
     th1 = theta + w * dt
     c1, s1 = math.cos(th1), math.sin(th1)
@@ -34,6 +42,25 @@ def arc_motion(
         dy = -v / w * (c1 - c0)
     # the new heading wrapped to (-pi, pi]; its cosine and sine are c1, s1 (to an ulp)
     return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, math.atan2(s1, c1)
+
+
+@njit(cache=True, error_model="numpy")
+def drive(
+    left_cmd: float,
+    right_cmd: float,
+    prev_left: float,
+    prev_right: float,
+    room: float,
+    wheel_max: float,
+    wheel_base: float,
+) -> tuple[float, float, float, float]:
+    """The motor drivers of one robot: each wheel within ``room`` (m/s) of its previous
+    executed speed and within +-wheel_max, then eqs. 7-8. Returns (left, right, v, w)."""
+    left = min(max(min(max(left_cmd, prev_left - room), prev_left + room), -wheel_max), wheel_max)
+    right = min(
+        max(min(max(right_cmd, prev_right - room), prev_right + room), -wheel_max), wheel_max
+    )
+    return left, right, 0.5 * (left + right), (right - left) / wheel_base
 
 
 @njit(cache=True, error_model="numpy")
@@ -59,12 +86,12 @@ def _plant(
     out_r = np.empty(n)
     room = accel_max * dt
     for i in range(n):
-        pl, pr = prev_left[i], prev_right[i]
-        left = min(max(min(max(left_cmd[i], pl - room), pl + room), -wheel_max), wheel_max)
-        right = min(max(min(max(right_cmd[i], pr - room), pr + room), -wheel_max), wheel_max)
-        v = 0.5 * (left + right)
-        w = (right - left) / wheel_base
-        x1, y1, th1 = arc_motion(xy[i, 0], xy[i, 1], theta[i], v, w, dt, axle_offset)
+        left, right, v, w = drive(
+            left_cmd[i], right_cmd[i], prev_left[i], prev_right[i], room, wheel_max, wheel_base
+        )
+        th = theta[i]
+        c0, s0 = math.cos(th), math.sin(th)
+        x1, y1, th1 = arc_motion(xy[i, 0], xy[i, 1], c0, s0, th, v, w, dt, axle_offset)
         out_xy[i, 0], out_xy[i, 1], out_th[i] = x1, y1, th1
         out_v[i], out_w[i], out_l[i], out_r[i] = v, w, left, right
     return out_xy, out_th, out_v, out_w, out_l, out_r
