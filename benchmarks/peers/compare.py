@@ -5,9 +5,9 @@ Run with the project's venv, after installing the peers (see README.md):
 
 For each fleet size it times ``FleetController.step`` + ``DiffDrivePlant.step``
 (presets ``default`` and ``paper``), and the compiled ``SwarmController.step_and_drive``
-(preset ``paper``, controller and ideal plant in one numba call) on the workload of ``workload.py``: every robot
-its own group (offsets zero, group = its index), its slot fixed at its goal (zero
-velocity and acceleration), no obstacles, ideal sensing. Then it runs
+(preset ``paper``, controller and ideal plant in one numba call) on the workload of
+``workload.py``: every robot its own group (offsets zero, group = its index), its slot
+fixed at its goal (zero velocity and acceleration), no obstacles, ideal sensing. Then it runs
 ``run_irsim.py``, ``run_navground.py`` and ``run_pyrvo.py`` with the peers'
 interpreter (``--peers-python``, default ``/tmp/venv-peers/bin/python``), one process
 per simulator and size, skipping any that is missing. It writes

@@ -40,8 +40,24 @@ def arc_motion(
     else:
         dx = v / w * (s1 - s0)
         dy = -v / w * (c1 - c0)
-    # the new heading wrapped to (-pi, pi]; its cosine and sine are c1, s1 (to an ulp)
-    return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, math.atan2(s1, c1)
+    # the new heading wrapped to (-pi, pi] (numpy's arctan2(sin, cos) of it, to an ulp,
+    # without the cost of an arctan2); its cosine and sine are c1, s1
+    return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, wrap_angle(th1)
+
+
+@njit(cache=True, error_model="numpy")
+def wrap_angle(a: float) -> float:
+    """a (rad) wrapped to (-pi, pi]; non-finite values pass through."""
+    if not np.isfinite(a):
+        return a
+    two_pi = 2.0 * math.pi
+    if a > math.pi or a <= -math.pi:
+        a = a - two_pi * math.floor((a + math.pi) / two_pi)
+        if a <= -math.pi:
+            a += two_pi
+        elif a > math.pi:
+            a -= two_pi
+    return a
 
 
 @njit(cache=True, error_model="numpy")
