@@ -22,7 +22,7 @@ by fleet size.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -162,10 +162,10 @@ class SwarmController:
         n = state.n
         if exec_left.shape != (n,) or exec_right.shape != (n,):
             raise ValueError(f"SwarmController.step_and_drive: exec_left/right need shape ({n},)")
-        cmd, new_memory, diag, plant = self._tick(
+        cmd, new_memory, diag, (xy, plant) = self._tick(
             state, slots, obstacles, memory, rng, _c(exec_left), _c(exec_right)
         )
-        xy, theta, v, omega, left, right = plant
+        theta, v, omega, left, right = plant
         return cmd, new_memory, diag, FleetState(xy, theta, v, omega), left, right
 
     def _tick(
@@ -177,7 +177,7 @@ class SwarmController:
         rng: np.random.Generator | Sequence[np.random.Generator],
         exec_left: Array,
         exec_right: Array,
-    ) -> tuple[WheelCommand, ControllerMemory, Diagnostics, tuple[Array, ...]]:
+    ) -> tuple[WheelCommand, ControllerMemory, Diagnostics, tuple[Array, Array]]:
         n = state.n
         if n != self.offsets.shape[0]:
             raise ValueError(
@@ -194,7 +194,7 @@ class SwarmController:
         history = memory.history
         if not (history.flags.c_contiguous and history.flags.writeable):
             raise ValueError("SwarmController: memory.history must be a writable C array")
-        draws, frc, cmds, masks, plant = K.forces_and_commands(
+        draws, frc, cmds, masks, plant_xy, plant = K.forces_and_commands(
             xy,
             theta,
             _c(state.v),
@@ -230,12 +230,10 @@ class SwarmController:
         hold, left, right, v, omega = cmds
         stuck, new, active, draw = masks
         if draws:
-            self._draw(
-                draw, xy, theta, memory, base, dist, total, cmds, rngs, exec_left, exec_right, plant
-            )
+            outs = (base, dist, total, cmds, plant_xy, plant)
+            self._draw(draw, xy, theta, memory, rngs, exec_left, exec_right, outs)
         cmd = WheelCommand(left=left, right=right, v=v, omega=omega)
-        new_memory = replace(
-            memory,
+        new_memory = ControllerMemory(
             v=v,
             omega=omega,
             left=left,
@@ -246,7 +244,10 @@ class SwarmController:
             head=(memory.head + 1) % history.shape[0],
             disturbance=dist,
             hold=hold,
+            side=memory.side,
             stuck=stuck,
+            relax_side=memory.relax_side,
+            relax_offset=memory.relax_offset,
         )
         diag = Diagnostics(
             attraction=att,
@@ -260,7 +261,7 @@ class SwarmController:
             feedback_active=active,
             governed=_frozen(self._constant_zeros("governed", (n,), np.bool_)),
         )
-        return cmd, new_memory, diag, plant
+        return cmd, new_memory, diag, (plant_xy, plant)
 
     def _constant_zeros(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
         """Zeros kept between ticks (terms that are always zero here, e.g. ``governed``),
@@ -289,23 +290,19 @@ class SwarmController:
         xy: Array,
         theta: Array,
         memory: ControllerMemory,
-        base: Array,
-        dist: Array,
-        total: Array,
-        cmds: tuple[Array, ...],
         rngs: list[np.random.Generator],
         exec_left: Array,
         exec_right: Array,
-        plant: tuple[Array, ...],
+        outs: tuple[Array, Array, Array, Array, Array, Array],
     ) -> None:
         """Eq. 9 draws: every scene with a robot to draw takes one uniform angle per robot
         of the scene from its Generator (the call FleetController makes), then the drawing
         robots' commands are recomputed."""
         bounds = self._bounds  # type: ignore[attr-defined]
-        angle = np.zeros(len(draw))
         if len(rngs) == 1:
             angle = rngs[0].uniform(0.0, 2.0 * np.pi, size=len(draw))
         else:
+            angle = np.zeros(len(draw))
             scene = self._scene  # type: ignore[attr-defined]
             per_scene = np.bincount(scene[draw], minlength=len(rngs))
             for s in np.flatnonzero(per_scene):  # only scenes with a stuck robot
@@ -322,14 +319,11 @@ class SwarmController:
             _c(memory.right),
             self._prm,  # type: ignore[attr-defined]
             self._flags,  # type: ignore[attr-defined]
-            base,
-            dist,
-            total,
-            cmds,
+            *outs[:4],
             xy,
             exec_left,
             exec_right,
-            plant,
+            *outs[4:],
         )
 
     def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> Array:

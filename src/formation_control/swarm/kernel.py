@@ -353,13 +353,7 @@ def forces_and_commands(
     wsp: Array,
     exec_left: Array,
     exec_right: Array,
-) -> tuple[
-    int,
-    tuple[Array, ...],
-    tuple[Array, ...],
-    tuple[NDArray[np.bool_], ...],
-    tuple[Array, Array, Array, Array, Array, Array],
-]:
+) -> tuple[int, Array, Array, NDArray[np.bool_], Array, Array]:
     """One control tick for N robots (see the module docstring).
 
     Inputs: measured pose xy (N, 2), theta (N,), v, omega (N,); slots xy / vel / acc
@@ -372,35 +366,38 @@ def forces_and_commands(
     the drivers executed last tick) the ideal plant is stepped too, each robot right
     after its command (measured pose = true pose); with (0,) arrays it is not.
 
-    Returns (draws, forces, commands, flags, plant): draws = robots drawing a fresh eq. 9
-    disturbance (-1 if a position is not finite); forces = (N, 2) attraction,
-    neighbour, F^ip (the new rep_prev), feedback, base resultant (before eq. 9),
-    disturbance, total; commands = (N,) hold, left, right, v, omega; flags = (N,) stuck,
-    new deadlock, feedback active, draws; plant = new xy (N, 2), theta, v, omega and the
-    executed left, right (N,) (empty without the plant).
+    Returns (draws, forces, commands, flags, plant_xy, plant): draws = robots drawing a
+    fresh eq. 9 disturbance (-1 if a position is not finite); forces (7, N, 2) =
+    attraction, neighbour, F^ip (the new rep_prev), feedback, base resultant (before
+    eq. 9), disturbance, total; commands (5, N) = hold, left, right, v, omega; flags
+    (4, N) = stuck, new deadlock, feedback active, draws; plant_xy (N, 2) the new
+    positions and plant (5, N) = theta, v, omega, executed left, right (both with 0 rows
+    of robots without the plant). Blocks, so that few arrays cross into Python.
     """
     n = xy.shape[0]
-    att = np.empty((n, 2))
-    nb = np.empty((n, 2))
-    rep = np.empty((n, 2))
-    fb = np.empty((n, 2))
-    bs = np.empty((n, 2))
-    dist = np.empty((n, 2))
-    total = np.empty((n, 2))
-    hold_out = np.empty(n)
-    left_out = np.empty(n)
-    right_out = np.empty(n)
-    v_out = np.empty(n)
-    w_out = np.empty(n)
-    stuck_out = np.empty(n, np.bool_)
-    new_out = np.empty(n, np.bool_)
-    active_out = np.empty(n, np.bool_)
-    draw_out = np.empty(n, np.bool_)
+    forces = np.empty((7, n, 2))
+    commands = np.empty((5, n))
+    masks = np.empty((4, n), np.bool_)
+    att, nb, rep, fb, bs, dist, total = (
+        forces[0],
+        forces[1],
+        forces[2],
+        forces[3],
+        forces[4],
+        forces[5],
+        forces[6],
+    )
+    hold_out, left_out, right_out, v_out, w_out = (
+        commands[0],
+        commands[1],
+        commands[2],
+        commands[3],
+        commands[4],
+    )
+    stuck_out, new_out, active_out, draw_out = masks[0], masks[1], masks[2], masks[3]
     m = n if exec_left.shape[0] == n else 0
-    plant = (np.empty((m, 2)), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m))
-    forces = (att, nb, rep, fb, bs, dist, total)
-    commands = (hold_out, left_out, right_out, v_out, w_out)
-    masks = (stuck_out, new_out, active_out, draw_out)
+    plant_xy = np.empty((m, 2))
+    plant = np.empty((5, m))
 
     x, y, cos_t, sin_t, vel_x, vel_y = wsf[0], wsf[1], wsf[2], wsf[3], wsf[4], wsf[5]
     sx, sy, svx, svy, sox, soy, sslx, ssly = (
@@ -421,7 +418,7 @@ def forces_and_commands(
         x, y, scene, n_scene, prm[K_P], divisions
     )
     if not finite:
-        return -1, forces, commands, masks, plant
+        return -1, forces, commands, masks, plant_xy, plant
     start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base, key, perm, rank)
     lever = prm[K_LEVER]
     # robot velocities (body centre) in input order, and the sorted copies
@@ -534,9 +531,21 @@ def forces_and_commands(
         draw_out[i] = draw
         if m:
             _drive_and_move(
-                i, left, right, x, y, cos_t[i], sin_t[i], theta, exec_left, exec_right, prm, plant
+                i,
+                left,
+                right,
+                x,
+                y,
+                cos_t[i],
+                sin_t[i],
+                theta,
+                exec_left,
+                exec_right,
+                prm,
+                plant_xy,
+                plant,
             )
-    return draws, forces, commands, masks, plant
+    return draws, forces, commands, masks, plant_xy, plant
 
 
 @njit(cache=True, error_model="numpy")
@@ -553,11 +562,12 @@ def redo_drawn(
     base: Array,
     dist: Array,
     total: Array,
-    commands: tuple[Array, ...],
+    commands: Array,
     xy: Array,
     exec_left: Array,
     exec_right: Array,
-    plant: tuple[Array, ...],
+    plant_xy: Array,
+    plant: Array,
 ) -> None:
     """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
     a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
@@ -566,7 +576,13 @@ def redo_drawn(
     is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it)."""
     tau = prm[K_TAU]
     exact = flags[F_EXACT] != 0
-    hold_out, left_out, right_out, v_out, w_out = commands
+    hold_out, left_out, right_out, v_out, w_out = (
+        commands[0],
+        commands[1],
+        commands[2],
+        commands[3],
+        commands[4],
+    )
     for k in range(who.shape[0]):
         i = who[k]
         ddx, ddy = tau * math.cos(angle[i]), tau * math.sin(angle[i])
@@ -579,9 +595,21 @@ def redo_drawn(
         total[i, 0], total[i, 1] = tx, ty
         hold_out[i] = prm[K_HOLD]
         left_out[i], right_out[i], v_out[i], w_out[i] = left, right, vc, wc
-        if plant[1].shape[0]:
+        if plant_xy.shape[0]:
             _drive_and_move(
-                i, left, right, xy[:, 0], xy[:, 1], c, s, theta, exec_left, exec_right, prm, plant
+                i,
+                left,
+                right,
+                xy[:, 0],
+                xy[:, 1],
+                c,
+                s,
+                theta,
+                exec_left,
+                exec_right,
+                prm,
+                plant_xy,
+                plant,
             )
 
 
@@ -598,7 +626,8 @@ def _drive_and_move(
     exec_left: Array,
     exec_right: Array,
     prm: Array,
-    plant: tuple[Array, ...],
+    plant_xy: Array,
+    plant: Array,
 ) -> None:
     """The ideal plant for robot i (:func:`formation_control.swarm.plant.plant_step`):
     drivers, eqs. 7-8, exact arc; writes row i of ``plant``."""
@@ -613,6 +642,5 @@ def _drive_and_move(
         prm[K_WHEEL_BASE],
     )
     x1, y1, th1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
-    pxy, pth, pv, pw, pl, pr = plant
-    pxy[i, 0], pxy[i, 1], pth[i] = x1, y1, th1
-    pv[i], pw[i], pl[i], pr[i] = v, w, left, right
+    plant_xy[i, 0], plant_xy[i, 1] = x1, y1
+    plant[0, i], plant[1, i], plant[2, i], plant[3, i], plant[4, i] = th1, v, w, left, right
