@@ -55,3 +55,19 @@ def test_cli_bench_scale_writes_and_rejects_unknown_controllers(tmp_path, capsys
     assert main(["bench", "scale", "--controllers", "nope", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["formation: error: unknown controller 'nope'; expected one of: default, paper"]
+
+
+def test_compiled_backend_rows_and_a_real_batch() -> None:
+    row = measure(4, "paper", batch=50, steps=1, warmup=0, backend="compiled")
+    assert (row.n, row.batch, row.backend) == (4, 50, "compiled")
+    assert measure(10, "default", steps=1, warmup=0).backend == "numpy"
+    with pytest.raises(ValueError, match="ControllerParams.governor"):
+        measure(10, "default", steps=1, warmup=0, backend="compiled")
+
+
+def test_cli_bench_scale_refuses_compiled_default(tmp_path, capsys) -> None:
+    from formation_control.cli.main import main
+
+    argv = ["bench", "scale", "--controllers", "default", "--backend", "compiled"]
+    assert main([*argv, "--quiet", "--out", str(tmp_path)]) == 2
+    assert "needs governor" in capsys.readouterr().err

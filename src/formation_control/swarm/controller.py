@@ -15,8 +15,13 @@ deadlock window ``history`` is the same (W, N, 2) ring buffer as the input memor
 updated in place (row ``head`` replaced by the measured positions) instead of copied.
 An old memory must therefore not be stepped again; every other field is fresh.
 
-:func:`formation_control.swarm.make_controller` picks this controller or the numpy one
-by fleet size.
+``step_and_drive`` also steps the ideal plant in the same compiled call (for runs whose
+measured pose is the true one). :func:`formation_control.swarm.make_controller` picks
+this controller or the numpy one by fleet size.
+
+The kernels are compiled on first use and cached on disk (numba ``cache=True``, in
+``__pycache__`` next to the sources). numba checks only each function's own file: after
+editing one module of this package by hand, delete ``swarm/__pycache__/*.nbi|*.nbc``.
 """
 
 from __future__ import annotations
