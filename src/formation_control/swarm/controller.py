@@ -27,7 +27,7 @@ editing one module of this package by hand, delete ``swarm/__pycache__/*.nbi|*.n
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -238,7 +238,10 @@ class SwarmController:
             outs = (base, dist, total, cmds, plant_xy, plant)
             self._draw(draw, xy, theta, memory, rngs, exec_left, exec_right, outs)
         cmd = WheelCommand(left=left, right=right, v=v, omega=omega)
-        new_memory = ControllerMemory(
+        # replace(), not a new ControllerMemory: fields the numpy controller may add later
+        # are carried over unchanged
+        new_memory = replace(
+            memory,
             v=v,
             omega=omega,
             left=left,
@@ -249,10 +252,7 @@ class SwarmController:
             head=(memory.head + 1) % history.shape[0],
             disturbance=dist,
             hold=hold,
-            side=memory.side,
             stuck=stuck,
-            relax_side=memory.relax_side,
-            relax_offset=memory.relax_offset,
         )
         diag = Diagnostics(
             attraction=att,
