@@ -21,7 +21,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import conflict, dynamics, forces, geometry, safety
+from formation_control import (
+    conflict,
+    corners,
+    dynamics,
+    estimate,
+    forces,
+    geometry,
+    navigate,
+    safety,
+)
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.relax import approach_offset, relax_slots
@@ -34,6 +43,10 @@ BODY_REACH = 0.5
 """Footprint clearances (contact barrier, safety filter) are computed for robot pairs
 whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
 stopping distance at 0.5 m/s is 0.17 m)."""
+
+CORNER_REACH = 0.30
+"""Corners closer than this to another body (m) give the safety filter a row of their own
+(a corner turning at the top rate sweeps 0.05 m a tick)."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +76,10 @@ class ControllerMemory:
     stuck: NDArray[np.bool_]
     relax_side: NDArray[np.int8]
     relax_offset: Array
+    est_xy: Array | None = None
+    est_theta: Array | None = None
+    roadmap: navigate.Roadmap | None = None
+    roadmap_of: object = None
 
 
 @dataclass(frozen=True)
@@ -144,6 +161,7 @@ class FleetController:
         """One control tick for the whole fleet (see the module docstring)."""
         p, rb = self.params, self.robot
         n = state.n
+        state, est = self._estimate(state, memory)
         heading = state.heading
         # the body centre (centre of mass) sits lever_arm ahead of the axle centre, so it
         # moves at v h + l omega J h (the paper's v_ir is this point's velocity)
@@ -153,6 +171,8 @@ class FleetController:
 
         # --- slots relaxed around obstacles (default) ---------------------------------
         slots, relax_side, relax_offset = self._relax(slots, obstacles, memory)
+        # --- detours where the straight line to the slot is blocked (default) ---------
+        slots, roadmap = self._detour(state.xy, slots, obstacles, memory)
 
         # --- neighbours (eq. 2) and body clearances ---------------------------------
         i, j = neighbour_pairs(state.xy, p.P)
@@ -179,6 +199,7 @@ class FleetController:
         else:
             f_att = forces.attraction_paper(state.xy, vel, slots.xy, slots.vel, p.I1, p.mu)
         f_vortex, side = self._escape(state, slots, obstacles, oc, on, f_att, memory.side)
+        f_pass = self._passing(state.xy, f_att, i, j)
 
         # --- eq. 10: variable repulsive force feedback -----------------------------
         f_nb_rep = forces.neighbour_force(
@@ -188,7 +209,7 @@ class FleetController:
         f_fb, fb_active = conflict.repulsion_feedback(f_rep, memory.rep_prev, p.kp)
 
         # --- eq. 9: deadlock detection and random disturbance ----------------------
-        base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb)
+        base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass)
         stuck, disturbance, hold = self._deadlock(state, slots, base, memory, rng)
         total = forces.resultant(base, disturbance)
 
@@ -205,19 +226,22 @@ class FleetController:
             exact=p.exact_linearisation,
             damping=p.damping,
         )
+        # --- eqs. 7-8 and limits; the safety filter over what the wheels can reach ----
+        cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
         governed = np.zeros(n, dtype=np.bool_)
         if p.governor:
+            near, obs_corners = self._corner_contacts(body, bodies, obstacles, oc)
             who, c_rows, c_bounds = safety.constraints(
                 state.xy,
                 heading,
                 vel,
                 state.omega,
-                bodies.i,
-                bodies.j,
-                bodies.clear,
-                bodies.normal,
-                bodies.point_i,
-                bodies.point_j,
+                near.i,
+                near.j,
+                near.clear,
+                near.normal,
+                near.point_i,
+                near.point_j,
                 oc,
                 on,
                 opa,
@@ -226,13 +250,31 @@ class FleetController:
                 p.governor_margin_obstacle,
                 p.dt,
                 lever=p.lever_arm,
+                obs_extra=obs_corners,
             )
-            v_new, w_new, governed = safety.project(
-                v_new, w_new, who, c_rows, c_bounds, rb.half_diagonal
+            box_a, box_b = safety.wheel_box(
+                memory.left,
+                memory.right,
+                rb.speed_max,
+                rb.wheel_speed_max,
+                rb.accel_max,
+                rb.wheel_base,
+                p.dt,
             )
-
-        # --- eqs. 7-8 and limits ----------------------------------------------------
-        cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
+            v_safe, w_safe, governed = safety.filter_command(
+                v_new,
+                w_new,
+                cmd.v,
+                cmd.omega,
+                who,
+                c_rows,
+                c_bounds,
+                box_a,
+                box_b,
+                rb.half_diagonal,
+            )
+            if np.any(governed):
+                cmd = dynamics.wheel_command(v_safe, w_safe, memory.left, memory.right, rb, p.dt)
 
         history = memory.history.copy()
         history[memory.head] = state.xy
@@ -252,10 +294,14 @@ class FleetController:
             stuck=stuck,
             relax_side=relax_side,
             relax_offset=relax_offset,
+            est_xy=est[0],
+            est_theta=est[1],
+            roadmap=roadmap,
+            roadmap_of=obstacles if roadmap is not None else None,
         )
         diag = Diagnostics(
             attraction=f_att,
-            neighbour=f_nb + f_contact,
+            neighbour=f_nb + f_contact + f_pass,
             obstacle=f_obs + f_bar + f_vortex,
             disturbance=disturbance,
             feedback=f_fb,
@@ -268,6 +314,30 @@ class FleetController:
         return cmd, new_memory, diag
 
     # -- stages of a step ----------------------------------------------------------
+    def _estimate(
+        self, state: FleetState, memory: ControllerMemory
+    ) -> tuple[FleetState, tuple[Array | None, Array | None]]:
+        """The pose the controller acts on: the measurement (gain 1), or odometry blended
+        with it (:mod:`estimate`); the first tick takes the measurement."""
+        gain = self.params.estimate_gain
+        if gain >= 1.0:
+            return state, (None, None)
+        if memory.est_xy is None or memory.est_theta is None:
+            xy, th = state.xy.copy(), state.theta.copy()
+        else:
+            xy, th = estimate.blend_pose(
+                memory.est_xy,
+                memory.est_theta,
+                state.xy,
+                state.theta,
+                state.v,
+                state.omega,
+                self.params.dt,
+                self.robot.axle_offset,
+                gain,
+            )
+        return replace(state, xy=xy, theta=th), (xy, th)
+
     def _body_pairs(self, xy: Array, body: Array, i: Index, j: Index) -> BodyPairs:
         """Footprint clearances of the neighbour pairs whose bodies can come within
         BODY_REACH (only the contact barrier and the safety filter need them)."""
@@ -283,6 +353,69 @@ class FleetController:
         rad = np.full(len(ci), rb.radius)
         c, nrm, pa, pb = geometry.clearance(body[ci], rad, body[cj], rad)
         return BodyPairs(ci, cj, c, nrm, pa, pb)
+
+    def _corner_contacts(
+        self, body: Array, bodies: BodyPairs, obstacles: geometry.Shapes, oc: Array
+    ) -> tuple[BodyPairs, tuple[Index, Array, Array, Array]]:
+        """The body pairs plus a contact for every corner within CORNER_REACH of another
+        body (robots and obstacles), for the safety filter (see :mod:`corners`)."""
+        rb = self.robot
+        close = np.flatnonzero(bodies.clear < CORNER_REACH)
+        if len(close):
+            c, nrm, pa, pb, idx = corners.pair_corner_contacts(
+                body[bodies.i[close]], body[bodies.j[close]], rb.radius
+            )
+            keep = c.reshape(-1) < CORNER_REACH
+            rows = close[idx.reshape(-1)[keep]]
+            bodies = BodyPairs(
+                np.concatenate([bodies.i, bodies.i[rows]]),
+                np.concatenate([bodies.j, bodies.j[rows]]),
+                np.concatenate([bodies.clear, c.reshape(-1)[keep]]),
+                np.concatenate([bodies.normal, nrm.reshape(-1, 2)[keep]]),
+                np.concatenate([bodies.point_i, pa.reshape(-1, 2)[keep]]),
+                np.concatenate([bodies.point_j, pb.reshape(-1, 2)[keep]]),
+            )
+        rob, obs = np.nonzero(oc < CORNER_REACH)
+        if len(rob) == 0:
+            e2 = np.zeros((0, 2))
+            return bodies, (np.zeros(0, np.intp), np.zeros(0), e2, e2)
+        c, nrm, _ = corners.point_polygon(
+            body[rob], obstacles.vertices[obs], obstacles.radius[obs] + rb.radius
+        )
+        point = body[rob] - rb.radius * nrm  # on the robot's rounded surface
+        keep = c.reshape(-1) < CORNER_REACH
+        who = np.repeat(rob, 4)[keep]
+        return bodies, (
+            who.astype(np.intp),
+            c.reshape(-1)[keep],
+            nrm.reshape(-1, 2)[keep],
+            point.reshape(-1, 2)[keep],
+        )
+
+    def _detour(
+        self, xy: Array, slots: SlotTargets, obstacles: geometry.Shapes, memory: ControllerMemory
+    ) -> tuple[SlotTargets, navigate.Roadmap | None]:
+        """Blocked robots aim along the shortest free path (:mod:`navigate`): their target
+        becomes the point at the path's length along the way to its first node, at rest."""
+        p, rb = self.params, self.robot
+        if not (p.navigate and len(obstacles)):
+            return slots, None
+        rm = memory.roadmap
+        pts = np.concatenate([xy, slots.xy])
+        if rm is None or memory.roadmap_of is not obstacles or not rm.covers(pts):
+            rm = navigate.build_roadmap(
+                obstacles,
+                pts,
+                rb.half_diagonal + p.navigate_clearance,
+                rb.half_diagonal + p.navigate_node_clearance,
+            )
+        aim, length, blocked = navigate.detour(rm, xy, slots.xy)
+        if not np.any(blocked):
+            return slots, rm
+        way, _ = forces.unit(aim - xy, forces.unit(slots.xy - xy)[0])
+        target = np.where(blocked[:, None], xy + way * length[:, None], slots.xy)
+        still = np.where(blocked[:, None], 0.0, 1.0)
+        return replace(slots, xy=target, vel=slots.vel * still, acc=slots.acc * still), rm
 
     def _relax(
         self, slots: SlotTargets, obstacles: geometry.Shapes, memory: ControllerMemory
@@ -327,6 +460,15 @@ class FleetController:
         )
         side_pm = np.where(side == 0, 1, side).astype(float)
         return forces.vortex_force(oc, on, f_att, side_pm, p.vortex_gain, p.influence), side
+
+    def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
+        """Keep-right force between robots of different formations (default)."""
+        p = self.params
+        if p.pass_gain == 0.0 or len(i) == 0:
+            return np.zeros_like(xy)
+        group = self.group if len(self.group) else np.zeros(xy.shape[0], np.intp)
+        other = group[i] != group[j]
+        return forces.passing_force(xy, f_att, i[other], j[other], p.pass_gain, p.pass_distance)
 
     def _deadlock(
         self,
