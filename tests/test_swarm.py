@@ -22,7 +22,13 @@ from formation_control.swarm.controller import SwarmController
 
 ROBOT = RobotParams()
 DEFAULT_LIKE = preset("default").replace(
-    governor=False, relax_slots=False, vortex_gain=0.0, contact_gain=0.0
+    governor=False,
+    relax_slots=False,
+    vortex_gain=0.0,
+    contact_gain=0.0,
+    navigate=False,
+    pass_gain=0.0,
+    estimate_gain=1.0,
 )
 EAGER = {"deadlock_force": 0.5, "deadlock_window": 0.25, "disturbance_hold": 0.2}
 """Deadlock settings under which many robots are stuck and draw every few ticks."""

@@ -14,13 +14,20 @@ _UNSUPPORTED = (
     ("relax_slots", "slot relaxation"),
     ("vortex_gain", "the tangential escape"),
     ("contact_gain", "the contact barrier"),
+    ("navigate", "detours round obstacles"),
+    ("pass_gain", "the keep-right rule"),
+    ("estimate_gain", "the pose estimator"),
 )
+
+_OFF = {"estimate_gain": 1.0}
+"""Fields whose 'off' value is not zero / False."""
 
 
 def unsupported(params: ControllerParams) -> str | None:
     """The first switched-on field the compiled step does not implement, or None."""
     for name, _ in _UNSUPPORTED:
-        if getattr(params, name):
+        value = getattr(params, name)
+        if value != _OFF.get(name, 0):
             return name
     return None
 
