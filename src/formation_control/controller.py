@@ -364,10 +364,12 @@ class FleetController:
     def _crowd_rows(
         self, bodies: BodyPairs, n: int, who: Index, rows: Array, bounds: Array
     ) -> tuple[Index, Array, Array]:
-        """Speed rows for robots in a crowd (default): with CROWD_COUNT or more other
-        bodies within CROWD_REACH, |v| and the corners' turning speed stay below
-        ``crowd_speed``, so nobody slides fast along a neighbour whose normal may turn."""
-        close = bodies.clear < CROWD_REACH
+        """Speed rows for robots in a crowd (default): with CROWD_COUNT or more bodies of
+        other formations within CROWD_REACH, |v| and the corners' turning speed stay below
+        ``crowd_speed``, so nobody slides fast along a neighbour whose normal may turn (a
+        formation's own members move with it and do not count)."""
+        group = self.group if len(self.group) else np.zeros(n, np.intp)
+        close = (bodies.clear < CROWD_REACH) & (group[bodies.i] != group[bodies.j])
         count = np.bincount(bodies.i[close], minlength=n) + np.bincount(
             bodies.j[close], minlength=n
         )

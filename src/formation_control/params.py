@@ -191,7 +191,7 @@ class ControllerParams:
         0.09, "m", "detour corners lie the half-diagonal plus this outside obstacles", gt=0
     )
     crowd_speed: float = param(
-        0.0, "m/s", "speed cap of a robot with two bodies within 0.15 m (0 = none)", ge=0
+        0.0, "m/s", "speed cap with two other formations' bodies within 0.15 m (0 = none)", ge=0
     )
     pass_gain: float = param(
         0.0, "1", "keep-right force between robots on a collision course, relative to eq. 1", ge=0
