@@ -39,7 +39,7 @@ def test_path_nodes_lie_at_the_offset() -> None:
 def test_detour_round_a_wall_has_the_length_of_a_free_path() -> None:
     wall = _box(-0.05, -1.0, 0.05, 1.0)
     xy, goal = np.array([[-1.0, 0.0], [-1.0, 3.0]]), np.array([[1.0, 0.0], [1.0, 3.0]])
-    rm = navigate.build_roadmap(wall, np.concatenate([xy, goal]), 0.24, 0.30)
+    rm = navigate.build_roadmap(wall, 0.24, 0.30)
     aim, length, blocked = navigate.detour(rm, xy, goal)
     assert blocked.tolist() == [True, False]
     assert_allclose(aim[1], goal[1])  # a free line: straight to the slot
@@ -57,7 +57,7 @@ def test_detour_out_of_a_u() -> None:
         np.concatenate([_box(*w).vertices for w in walls]), np.zeros(3), ("rectangle",) * 3
     )
     xy, goal = np.array([[4.5, 0.0]]), np.array([[7.0, 0.0]])
-    rm = navigate.build_roadmap(shapes, np.concatenate([xy, goal]), 0.24, 0.30)
+    rm = navigate.build_roadmap(shapes, 0.24, 0.30)
     aim, length, blocked = navigate.detour(rm, xy, goal)
     assert blocked[0]
     # out through the open side (x < 3.5) and round: at least back to x = 3.5 and over
@@ -74,7 +74,7 @@ def test_detour_length_rotates_with_the_world_to_the_grid_resolution(phi: float)
     turned = geometry.Shapes(wall.vertices @ r.T, wall.radius, wall.kind)
     lengths = []
     for shapes, a, b in ((wall, xy, goal), (turned, xy @ r.T, goal @ r.T)):
-        rm = navigate.build_roadmap(shapes, np.concatenate([a, b]), 0.24, 0.30)
+        rm = navigate.build_roadmap(shapes, 0.24, 0.30)
         _, length, blocked = navigate.detour(rm, a, b)
         assert blocked[0]
         lengths.append(length[0])

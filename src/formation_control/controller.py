@@ -432,11 +432,9 @@ class FleetController:
         if not (p.navigate and len(obstacles)):
             return slots, None
         rm = memory.roadmap
-        pts = np.concatenate([xy, slots.xy])
-        if rm is None or memory.roadmap_of is not obstacles or not rm.covers(pts):
+        if rm is None or memory.roadmap_of is not obstacles:
             rm = navigate.build_roadmap(
                 obstacles,
-                pts,
                 rb.half_diagonal + p.navigate_clearance,
                 rb.half_diagonal + p.navigate_node_clearance,
             )

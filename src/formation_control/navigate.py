@@ -15,8 +15,8 @@ The default controller then aims each blocked robot along the shortest free path
    takes the free node pair (a, b) minimising |x - a| + path(a, b) + |b - slot| and heads
    for node a; the distance to go is the whole path's length.
 
-The grid, nodes and node paths are built once per obstacle set (they are rebuilt when
-the obstacles object changes or a robot or slot leaves the grid).
+The grid, nodes and node paths are built once per obstacle set (rebuilt when the
+obstacles object changes); off the grid every point is free.
 """
 
 from __future__ import annotations
@@ -61,12 +61,6 @@ class Roadmap:
         col = np.clip(ij[..., 0], 0, w - 1)
         row = np.clip(ij[..., 1], 0, h - 1)
         return np.where(inside, self.field[row, col], np.inf)
-
-    def covers(self, pts: Array) -> bool:
-        """True when every point (M, 2) lies on the grid."""
-        h, w = self.field.shape
-        hi = self.origin + CELL * np.array([w, h])
-        return bool(np.all(pts >= self.origin) and np.all(pts < hi))
 
     def segment_free(self, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:
         """Whether segments a -> b ((..., 2) each) keep the clearance ``need`` (...) m."""
@@ -123,15 +117,15 @@ def path_nodes(obstacles: geometry.Shapes, offset: float) -> Array:
     return np.concatenate(out) if out else np.zeros((0, 2))
 
 
-def build_roadmap(
-    obstacles: geometry.Shapes, points: Array, clearance: float, node_clearance: float
-) -> Roadmap:
+def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: float) -> Roadmap:
     """The roadmap over the obstacles for robots whose centres must keep ``clearance``
-    (m) from every surface, with nodes ``node_clearance`` m out; the grid covers
-    ``points`` (M, 2) (robots, slots) and the obstacles, plus :data:`MARGIN`."""
+    (m) from every surface, with nodes ``node_clearance`` m out. The grid covers the
+    obstacles plus :data:`MARGIN` (farther out every point is free), from the obstacles'
+    lower-left corner: the field moves with the obstacles and does not depend on where
+    the robots are."""
     b = obstacles.bounds()
-    lo = np.minimum(points.min(axis=0), b[:, :2].min(axis=0)) - MARGIN
-    hi = np.maximum(points.max(axis=0), b[:, 2:].max(axis=0)) + MARGIN
+    lo = b[:, :2].min(axis=0) - MARGIN
+    hi = b[:, 2:].max(axis=0) + MARGIN
     field, origin = clearance_field(obstacles, lo, hi)
     empty = Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
     nodes = path_nodes(obstacles, node_clearance)
