@@ -1,10 +1,10 @@
 """Velocity safety filter: the last stage before the wheels in the default controller.
 
-Every nearby body gives one linear constraint on a robot's command u = (v, omega).
-For a body at clearance c whose nearest point on the robot is r (relative to the
-robot's centre) and whose unit normal n points from the body towards the robot,
-that point (r measured from the axle centre, the centre of rotation) approaches
-the body at
+Every nearby contact gives one linear constraint (a row) on a robot's command
+u = (v, omega): the nearest points of a body pair, and every corner near a body
+(:mod:`corners`). For a contact at clearance c whose point on the robot is r and whose
+unit normal n points from the body towards the robot, that point (r measured from the
+axle centre, the centre of rotation) approaches the body at
 
     approach(u) = -(v (h . n) + omega (r x n))          (h: the robot's heading)
 
@@ -12,17 +12,18 @@ and must stay below the speed from which the robot can still stop in the room
 left (braking at ``accel``, two ticks reserved for the one-tick latency and the
 tick the command lasts):
 
-    approach(u) <= sqrt(2 accel (c - margin - 2 dt closing)) - other_approach.
+    approach(u) <= sqrt(2 accel (c - margin - 2 dt closing)).
 
-Between two robots each one brakes at half the deceleration for its half of the
-gap, and may add the speed at which the other recedes. The rotation term matters
-here: a 0.30 m square's corner sweeps at |omega| times 0.21 m, and the paper's
+Between two robots each one brakes at half the deceleration for its half of the gap
+(so the pair's closing speed keeps to the braking curve of the whole gap). The rotation
+term matters: a 0.30 m square's corner sweeps at |omega| times 0.21 m, and the paper's
 triangle leaves robot 3 only 0.046 m from robots 1 and 2.
 
-The filter returns the command closest to the requested one (with omega weighted
-by the half diagonal, so both are in m/s at the corners) inside all half-planes,
-by Dykstra's alternating projection: a closed form per constraint,
-vectorised over robots, sparse (only neighbours and obstacles nearby).
+A robot whose wheel-limited command breaks a row gets the command closest to its
+request (omega weighted by the half diagonal, so both are m/s at the corners) among
+those its wheels can reach this tick (:func:`wheel_box`) that meet every row: an exact
+2-D QP per robot (:func:`closest_feasible`, compiled; :func:`closest_feasible_numpy`
+is the vectorised reference). Sparse: only neighbours and obstacles nearby give rows.
 """
 
 from __future__ import annotations
@@ -70,7 +71,6 @@ def constraints(
     reach_robot: float = 0.5,
     reach_obstacle: float = 0.5,
     obs_extra: tuple[Index, Array, Array, Array] | None = None,
-    reciprocal: bool = True,
 ) -> tuple[Index, Array, Array]:
     """Half-planes a . (v, omega) <= b, one row per (robot, nearby body).
 
@@ -104,7 +104,7 @@ def constraints(
         cap = approach_cap(c, margin_robot, 0.5 * accel, 2.0 * dt * closing)
         whos.append(who)
         rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
-        rows_b.append(cap if reciprocal else cap - other_in)
+        rows_b.append(cap)
     n_rob, m = obs_clear.shape
     who = np.repeat(np.arange(n_rob), m)
     c, n, pa = obs_clear.reshape(-1), obs_normal.reshape(-1, 2), obs_pa.reshape(-1, 2)
