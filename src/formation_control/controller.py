@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control import assign as swap_assign
 from formation_control import (
     conflict,
     corners,
@@ -29,6 +30,7 @@ from formation_control import (
     forces,
     geometry,
     navigate,
+    reciprocal,
     safety,
 )
 from formation_control.neighbours import neighbour_pairs
@@ -53,6 +55,19 @@ CROWD_REACH = 0.15
 CROWD_COUNT = 2
 """A robot with this many bodies that close is in a crowd."""
 
+REASSIGN_GAIN = 0.05
+"""m^2: two members exchange slots when that shortens their summed squared distances to
+their slots by more than this (hysteresis: members in formation lose 2 spacing^2)."""
+
+RECIPROCAL_NEIGHBOURS = 10
+"""Robots of other formations (the nearest) whose ORCA rows a robot meets, as RVO2's
+maxNeighbors in the ORCA reference of the trap benchmark."""
+RECIPROCAL_ASTRAY = 0.25
+"""m: a robot this far from its slot is out of formation, and its own formation's members
+are met by ORCA too (two members swapping places)."""
+RECIPROCAL_MARGIN = 0.02
+"""m added to the half diagonal for ORCA's disc (as the trap benchmark's ORCA)."""
+
 
 @dataclass(frozen=True)
 class ControllerMemory:
@@ -68,6 +83,7 @@ class ControllerMemory:
     relax_side, relax_offset : (N,) kept side and (N, 2) current shift of relaxed slots.
     est_xy, est_theta : the pose estimate (None while the estimator is off or unstarted).
     roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
+    assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
     """
 
     v: Array
@@ -88,6 +104,7 @@ class ControllerMemory:
     est_theta: Array | None = None
     roadmap: navigate.Roadmap | None = None
     roadmap_of: object = None
+    assign: Index | None = None
 
 
 @dataclass(frozen=True)
@@ -104,6 +121,8 @@ class Diagnostics:
     new_deadlocks: NDArray[np.bool_]
     feedback_active: NDArray[np.bool_]
     governed: NDArray[np.bool_]
+    slot_index: Index | None = None
+    """(N,) the slot each robot tracked this tick (None: its own)."""
 
 
 @dataclass(frozen=True)
@@ -145,7 +164,7 @@ class FleetController:
         )
 
     # ------------------------------------------------------------------------------
-    def _rest_lengths(self, i: Index, j: Index, slot_xy: Array) -> Array:
+    def _rest_lengths(self, i: Index, j: Index, slot_xy: Array, assign: Index) -> Array:
         """Rest length of each neighbour pair: L (paper), or the pair's slot distance in
         the formation (default), shortened to their current slot distance while slot
         relaxation squeezes the formation, so the springs never push against it."""
@@ -154,7 +173,8 @@ class FleetController:
             return np.full(len(i), p.L)
         group = self.group if len(self.group) else np.zeros(self.offsets.shape[0], np.intp)
         same = group[i] == group[j]
-        d = np.linalg.norm(self.offsets[i] - self.offsets[j], axis=1)
+        off = self.offsets[assign]
+        d = np.linalg.norm(off[i] - off[j], axis=1)
         now = np.linalg.norm(slot_xy[i] - slot_xy[j], axis=1)
         return np.where(same, np.minimum(d, now), p.L)
 
@@ -177,14 +197,17 @@ class FleetController:
         vel = state.v[:, None] * heading + (p.lever_arm * state.omega)[:, None] * jh
         body = geometry.rect_vertices(state.xy, state.theta, rb.length, rb.width)
 
+        # --- members that swapped places swap slots (default) -------------------------
+        i, j = neighbour_pairs(state.xy, p.P)
+        assign = self._reassign(state.xy, slots, i, j, memory.assign)
+        slots = _take(slots, assign)
         # --- slots relaxed around obstacles (default) ---------------------------------
         slots, relax_side, relax_offset = self._relax(slots, obstacles, memory)
         # --- detours where the straight line to the slot is blocked (default) ---------
         slots, roadmap = self._detour(state.xy, slots, obstacles, memory)
 
         # --- neighbours (eq. 2) and body clearances ---------------------------------
-        i, j = neighbour_pairs(state.xy, p.P)
-        rest = self._rest_lengths(i, j, slots.xy)
+        rest = self._rest_lengths(i, j, slots.xy, assign)
         f_nb = forces.neighbour_force(
             state.xy, vel, i, j, rest, p.I2, p.rho, repulsive_only=p.neighbour_repulsive_only
         )
@@ -262,6 +285,7 @@ class FleetController:
             )
             if p.crowd_speed > 0:
                 who, c_rows, c_bounds = self._crowd_rows(bodies, n, who, c_rows, c_bounds)
+            soft = self._reciprocal(state.xy, vel, heading, i, j, slots.xy)
             box_a, box_b = safety.wheel_box(
                 memory.left,
                 memory.right,
@@ -282,6 +306,7 @@ class FleetController:
                 box_a,
                 box_b,
                 rb.half_diagonal,
+                soft=soft,
             )
             if np.any(governed):
                 cmd = dynamics.wheel_command(v_safe, w_safe, memory.left, memory.right, rb, p.dt)
@@ -308,6 +333,7 @@ class FleetController:
             est_theta=est[1],
             roadmap=roadmap,
             roadmap_of=obstacles if roadmap is not None else None,
+            assign=assign if p.reassign_slots else None,
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -320,6 +346,7 @@ class FleetController:
             new_deadlocks=stuck & ~memory.stuck,
             feedback_active=fb_active,
             governed=governed,
+            slot_index=assign if p.reassign_slots else None,
         )
         return cmd, new_memory, diag
 
@@ -493,6 +520,52 @@ class FleetController:
         side_pm = np.where(side == 0, 1, side).astype(float)
         return forces.vortex_force(oc, on, f_att, side_pm, p.vortex_gain, p.influence), side
 
+    def _reassign(
+        self, xy: Array, slots: SlotTargets, i: Index, j: Index, assign: Index | None
+    ) -> Index:
+        """The slot each robot tracks this tick (default; :mod:`assign`): members of one
+        formation whose exchange of slots shortens their summed squared distances by more
+        than REASSIGN_GAIN exchange them."""
+        n = xy.shape[0]
+        current = np.arange(n) if assign is None else assign
+        if not self.params.reassign_slots or len(i) == 0:
+            return current
+        group = self.group if len(self.group) else np.zeros(n, np.intp)
+        same = group[i] == group[j]
+        i, j = i[same], j[same]
+        gain = swap_assign.swap_gain(xy, slots.xy[current], i, j)
+        return swap_assign.greedy_swaps(current, i, j, gain, REASSIGN_GAIN)
+
+    def _reciprocal(
+        self, xy: Array, vel: Array, heading: Array, i: Index, j: Index, slot_xy: Array
+    ) -> tuple[Index, Array, Array] | None:
+        """ORCA rows between robots of different formations (default; :mod:`reciprocal`):
+        each robot's RECIPROCAL_NEIGHBOURS nearest, discs of the half diagonal plus
+        RECIPROCAL_MARGIN. None when off."""
+        p, n = self.params, xy.shape[0]
+        if p.reciprocal_horizon == 0.0 or len(i) == 0:
+            return None
+        group = self.group if len(self.group) else np.zeros(n, np.intp)
+        astray = np.linalg.norm(xy - slot_xy, axis=1) > RECIPROCAL_ASTRAY
+        other = (group[i] != group[j]) | astray[i] | astray[j]
+        i, j = i[other], j[other]
+        if len(i) == 0:
+            return None
+        d = np.linalg.norm(xy[j] - xy[i], axis=1)
+        # rank of each pair among each end's pairs by distance; keep a pair if it is
+        # among the nearest of either end
+        keep = np.zeros(len(i), np.bool_)
+        for end in (i, j):
+            order = np.lexsort((d, end))
+            first = np.searchsorted(end[order], end[order], side="left")
+            rank = np.empty(len(i), np.intp)
+            rank[order] = np.arange(len(i)) - first
+            keep |= rank < RECIPROCAL_NEIGHBOURS
+        radius = 2.0 * (self.robot.half_diagonal + RECIPROCAL_MARGIN)
+        return reciprocal.reciprocal_rows(
+            xy, vel, heading, i[keep], j[keep], radius, p.reciprocal_horizon, p.lever_arm
+        )
+
     def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
         """Keep-right force between robots of different formations (default)."""
         p = self.params
@@ -562,3 +635,10 @@ def obstacle_clearance(
         body[ii], np.full(n * k, body_radius), obstacles.vertices[kk], obstacles.radius[kk]
     )
     return c.reshape(n, k), nrm.reshape(n, k, 2), pa.reshape(n, k, 2)
+
+
+def _take(slots: SlotTargets, index: Index) -> SlotTargets:
+    """The slot targets reordered so that robot r gets slot ``index[r]``."""
+    return SlotTargets(
+        slots.xy[index], slots.vel[index], slots.acc[index], slots.heading[index], slots.rate[index]
+    )

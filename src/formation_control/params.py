@@ -199,6 +199,15 @@ class ControllerParams:
     pass_distance: float = param(
         1.0, "m", "the keep-right rule acts between robot centres closer than this", gt=0
     )
+    reassign_slots: bool = param(
+        False, "", "members of a formation that swapped places exchange their slots"
+    )
+    reciprocal_horizon: float = param(
+        0.0,
+        "s",
+        "ORCA half-planes between formations in the safety filter, this horizon (0 = off)",
+        ge=0,
+    )
     damping: float = param(0.0, "N s/m", "virtual friction on the body centre's velocity", ge=0)
     governor: bool = param(
         False, "", "velocity safety filter: every approach must be able to stop in time"
@@ -282,6 +291,8 @@ DEFAULT = ControllerParams(
     pass_gain=1.0,
     pass_distance=2.5,
     crowd_speed=0.08,
+    reciprocal_horizon=2.0,
+    reassign_slots=True,
     navigate=True,
     governor_margin=0.03,
     attraction_limit=0.03,
@@ -323,6 +334,12 @@ DEFAULT_CHANGES: dict[str, str] = {
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
     " back, a symmetric deadlock; both stepping to their right (from 2.5 m, before a crowd has"
     " packed) breaks it one way",
+    "reassign_slots": "two members pushed onto each other's slots (a crossing, an obstacle)"
+    " each drive through the other into a symmetric deadlock; the robots are alike, so they"
+    " exchange slots instead (the pairwise step of the least-squares assignment)",
+    "reciprocal_horizon": "forces push a pair of robots of different formations straight"
+    " apart, so a crowd crossing at one point packs into a ring nobody leaves; ORCA's"
+    " half-planes (2 s horizon) in the safety filter share each avoidance and let it flow",
     "pass_distance": "2.5 m: a crowd crossing at one point starts circulating before it packs",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",

@@ -266,38 +266,76 @@ def filter_command(
     box_a: Array,
     box_b: Array,
     lever: float,
+    soft: tuple[Index, Array, Array] | None = None,
 ) -> tuple[Array, Array, NDArray[np.bool_]]:
     """The safety filter's decision for N robots.
 
     ``(v_lim, omega_lim)`` (N,) is the requested command ``(v_req, omega_req)`` after the
     wheel limits. A robot whose limited command meets all its safety rows
-    ``a . (v, omega) <= b`` (from :func:`constraints`) keeps it. Every other robot gets
-    the command closest to its request (omega weighted by ``lever``, m, so both are m/s
-    at the corners) among those its wheels can reach this tick (``box_a``, ``box_b``
-    from :func:`wheel_box`) that meet its safety rows: an exact 2-D QP
-    (:func:`closest_feasible`), so what reaches the wheels is what the filter chose.
+    ``a . (v, omega) <= b`` (from :func:`constraints`) and its ``soft`` rows (who, a, b,
+    e.g. :mod:`reciprocal`) keeps it. Every other robot gets the command closest to its
+    request (omega weighted by ``lever``, m, so both are m/s at the corners) among those
+    its wheels can reach this tick (``box_a``, ``box_b`` from :func:`wheel_box`) that
+    meet its safety and soft rows: an exact 2-D QP (:func:`closest_feasible`), so what
+    reaches the wheels is what the filter chose. Where the soft rows leave no feasible
+    command they are dropped for that robot and the QP is solved again without them.
     Returns (v, omega, governed (N,)).
     """
     n = v_req.shape[0]
     governed = np.zeros(n, dtype=np.bool_)
-    if len(who) == 0:
+    if soft is None:
+        soft = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
+    if len(who) == 0 and len(soft[0]) == 0:
         return v_lim, omega_lim, governed
-    over = a[:, 0] * v_lim[who] + a[:, 1] * omega_lim[who] - b > 1e-9
-    if not np.any(over):
+    for rw, ra, rb in ((who, a, b), soft):
+        over = ra[:, 0] * v_lim[rw] + ra[:, 1] * omega_lim[rw] - rb > 1e-9
+        governed[rw[over]] = True
+    if not np.any(governed):
         return v_lim, omega_lim, governed
-    governed[who[over]] = True
     bad = np.flatnonzero(governed)
-    slot = np.full(n, -1, dtype=np.intp)
-    slot[bad] = np.arange(len(bad))
-    mine = governed[who]
-    scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
-    sa, sb, sv = pad_rows(slot[who[mine]], a[mine] * scale, b[mine], len(bad))
-    rows_a = np.concatenate([box_a[bad] * scale, sa], axis=1)
-    rows_b = np.concatenate([box_b[bad], sb], axis=1)
-    valid = np.concatenate([np.ones(box_b[bad].shape, np.bool_), sv], axis=1)
-    hard = np.arange(rows_b.shape[1]) < box_b.shape[1]
     u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)
-    x, _ = closest_feasible(u, rows_a, rows_b, valid, hard)
+    x, feasible = _solve(u, bad, n, (who, a, b), soft, box_a, box_b, lever)
+    if len(soft[0]) and not np.all(feasible):
+        retry = bad[~feasible]
+        x[~feasible], _ = _solve(u[~feasible], retry, n, (who, a, b), None, box_a, box_b, lever)
     v_out, w_out = v_lim.copy(), omega_lim.copy()
     v_out[bad], w_out[bad] = x[:, 0], x[:, 1] / lever
     return v_out, w_out, governed
+
+
+MAX_SOFT = 10
+"""Soft rows a robot keeps (its tightest)."""
+
+
+def _solve(
+    u: Array,
+    bad: Index,
+    n: int,
+    rows: tuple[Index, Array, Array],
+    soft: tuple[Index, Array, Array] | None,
+    box_a: Array,
+    box_b: Array,
+    lever: float,
+) -> tuple[Array, NDArray[np.bool_]]:
+    """The QP of :func:`filter_command` for robots ``bad`` (M,) with requests u (M, 2) in
+    (v, lever omega): the wheel box as hard rows, then the safety rows and (if given)
+    the soft rows, each robot's tightest MAX_ROWS and MAX_SOFT of them."""
+    slot = np.full(n, -1, dtype=np.intp)
+    slot[bad] = np.arange(len(bad))
+    scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
+    parts_a, parts_b = [box_a[bad] * scale], [box_b[bad]]
+    parts_v = [np.ones(box_b[bad].shape, np.bool_)]
+    tiers = [(rows, MAX_ROWS)] + ([(soft, MAX_SOFT)] if soft is not None else [])
+    for (rw, ra, rb), keep in tiers:
+        if len(rw) == 0:
+            continue
+        mine = slot[rw] >= 0
+        sa, sb, sv = pad_rows(slot[rw[mine]], ra[mine] * scale, rb[mine], len(bad), keep)
+        parts_a.append(sa)
+        parts_b.append(sb)
+        parts_v.append(sv)
+    rows_a = np.concatenate(parts_a, axis=1)
+    rows_b = np.concatenate(parts_b, axis=1)
+    valid = np.concatenate(parts_v, axis=1)
+    hard = np.arange(rows_b.shape[1]) < box_b.shape[1]
+    return closest_feasible(u, rows_a, rows_b, valid, hard)

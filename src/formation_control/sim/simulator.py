@@ -27,6 +27,7 @@ from formation_control.state import FleetState, SlotTargets, WheelCommand
 from formation_control.swarm.factory import make_controller
 
 Array = NDArray[np.float64]
+Index = NDArray[np.intp]
 
 
 @dataclass(frozen=True)
@@ -129,14 +130,15 @@ def simulate(
     sonar = np.zeros((steps + 1, n, sensing.ring.count)) if sensing.ring is not None else None
     measured_xy = np.empty((steps + 1, n, 2))
 
+    slot_index: Index | None = None  # the slot each robot tracks (slot reassignment)
     for k in range(steps + 1):
         t = k * dt
-        slots = setup.slots(t, state)
+        nominal = slots = setup.slots(t, state)
         rec["xy"][k] = state.xy
         rec["theta"][k] = state.theta
         rec["v"][k] = state.v
         rec["omega"][k] = state.omega
-        rec["slot_xy"][k] = slots.xy
+        rec["slot_xy"][k] = slots.xy if slot_index is None else slots.xy[slot_index]
         measured, seen, ranges = sensing.observe(k, state, rng_sense)
         measured_xy[k] = measured.xy
         if sonar is not None and ranges is not None:
@@ -148,6 +150,9 @@ def simulate(
         if setup.leader_robots:  # the controller only knows the measured leader pose
             slots = setup.slots(t, measured)
         cmd, memory, diag = ctrl.step(measured, slots, seen, memory, rng_ctrl)
+        slot_index = diag.slot_index
+        if slot_index is not None:
+            rec["slot_xy"][k] = nominal.xy[slot_index]
         rec["left"][k] = cmd.left
         rec["right"][k] = cmd.right
         rec["f_attraction"][k] = diag.attraction

@@ -17,6 +17,8 @@ _UNSUPPORTED = (
     ("navigate", "detours round obstacles"),
     ("pass_gain", "the keep-right rule"),
     ("estimate_gain", "the pose estimator"),
+    ("reassign_slots", "slot reassignment"),
+    ("reciprocal_horizon", "the ORCA rows between formations"),
 )
 
 _OFF = {"estimate_gain": 1.0}
