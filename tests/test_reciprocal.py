@@ -116,12 +116,35 @@ def test_soft_rows_are_met_when_they_can_be() -> None:
     assert_allclose([v[0], w[0]], [0.01, 0.0], atol=1e-12)
 
 
-def test_soft_rows_are_dropped_when_they_conflict_with_the_wheels_or_safety() -> None:
-    box_a, box_b = _box(1)  # from rest the wheels reach |v| <= accel dt = 0.05 m/s
-    # safety row v <= 0.01; soft row v >= 0.2 (unreachable): the soft row is dropped and
+def test_soft_rows_are_loosened_by_the_first_slack_that_leaves_a_command() -> None:
+    box_a, box_b = _box(1)
+    reach = RobotParams().accel_max * 0.05  # from rest the wheels reach |v| <= accel dt
+    empty = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
+    # soft row v >= reach + 0.01 is out of reach; loosened by the first slack (0.02 m/s)
+    # it reads v >= reach - 0.01, which the wheels reach: the closest such command
+    soft = (np.array([0]), np.array([[-1.0, 0.0]]), np.array([-(reach + 0.01)]))
+    v, w, gov = safety.filter_command(
+        np.zeros(1),
+        np.zeros(1),
+        np.zeros(1),
+        np.zeros(1),
+        *empty,
+        box_a,
+        box_b,
+        0.21,
+        soft=soft,
+    )
+    assert safety.SOFT_SLACK[0] == 0.02
+    assert gov[0]
+    assert_allclose([v[0], w[0]], [reach - 0.01, 0.0], atol=1e-12)
+
+
+def test_soft_rows_never_override_the_safety_rows() -> None:
+    box_a, box_b = _box(1)
+    # safety row v <= 0.01; soft row v >= 0.2, beyond every slack: the soft row goes and
     # the answer is the safety-only QP's, v = 0.01
     rows = (np.array([0]), np.array([[1.0, 0.0]]), np.array([0.01]))
-    soft = (np.array([0]), np.array([[-1.0, 0.0]]), np.array([-0.2]))
+    soft = (np.array([0]), np.array([[-1.0, 0.0]]), np.array([-0.45]))
     v, w, gov = safety.filter_command(
         np.array([0.03]),
         np.zeros(1),

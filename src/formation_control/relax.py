@@ -7,8 +7,11 @@ velocity, so the robot starts moving aside before it reaches the obstacle. The
 slot moves along the leader's left axis a, by the smallest shift s that clears
 the grown obstacle, to the side the slot already leans to (the sign of
 (slot - centroid) . a); a dead-centre slot takes +a. The side, once chosen, is
-kept while the slot stays inside, so targets never flip between sides. The
-tracking error is still measured from the true slot.
+kept while the slot stays inside, so targets never flip between sides. A slot at
+rest (its leader has arrived) moves instead straight out of the grown obstacle, to its
+nearest point outside: a goal beside a long wall is then kept a few centimetres off,
+not carried sideways along the wall to its end. The tracking error is still measured
+from the true slot.
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ from formation_control import geometry
 from formation_control.neighbours import neighbour_pairs
 
 Array = NDArray[np.float64]
+
+STILL_SPEED = 0.005
+"""m/s: a slot slower than this is at rest (its leader has arrived)."""
 
 
 def _point_clear(pts: Array, obstacles: geometry.Shapes, grow: float) -> Array:
@@ -66,6 +72,15 @@ def _exit_shift(
     return lo + step
 
 
+def _push_out(pts: Array, obstacles: geometry.Shapes, k: NDArray[np.intp], grow: float) -> Array:
+    """Points (R, 2) moved to the nearest point outside grown obstacle k (R,), along its
+    outward normal (points outside stay)."""
+    c, normal, _, _ = geometry.clearance(
+        pts[:, None, :], np.zeros(len(k)), obstacles.vertices[k], obstacles.radius[k] + grow
+    )
+    return pts - np.minimum(c, 0.0)[:, None] * normal
+
+
 def relax_slots(
     slot_xy: Array,
     slot_vel: Array,
@@ -108,6 +123,10 @@ def relax_slots(
         shift = np.maximum(shift, s)
     out = slot_xy.copy()
     out[idx] += shift[:, None] * axis
+    still = np.linalg.norm(slot_vel[idx], axis=1) < STILL_SPEED
+    if np.any(still):
+        rest = idx[still]
+        out[rest] = _push_out(slot_xy[rest], obstacles, kk[still], inflate)
     return space_out(out, heading, inside, spacing), new_side
 
 

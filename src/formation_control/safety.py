@@ -278,7 +278,8 @@ def filter_command(
     its wheels can reach this tick (``box_a``, ``box_b`` from :func:`wheel_box`) that
     meet its safety and soft rows: an exact 2-D QP (:func:`closest_feasible`), so what
     reaches the wheels is what the filter chose. Where the soft rows leave no feasible
-    command they are dropped for that robot and the QP is solved again without them.
+    command they are relaxed by the first slack of SOFT_SLACK (m/s) that leaves one
+    (ORCA's "least violation" fallback, in steps), and dropped past the last.
     Returns (v, omega, governed (N,)).
     """
     n = v_req.shape[0]
@@ -295,9 +296,15 @@ def filter_command(
     bad = np.flatnonzero(governed)
     u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)
     x, feasible = _solve(u, bad, n, (who, a, b), soft, box_a, box_b, lever)
-    if len(soft[0]) and not np.all(feasible):
-        retry = bad[~feasible]
-        x[~feasible], _ = _solve(u[~feasible], retry, n, (who, a, b), None, box_a, box_b, lever)
+    for slack in SOFT_SLACK if len(soft[0]) else ():
+        if np.all(feasible):
+            break
+        left = np.flatnonzero(~feasible)
+        args = (n, (who, a, b), soft, box_a, box_b, lever, slack)
+        x[left], feasible[left] = _solve(u[left], bad[left], *args)
+    if not np.all(feasible):  # not even with the largest slack: safety rows only
+        left = np.flatnonzero(~feasible)
+        x[left], _ = _solve(u[left], bad[left], n, (who, a, b), None, box_a, box_b, lever)
     v_out, w_out = v_lim.copy(), omega_lim.copy()
     v_out[bad], w_out[bad] = x[:, 0], x[:, 1] / lever
     return v_out, w_out, governed
@@ -305,6 +312,8 @@ def filter_command(
 
 MAX_SOFT = 10
 """Soft rows a robot keeps (its tightest)."""
+SOFT_SLACK = (0.02, 0.05, 0.1, 0.2, 0.4)
+"""m/s by which infeasible soft rows are relaxed in turn, all of a robot's at once."""
 
 
 def _solve(
@@ -316,10 +325,12 @@ def _solve(
     box_a: Array,
     box_b: Array,
     lever: float,
+    slack: float = 0.0,
 ) -> tuple[Array, NDArray[np.bool_]]:
     """The QP of :func:`filter_command` for robots ``bad`` (M,) with requests u (M, 2) in
     (v, lever omega): the wheel box as hard rows, then the safety rows and (if given)
-    the soft rows, each robot's tightest MAX_ROWS and MAX_SOFT of them."""
+    the soft rows loosened by ``slack`` (m/s), each robot's tightest MAX_ROWS and
+    MAX_SOFT of them."""
     slot = np.full(n, -1, dtype=np.intp)
     slot[bad] = np.arange(len(bad))
     scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
@@ -330,7 +341,9 @@ def _solve(
         if len(rw) == 0:
             continue
         mine = slot[rw] >= 0
-        sa, sb, sv = pad_rows(slot[rw[mine]], ra[mine] * scale, rb[mine], len(bad), keep)
+        ra = ra[mine] * scale
+        rb = rb[mine] + (slack * np.linalg.norm(ra, axis=1) if keep == MAX_SOFT else 0.0)
+        sa, sb, sv = pad_rows(slot[rw[mine]], ra, rb, len(bad), keep)
         parts_a.append(sa)
         parts_b.append(sb)
         parts_v.append(sv)
