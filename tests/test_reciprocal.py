@@ -160,6 +160,28 @@ def test_soft_rows_never_override_the_safety_rows() -> None:
     assert_allclose([v[0], w[0]], [0.01, 0.0], atol=1e-12)
 
 
+def test_soft_rows_never_ask_for_fast_turning() -> None:
+    rb = RobotParams()
+    # turning at 0.8 rad/s (wheels -0.1, +0.1): this tick omega can reach 0.32-1.28 rad/s
+    prev = np.array([-0.1]), np.array([0.1])
+    box_a, box_b = safety.wheel_box(*prev, rb.speed_max, rb.wheel_speed_max, 1.2, 0.25, 0.05)
+    empty = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
+    soft = (np.array([0]), np.array([[1.0, 0.0]]), np.array([-0.005]))  # v <= -0.005
+    v, w, gov = safety.filter_command(
+        np.zeros(1),
+        np.array([1.28]),
+        np.zeros(1),
+        np.array([1.28]),
+        *empty,
+        box_a,
+        box_b,
+        0.21,
+        soft=soft,
+    )
+    assert gov[0]
+    assert_allclose([v[0], w[0]], [-0.005, safety.SOFT_TURN_MAX], atol=1e-12)
+
+
 # ------------------------------------------------------------------ slot reassignment
 def test_swap_gain_hand_value() -> None:
     # robots at (0, 0) and (1, 0) with slots (1, 0) and (0, 0): each is 1 m from its slot

@@ -279,7 +279,8 @@ def filter_command(
     meet its safety and soft rows: an exact 2-D QP (:func:`closest_feasible`), so what
     reaches the wheels is what the filter chose. Where the soft rows leave no feasible
     command they are relaxed by the first slack of SOFT_SLACK (m/s) that leaves one
-    (ORCA's "least violation" fallback, in steps), and dropped past the last.
+    (ORCA's "least violation" fallback, in steps), and dropped past the last. A command
+    that meets soft rows turns no faster than SOFT_TURN_MAX.
     Returns (v, omega, governed (N,)).
     """
     n = v_req.shape[0]
@@ -312,6 +313,12 @@ def filter_command(
 
 MAX_SOFT = 10
 """Soft rows a robot keeps (its tightest)."""
+SOFT_TURN_MAX = 1.0
+"""rad/s: a command that meets soft rows turns no faster than this. The body centre sits
+0.10 m ahead of the axle, so a sideways ORCA velocity asks for 10 rad/s per m/s; spinning
+that fast beside another body swings corners in faster than the safety rows see (with
+discs 0.05 m over the half diagonal, two of 30 antipodal trials collided by 2 cm
+without this cap, none with it)."""
 SOFT_SLACK = (0.02, 0.05, 0.1, 0.2, 0.4)
 """m/s by which infeasible soft rows are relaxed in turn, all of a robot's at once."""
 
@@ -328,14 +335,19 @@ def _solve(
     slack: float = 0.0,
 ) -> tuple[Array, NDArray[np.bool_]]:
     """The QP of :func:`filter_command` for robots ``bad`` (M,) with requests u (M, 2) in
-    (v, lever omega): the wheel box as hard rows, then the safety rows and (if given)
-    the soft rows loosened by ``slack`` (m/s), each robot's tightest MAX_ROWS and
-    MAX_SOFT of them."""
+    (v, lever omega): the wheel box as hard rows (with the soft rows, also
+    |omega| <= SOFT_TURN_MAX), then the safety rows and (if given) the soft rows loosened
+    by ``slack`` (m/s), each robot's tightest MAX_ROWS and MAX_SOFT of them."""
     slot = np.full(n, -1, dtype=np.intp)
     slot[bad] = np.arange(len(bad))
     scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
-    parts_a, parts_b = [box_a[bad] * scale], [box_b[bad]]
-    parts_v = [np.ones(box_b[bad].shape, np.bool_)]
+    ba, bb = box_a[bad], box_b[bad]
+    if soft is not None:  # what the soft rows may ask: turning within SOFT_TURN_MAX
+        m = len(bad)
+        ba = np.concatenate([ba, np.tile(np.array([[[0.0, 1.0], [0.0, -1.0]]]), (m, 1, 1))], 1)
+        bb = np.concatenate([bb, np.full((m, 2), SOFT_TURN_MAX)], axis=1)
+    parts_a, parts_b = [ba * scale], [bb]
+    parts_v = [np.ones(bb.shape, np.bool_)]
     tiers = [(rows, MAX_ROWS)] + ([(soft, MAX_SOFT)] if soft is not None else [])
     for (rw, ra, rb), keep in tiers:
         if len(rw) == 0:
@@ -350,5 +362,5 @@ def _solve(
     rows_a = np.concatenate(parts_a, axis=1)
     rows_b = np.concatenate(parts_b, axis=1)
     valid = np.concatenate(parts_v, axis=1)
-    hard = np.arange(rows_b.shape[1]) < box_b.shape[1]
+    hard = np.arange(rows_b.shape[1]) < bb.shape[1]
     return closest_feasible(u, rows_a, rows_b, valid, hard)
