@@ -294,6 +294,7 @@ DEFAULT = ControllerParams(
     reciprocal_horizon=2.0,
     reassign_slots=True,
     navigate=True,
+    navigate_clearance=0.06,
     governor_margin=0.03,
     attraction_limit=0.03,
     relax_slots=True,
@@ -329,6 +330,9 @@ DEFAULT_CHANGES: dict[str, str] = {
     " slot sideways (formation squeezes around the obstacle) and back once clear",
     "navigate": "behind a wall or inside a U the straight line to the slot is blocked and every"
     " local rule ends in a minimum; the robot follows the shortest free path instead",
+    "navigate_clearance": "0.06 m over the half diagonal, the safety filter's obstacle"
+    " reserve: a detour the filter lets the robot drive (at 0.03 m a line grazing a door's"
+    " edge counted as free, and the robot stopped at the edge instead of entering the door)",
     "crowd_speed": "in a packed crowd a robot sliding fast along a neighbour meets a normal that"
     " turns faster than the filter's first-order rows; 0.08 m/s there keeps footprints apart",
     "pass_gain": "two robots meeting head-on (or a crowd at one point) push each other straight"
