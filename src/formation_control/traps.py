@@ -43,7 +43,8 @@ Scoring (:func:`evaluate`; distances in m, times in s):
 * **success**: no collision, and at the final sample of the run (its duration is the
   time limit) every leader has reached its goal (the end of its path:
   ``leader.duration <= t``) and every robot is within :data:`SUCCESS_RADIUS` (50 mm) of
-  its slot.  ``time_s`` is then the first sample time from which both hold to the end
+  its slot (``SimResult.slot_xy``: with slot exchange, the slot it tracks, so every slot
+  is filled).  ``time_s`` is then the first sample time from which both hold to the end
   of the run; None when the trial did not succeed.
 * **deadlock**: in some window of :data:`DEADLOCK_WINDOW` (5 s) a robot stays farther
   than :data:`DEADLOCK_ERROR` (0.10 m) from its slot at every sample and never gets
