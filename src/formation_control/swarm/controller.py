@@ -281,7 +281,7 @@ class SwarmController:
             cache[name] = arr
         return arr
 
-    def _workspace(self, n: int) -> tuple[Array, Index, Array]:
+    def _workspace(self, n: int) -> tuple[Array, Index, Array, Array]:
         """The kernel's scratch arrays, kept from tick to tick (private to this object)."""
         ws = getattr(self, "_ws", None)
         if ws is None or ws[2].shape[0] != n:

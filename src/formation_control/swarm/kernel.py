@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.swarm.cells import cell_sort, pair_ranges, scene_grids
+from formation_control.swarm.cells import cell_sort, scene_grids
 from formation_control.swarm.plant import arc_motion, drive
 
 Array = NDArray[np.float64]
@@ -66,12 +66,20 @@ WS_FLOAT = 14
 sorted copies x, y, vx, vy, offset x, y, slot x, y."""
 WS_INT = 5
 """Rows of the integer workspace: sorted group, perm, rank, key, hit (N + 1 each)."""
+PAIR_ROWS = 8
+"""Rows of the pair scratch of one robot's candidates: d_ab x, y, (v_a - v_b) . d_ab,
+|d_ab|, magnitude, force x, y, rest length (N + 1 each)."""
 
 
-def workspace(n: int) -> tuple[Array, Index, Array]:
+def workspace(n: int) -> tuple[Array, Index, Array, Array]:
     """Scratch arrays of :func:`forces_and_commands` for n robots (allocated once and
     reused, so a large fleet does not page-fault fresh temporaries every tick)."""
-    return np.zeros((WS_FLOAT, n)), np.zeros((WS_INT, n + 1), np.intp), np.zeros((n, 4))
+    return (
+        np.zeros((WS_FLOAT, n)),
+        np.zeros((WS_INT, n + 1), np.intp),
+        np.zeros((n, 4)),
+        np.zeros((PAIR_ROWS, n + 1)),
+    )
 
 
 # --- one function per equation (scalars in, scalars out) --------------------------------
@@ -257,68 +265,141 @@ def _pair_forces(
     prm: Array,
     flags: NDArray[np.int64],
     hit: Index,
+    buf: Array,
     f: Array,
 ) -> None:
     """Eq. 2 over every pair closer than P, each once, in sorted order (robots of one
-    grid row are contiguous, :func:`formation_control.swarm.cells.pair_ranges`). Adds
-    the force on a (+f) and b (-f) into fnb (N, 2) and its pushing part (eq. 10's F^ip)
-    into frep (N, 2). The unit vector is d_ab * (1 / |d_ab|) (one division a pair; it
-    differs from numpy's d_ab / |d_ab| by at most an ulp)."""
+    grid row are contiguous, :mod:`formation_control.swarm.cells`). Adds the force on a
+    (+f) and b (-f) into f[:, 0:2] (N, 4) and its pushing part (eq. 10's F^ip) into
+    f[:, 2:4].
+
+    Per robot a, in three passes over scratch rows of ``buf`` (PAIR_ROWS, N + 1) and
+    ``hit`` (N + 1,): (1) its candidates (contiguous sorted ranges: the rest of its row
+    up to ``reach`` cells to the right, then ``reach`` rows above) are compacted without
+    a branch into those closer than P, with d_ab and (v_a - v_b) . d_ab; (2) the pair
+    magnitudes over that contiguous list (a loop LLVM vectorises: square roots and
+    divisions several pairs at a time); (3) the forces are added to both robots. The unit
+    vector is d_ab * (1 / |d_ab|) and the closing speed ((v_a - v_b) . d_ab) / |d_ab|:
+    both differ from numpy's d_ab / |d_ab| and (v_a - v_b) . u by an ulp or so."""
     p2 = prm[K_P] * prm[K_P]
     I2, rho, L = prm[K_I2], prm[K_RHO], prm[K_L]
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
-    ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
+    bdx, bdy, bdv, bd, bmag, bfx, bfy, brest = (
+        buf[0],
+        buf[1],
+        buf[2],
+        buf[3],
+        buf[4],
+        buf[5],
+        buf[6],
+        buf[7],
+    )
+    # unsigned indices: numba then emits no negative-index wraparound
+    hitu = hit.view(np.uint64)
+    fx_out, fy_out, rx_out, ry_out = f[:, 0], f[:, 1], f[:, 2], f[:, 3]
+    one, zero = np.uint64(1), np.uint64(0)
     for s in range(nx.shape[0]):
         w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
+            rows = min(r, h - 1 - cy)  # grid rows above within reach
             for cx in range(w):
-                c = base[s] + cy * w + cx
+                row0 = base[s] + cy * w  # first cell of this grid row
+                c = row0 + cx
+                lo_x, hi_x = max(cx - r, 0), min(cx + r, w - 1)
                 for a in range(start[c], start[c + 1]):
                     xa, ya, vxa, vya = sx[a], sy[a], svx[a], svy[a]
-                    ida = sid[a]
-                    fax = fay = rax = ray = 0.0
-                    m = pair_ranges(a, cx, cy, w, h, r, base[s], start, ranges)
-                    # branch-free compaction of the candidates closer than P (a branch
-                    # per candidate would be mispredicted about half the time)
-                    k = 0
-                    for t in range(m):
-                        for b in range(ranges[2 * t], ranges[2 * t + 1]):
-                            dx = sx[b] - xa
-                            dy = sy[b] - ya
-                            hit[k] = b
-                            k += dx * dx + dy * dy < p2
-                    for q in range(k):
-                        b = hit[q]
-                        dx = sx[b] - xa
-                        dy = sy[b] - ya
+                    # (1) candidates closer than P, compacted without a branch
+                    k = zero
+                    for t in range(rows + 1):
+                        if t == 0:  # own row: after a, up to r cells to the right
+                            lo, hi = a + 1, start[row0 + hi_x + 1]
+                        else:  # row t above, r cells either side
+                            lo, hi = start[row0 + t * w + lo_x], start[row0 + t * w + hi_x + 1]
+                        xs, ys, vxs, vys = sx[lo:hi], sy[lo:hi], svx[lo:hi], svy[lo:hi]
+                        for j in range(hi - lo):
+                            dx = xs[j] - xa
+                            dy = ys[j] - ya
+                            hitu[k] = lo + j
+                            bdx[k] = dx
+                            bdy[k] = dy
+                            bdv[k] = (vxa - vxs[j]) * dx + (vya - vys[j]) * dy
+                            k += one if dx * dx + dy * dy < p2 else zero
+                    m = int(k)
+                    if rest_by_slot:
+                        for q in range(m):
+                            b = hitu[q]
+                            rest = L
+                            if sgrp[a] == sgrp[b]:
+                                ex, ey = sox[a] - sox[b], soy[a] - soy[b]
+                                gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
+                                rest = min(
+                                    math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy)
+                                )
+                            brest[q] = rest
+                    else:
+                        brest[:m] = L
+                    # (2) magnitudes, over contiguous rows (vectorised)
+                    for q in range(m):
+                        dx, dy = bdx[q], bdy[q]
                         d = math.sqrt(dx * dx + dy * dy)
-                        if d > _EPS:
-                            inv = 1.0 / d
-                            ux, uy = dx * inv, dy * inv
-                        else:  # coincident: (1, 0) from the lower robot index
-                            ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
-                        closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
-                        rest = L
-                        if rest_by_slot and sgrp[a] == sgrp[b]:
-                            ex, ey = sox[a] - sox[b], soy[a] - soy[b]
-                            gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
-                            rest = min(math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy))
-                        mag = neighbour_magnitude(d, closing, rest, I2, rho, rep_only)
-                        fx, fy = mag * ux, mag * uy
+                        inv = 1.0 / d
+                        mag = neighbour_magnitude(d, bdv[q] * inv, brest[q], I2, rho, rep_only)
+                        bd[q] = d
+                        bmag[q] = mag
+                        bfx[q] = mag * (dx * inv)
+                        bfy[q] = mag * (dy * inv)
+                    ida = sid[a]
+                    for q in range(m):
+                        if not bd[q] > _EPS:  # coincident: (1, 0) from the lower robot index
+                            b = hitu[q]
+                            ux = 1.0 if ida < sid[b] else -1.0
+                            closing = (vxa - svx[b]) * ux
+                            mag = neighbour_magnitude(bd[q], closing, brest[q], I2, rho, rep_only)
+                            bmag[q] = mag
+                            bfx[q] = mag * ux
+                            bfy[q] = 0.0
+                    # (3) both ends; a's sums in two chains (even and odd pairs)
+                    fax = fay = gax = gay = rax = ray = 0.0
+                    for p in range(m // 2):
+                        q = 2 * p
+                        b, b1 = hitu[q], hitu[q + 1]
+                        fx, fy, gx, gy = bfx[q], bfy[q], bfx[q + 1], bfy[q + 1]
                         fax += fx
                         fay += fy
-                        f[b, 0] -= fx
-                        f[b, 1] -= fy
-                        if mag < 0.0:
+                        gax += gx
+                        gay += gy
+                        fx_out[b] -= fx
+                        fy_out[b] -= fy
+                        fx_out[b1] -= gx
+                        fy_out[b1] -= gy
+                        if bmag[q] < 0.0:
                             rax += fx
                             ray += fy
-                            f[b, 2] -= fx
-                            f[b, 3] -= fy
-                    f[a, 0] += fax
-                    f[a, 1] += fay
-                    f[a, 2] += rax
-                    f[a, 3] += ray
+                            rx_out[b] -= fx
+                            ry_out[b] -= fy
+                        if bmag[q + 1] < 0.0:
+                            rax += gx
+                            ray += gy
+                            rx_out[b1] -= gx
+                            ry_out[b1] -= gy
+                    if m & 1:
+                        q = m - 1
+                        b = hitu[q]
+                        fx, fy = bfx[q], bfy[q]
+                        fax += fx
+                        fay += fy
+                        fx_out[b] -= fx
+                        fy_out[b] -= fy
+                        if bmag[q] < 0.0:
+                            rax += fx
+                            ray += fy
+                            rx_out[b] -= fx
+                            ry_out[b] -= fy
+                    fx_out[a] += fax + gax
+                    fy_out[a] += fay + gay
+                    rx_out[a] += rax
+                    ry_out[a] += ray
 
 
 @njit(cache=True, error_model="numpy")
@@ -351,6 +432,7 @@ def forces_and_commands(
     wsf: Array,
     wsi: Index,
     wsp: Array,
+    wsb: Array,
     exec_left: Array,
     exec_right: Array,
 ) -> tuple[int, Array, Array, NDArray[np.bool_], Array, Array]:
@@ -362,9 +444,10 @@ def forces_and_commands(
     arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
     is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
     (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
-    (WS_INT, N + 1), wsp (N, 4). With exec_left / exec_right (N,) (the wheel speeds
-    the drivers executed last tick) the ideal plant is stepped too, each robot right
-    after its command (measured pose = true pose); with (0,) arrays it is not.
+    (WS_INT, N + 1), wsp (N, 4), wsb (PAIR_ROWS, N + 1). With exec_left / exec_right
+    (N,) (the wheel speeds the drivers executed last tick) the ideal plant is stepped
+    too, each robot right after its command (measured pose = true pose); with (0,)
+    arrays it is not.
 
     Returns (draws, forces, commands, flags, plant_xy, plant): draws = robots drawing a
     fresh eq. 9 disturbance (-1 if a position is not finite); forces (7, N, 2) =
@@ -455,6 +538,7 @@ def forces_and_commands(
         prm,
         flags,
         hit,
+        wsb,
         wsp,
     )
 
