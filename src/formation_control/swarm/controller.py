@@ -281,7 +281,7 @@ class SwarmController:
             cache[name] = arr
         return arr
 
-    def _workspace(self, n: int) -> tuple[Array, Index, Array, Array]:
+    def _workspace(self, n: int) -> tuple[Array, Index, Array, Array, Array]:
         """The kernel's scratch arrays, kept from tick to tick (private to this object)."""
         ws = getattr(self, "_ws", None)
         if ws is None or ws[2].shape[0] != n:
@@ -329,6 +329,7 @@ class SwarmController:
             exec_left,
             exec_right,
             *outs[4:],
+            self._workspace(len(draw))[4],
         )
 
     def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> Array:

@@ -71,14 +71,17 @@ PAIR_ROWS = 8
 |d_ab|, magnitude, force x, y, rest length (N + 1 each)."""
 
 
-def workspace(n: int) -> tuple[Array, Index, Array, Array]:
+def workspace(n: int) -> tuple[Array, Index, Array, Array, Array]:
     """Scratch arrays of :func:`forces_and_commands` for n robots (allocated once and
-    reused, so a large fleet does not page-fault fresh temporaries every tick)."""
+    reused, so a large fleet does not page-fault fresh temporaries every tick), and the
+    heading memo (3, N): the headings the plant returned last (NaN where none) with
+    their cosines and sines."""
     return (
         np.zeros((WS_FLOAT, n)),
         np.zeros((WS_INT, n + 1), np.intp),
         np.zeros((n, 4)),
         np.zeros((PAIR_ROWS, n + 1)),
+        np.full((3, n), np.nan),
     )
 
 
@@ -178,7 +181,7 @@ def finite_or_zero(a: float) -> float:
     return a if np.isfinite(a) else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def force_to_velocity(
     fx: float,
     fy: float,
@@ -212,7 +215,7 @@ def _clip(a: float, lo: float, hi: float) -> float:
     return min(max(a, lo), hi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def wheel_command(
     v: float, w: float, prev_left: float, prev_right: float, prm: Array
 ) -> tuple[float, float, float, float]:
@@ -433,6 +436,7 @@ def forces_and_commands(
     wsi: Index,
     wsp: Array,
     wsb: Array,
+    memo: Array,
     exec_left: Array,
     exec_right: Array,
 ) -> tuple[int, Array, Array, NDArray[np.bool_], Array, Array]:
@@ -444,7 +448,10 @@ def forces_and_commands(
     arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
     is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
     (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
-    (WS_INT, N + 1), wsp (N, 4), wsb (PAIR_ROWS, N + 1). With exec_left / exec_right
+    (WS_INT, N + 1), wsp (N, 4), wsb (PAIR_ROWS, N + 1); memo (3, N) the heading memo
+    (a heading equal to one the plant returned takes its cosine and sine from there,
+    bit for bit those of ``math.cos`` / ``math.sin``; the plant refreshes it). With
+    exec_left / exec_right
     (N,) (the wheel speeds the drivers executed last tick) the ideal plant is stepped
     too, each robot right after its command (measured pose = true pose); with (0,)
     arrays it is not.
@@ -505,8 +512,13 @@ def forces_and_commands(
     start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base, key, perm, rank)
     lever = prm[K_LEVER]
     # robot velocities (body centre) in input order, and the sorted copies
+    memo_th, memo_c, memo_s = memo[0], memo[1], memo[2]
     for i in range(n):
-        c, s = math.cos(theta[i]), math.sin(theta[i])
+        th = theta[i]
+        if th == memo_th[i]:
+            c, s = memo_c[i], memo_s[i]
+        else:
+            c, s = math.cos(th), math.sin(th)
         cos_t[i], sin_t[i] = c, s
         lw = lever * omega[i]
         vel_x[i] = v[i] * c + lw * -s
@@ -628,6 +640,7 @@ def forces_and_commands(
                 prm,
                 plant_xy,
                 plant,
+                memo,
             )
     return draws, forces, commands, masks, plant_xy, plant
 
@@ -652,12 +665,14 @@ def redo_drawn(
     exec_right: Array,
     plant_xy: Array,
     plant: Array,
+    memo: Array,
 ) -> None:
     """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
     a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
     disturbance, total force and commands (eqs. 4-8) are rewritten in place in the
     outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands), and so
-    is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it)."""
+    is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it; memo
+    the heading memo of :func:`forces_and_commands`)."""
     tau = prm[K_TAU]
     exact = flags[F_EXACT] != 0
     hold_out, left_out, right_out, v_out, w_out = (
@@ -694,10 +709,11 @@ def redo_drawn(
                 prm,
                 plant_xy,
                 plant,
+                memo,
             )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _drive_and_move(
     i: int,
     left_cmd: float,
@@ -712,9 +728,11 @@ def _drive_and_move(
     prm: Array,
     plant_xy: Array,
     plant: Array,
+    memo: Array,
 ) -> None:
     """The ideal plant for robot i (:func:`formation_control.swarm.plant.plant_step`):
-    drivers, eqs. 7-8, exact arc; writes row i of ``plant``."""
+    drivers, eqs. 7-8, exact arc; writes row i of ``plant`` and of the heading memo
+    (NaN where the new heading was wrapped, so its cosine is not the one computed)."""
     dt = prm[K_DT]
     left, right, v, w = drive(
         left_cmd,
@@ -725,6 +743,8 @@ def _drive_and_move(
         prm[K_WHEEL_MAX],
         prm[K_WHEEL_BASE],
     )
-    x1, y1, th1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
+    x1, y1, th1, c1, s1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
+    memo[0, i] = th1 if th1 == theta[i] + w * dt else np.nan
+    memo[1, i], memo[2, i] = c1, s1
     plant_xy[i, 0], plant_xy[i, 1] = x1, y1
     plant[0, i], plant[1, i], plant[2, i], plant[3, i], plant[4, i] = th1, v, w, left, right

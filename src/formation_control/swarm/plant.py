@@ -27,11 +27,12 @@ def arc_motion(
     w: float,
     dt: float,
     axle_offset: float,
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """Exact motion over dt of a body centre ``axle_offset`` (m) ahead of an axle moving
     with constant (v, w): the axle follows an arc (straight where |w| < 1e-9)
     (:func:`formation_control.sim.plant.integrate_body`). (c0, s0) = (cos, sin) theta.
-    Returns (x', y', theta')."""
+    Returns (x', y', theta', cos, sin) with cos, sin those of theta + w dt (equal to
+    the cosine and sine of theta' wherever theta' == theta + w dt)."""
     ax, ay = x - axle_offset * c0, y - axle_offset * s0
     th1 = theta + w * dt
     c1, s1 = math.cos(th1), math.sin(th1)
@@ -42,7 +43,7 @@ def arc_motion(
         dy = -v / w * (c1 - c0)
     # the new heading wrapped to (-pi, pi] (numpy's arctan2(sin, cos) of it, to an ulp,
     # without the cost of an arctan2); its cosine and sine are c1, s1
-    return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, wrap_angle(th1)
+    return ax + dx + axle_offset * c1, ay + dy + axle_offset * s1, wrap_angle(th1), c1, s1
 
 
 @njit(cache=True, error_model="numpy")
@@ -107,7 +108,7 @@ def _plant(
         )
         th = theta[i]
         c0, s0 = math.cos(th), math.sin(th)
-        x1, y1, th1 = arc_motion(xy[i, 0], xy[i, 1], c0, s0, th, v, w, dt, axle_offset)
+        x1, y1, th1, _, _ = arc_motion(xy[i, 0], xy[i, 1], c0, s0, th, v, w, dt, axle_offset)
         out_xy[i, 0], out_xy[i, 1], out_th[i] = x1, y1, th1
         out_v[i], out_w[i], out_l[i], out_r[i] = v, w, left, right
     return out_xy, out_th, out_v, out_w, out_l, out_r
