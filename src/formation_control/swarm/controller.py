@@ -26,8 +26,10 @@ editing one module of this package by hand, delete ``swarm/__pycache__/*.nbi|*.n
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -89,6 +91,47 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     view = a.view()
     view.flags.writeable = False
     return view
+
+
+_T = TypeVar("_T")
+
+
+def _plain(cls: type) -> bool:
+    """Whether instances of the dataclass ``cls`` are fully described by their
+    ``__dict__`` (no __slots__, no __post_init__), so :func:`_build` may skip __init__."""
+    return (
+        dataclasses.is_dataclass(cls)
+        and not hasattr(cls, "__post_init__")
+        and ("__slots__" not in cls.__dict__)
+    )
+
+
+def _build(cls: type[_T], values: dict[str, object]) -> _T:
+    """``cls(**values)`` for a frozen dataclass without running its __init__, which sets
+    each field through ``object.__setattr__`` (several microseconds a tick for the
+    outputs of a step); ``values`` must name every field. Falls back to ``cls(**values)``
+    for a class that is not :func:`_plain`."""
+    if not _PLAIN.get(cls, False):
+        return cls(**values)
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
+
+
+def _evolve(obj: _T, changes: dict[str, object]) -> _T:
+    """``dataclasses.replace(obj, **changes)`` through :func:`_build`."""
+    cls = type(obj)
+    if not _PLAIN.get(cls, False):
+        return replace(obj, **changes)  # type: ignore[type-var]
+    new = object.__new__(cls)
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
+
+
+_PLAIN: dict[type, bool] = {
+    cls: _plain(cls) for cls in (WheelCommand, ControllerMemory, Diagnostics, FleetState)
+}
 
 
 @dataclass(frozen=True)
@@ -164,14 +207,15 @@ class SwarmController:
         :func:`formation_control.swarm.plant.plant_step` (or ``DiffDrivePlant`` with
         ``IDEAL`` noise). exec_left / exec_right (N,): the wheel speeds executed last
         tick. Returns (cmd, memory, diagnostics, new true state, executed left, right)."""
-        n = state.n
+        n = state.xy.shape[0]
         if exec_left.shape != (n,) or exec_right.shape != (n,):
             raise ValueError(f"SwarmController.step_and_drive: exec_left/right need shape ({n},)")
         cmd, new_memory, diag, (xy, plant) = self._tick(
             state, slots, obstacles, memory, rng, _c(exec_left), _c(exec_right)
         )
         theta, v, omega, left, right = plant
-        return cmd, new_memory, diag, FleetState(xy, theta, v, omega), left, right
+        new_state = _build(FleetState, {"xy": xy, "theta": theta, "v": v, "omega": omega})
+        return cmd, new_memory, diag, new_state, left, right
 
     def _tick(
         self,
@@ -183,22 +227,26 @@ class SwarmController:
         exec_left: Array,
         exec_right: Array,
     ) -> tuple[WheelCommand, ControllerMemory, Diagnostics, tuple[Array, Array]]:
-        n = state.n
-        if n != self.offsets.shape[0]:
+        # a few microseconds of Python per tick matter at N = 1000 (a tick is ~0.3 ms):
+        # cached attributes, no dataclass __init__ (see _build), cached read-only views
+        n = state.xy.shape[0]
+        n_scene = self._n_scene  # type: ignore[attr-defined]
+        if n != self._offsets.shape[0]:  # type: ignore[attr-defined]
             raise ValueError(
                 f"SwarmController.step: state has {n} robots, expected {self.offsets.shape[0]}"
             )
-        rngs = [rng] if isinstance(rng, np.random.Generator) else list(rng)
-        if len(rngs) != self.n_scene:
+        single = isinstance(rng, np.random.Generator)
+        n_rng = 1 if single else len(rng)  # type: ignore[arg-type]
+        if n_rng != n_scene:
             raise ValueError(
-                f"SwarmController.step: {self.n_scene} scene(s) need as many Generators, "
-                f"got {len(rngs)}"
+                f"SwarmController.step: {n_scene} scene(s) need as many Generators, got {n_rng}"
             )
         xy, theta = _c(state.xy), _c(state.theta)
-        f_obs = self._obstacle_force(state, obstacles)
+        f_obs, f_obs_view = self._obstacle_force(state, obstacles)
         history = memory.history
         if not (history.flags.c_contiguous and history.flags.writeable):
             raise ValueError("SwarmController: memory.history must be a writable C array")
+        ws = self._workspace(n)
         draws, frc, cmds, masks, plant_xy, plant = K.forces_and_commands(
             xy,
             theta,
@@ -210,7 +258,7 @@ class SwarmController:
             self._offsets,  # type: ignore[attr-defined]
             self._group,  # type: ignore[attr-defined]
             self._scene,  # type: ignore[attr-defined]
-            self.n_scene,
+            n_scene,
             f_obs,
             _c(memory.v),
             _c(memory.omega),
@@ -225,7 +273,11 @@ class SwarmController:
             _c(memory.stuck, np.bool_),
             self._prm,  # type: ignore[attr-defined]
             self._flags,  # type: ignore[attr-defined]
-            *self._workspace(n),
+            ws[0],
+            ws[1],
+            ws[2],
+            ws[3],
+            ws[4],
             exec_left,
             exec_right,
         )
@@ -235,51 +287,62 @@ class SwarmController:
         hold, left, right, v, omega = cmds
         stuck, new, active, draw = masks
         if draws:
+            rngs: list[np.random.Generator] = (
+                [rng] if isinstance(rng, np.random.Generator) else list(rng)
+            )
             outs = (base, dist, total, cmds, plant_xy, plant)
             self._draw(draw, xy, theta, memory, rngs, exec_left, exec_right, outs)
-        cmd = WheelCommand(left=left, right=right, v=v, omega=omega)
-        # replace(), not a new ControllerMemory: fields the numpy controller may add later
-        # are carried over unchanged
-        new_memory = replace(
+        cmd = _build(WheelCommand, {"left": left, "right": right, "v": v, "omega": omega})
+        # every field of the old memory is carried over (fields the numpy controller may
+        # add later too), then the ones this controller updates
+        new_memory = _evolve(
             memory,
-            v=v,
-            omega=omega,
-            left=left,
-            right=right,
-            rep_prev=rep,
-            history=history,
-            filled=min(memory.filled + 1, history.shape[0]),
-            head=(memory.head + 1) % history.shape[0],
-            disturbance=dist,
-            hold=hold,
-            stuck=stuck,
+            {
+                "v": v,
+                "omega": omega,
+                "left": left,
+                "right": right,
+                "rep_prev": rep,
+                "history": history,
+                "filled": min(memory.filled + 1, history.shape[0]),
+                "head": (memory.head + 1) % history.shape[0],
+                "disturbance": dist,
+                "hold": hold,
+                "stuck": stuck,
+            },
         )
-        diag = Diagnostics(
-            attraction=att,
-            neighbour=nb,
-            obstacle=_frozen(f_obs),
-            disturbance=dist,
-            feedback=fb,
-            total=total,
-            deadlocked=stuck,
-            new_deadlocks=new,
-            feedback_active=active,
-            governed=_frozen(self._constant_zeros("governed", (n,), np.bool_)),
+        diag = _build(
+            Diagnostics,
+            {
+                "attraction": att,
+                "neighbour": nb,
+                "obstacle": f_obs_view,
+                "disturbance": dist,
+                "feedback": fb,
+                "total": total,
+                "deadlocked": stuck,
+                "new_deadlocks": new,
+                "feedback_active": active,
+                "governed": self._constant_zeros("governed", (n,), np.bool_)[1],
+            },
         )
         return cmd, new_memory, diag, (plant_xy, plant)
 
-    def _constant_zeros(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+    def _constant_zeros(
+        self, name: str, shape: tuple[int, ...], dtype: type
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Zeros kept between ticks (terms that are always zero here, e.g. ``governed``),
-        never written; step outputs get read-only views of them (:func:`_frozen`)."""
+        never written, and a read-only view of them (:func:`_frozen`) for step outputs."""
         cache = getattr(self, "_zeros", None)
         if cache is None:
             cache = {}
             object.__setattr__(self, "_zeros", cache)
-        arr = cache.get(name)
-        if arr is None or arr.shape != shape:
-            arr = np.zeros(shape, dtype)
-            cache[name] = arr
-        return arr
+        pair = cache.get(name)
+        if pair is None or pair[0].shape != shape:
+            arr: np.ndarray = np.zeros(shape, dtype)
+            pair = (arr, _frozen(arr))
+            cache[name] = pair
+        return pair
 
     def _workspace(self, n: int) -> tuple[Array, Index, Array, Array, Array]:
         """The kernel's scratch arrays, kept from tick to tick (private to this object)."""
@@ -332,8 +395,9 @@ class SwarmController:
             self._workspace(len(draw))[4],
         )
 
-    def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> Array:
-        """Eq. 3 (plus the obstacle barrier, zero here) through the numpy functions, (N, 2)."""
+    def _obstacle_force(self, state: FleetState, obstacles: geometry.Shapes) -> tuple[Array, Array]:
+        """Eq. 3 (plus the obstacle barrier, zero here) through the numpy functions, (N, 2),
+        and a read-only view of it for the diagnostics."""
         n = state.n
         if len(obstacles) == 0:
             return self._constant_zeros("no_obstacles", (n, 2), np.float64)
@@ -345,4 +409,5 @@ class SwarmController:
         oc, on, _ = obstacle_clearance(body, obstacles, rb.radius)
         f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
         f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
-        return _c(f_obs + f_bar)
+        f = _c(f_obs + f_bar)
+        return f, _frozen(f)
