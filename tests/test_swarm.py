@@ -163,6 +163,44 @@ def test_cell_pairs_equal_all_pairs_and_tree(n, side):
         assert _as_set(*tree_pairs(xy, 2.1)) == _as_set(*all_pairs(xy, 2.1))
 
 
+def test_simd_compaction_equals_the_scalar_loop():
+    """compact_lanes keeps the candidates closer than P with the scalar loop's values, in
+    order and bit for bit, for any number of live lanes, and writes nothing more (on a
+    CPU without AVX-512 LLVM lowers it to scalar code; the kernel then does not use it)."""
+    from numba import njit
+
+    from formation_control.swarm.simd import LANES, compact_lanes
+
+    @njit
+    def run(sx, sy, svx, svy, lo, hi, xa, ya, vxa, vya, p2, bdx, bdy, bdv, hit):
+        k = 0
+        for j in range(lo, hi, LANES):
+            k += compact_lanes(
+                sx, sy, svx, svy, j, hi - j, xa, ya, vxa, vya, p2, bdx, bdy, bdv, hit, k
+            )
+        return k
+
+    rs = np.random.default_rng(5)
+    n = 40
+    sx, sy, svx, svy = (rs.uniform(-3.0, 3.0, n) for _ in range(4))
+    xa, ya, vxa, vya, p2 = 0.3, -0.2, 0.1, -0.4, 2.1**2
+    sx[7], sy[7] = xa, ya  # coincident with a
+    sx[9], sy[9] = xa + 2.1, ya  # exactly at P: not kept
+    for lo, hi in [(0, 40), (3, 4), (5, 5), (2, 19), (33, 40), (39, 40)]:
+        bdx, bdy, bdv = (np.full(n + 1, np.nan) for _ in range(3))
+        hit = np.full(n + 1, -1, np.intp)
+        k = run(sx, sy, svx, svy, lo, hi, xa, ya, vxa, vya, p2, bdx, bdy, bdv, hit)
+        dx, dy = sx[lo:hi] - xa, sy[lo:hi] - ya
+        dv = (vxa - svx[lo:hi]) * dx + (vya - svy[lo:hi]) * dy
+        keep = dx * dx + dy * dy < p2
+        assert k == np.count_nonzero(keep)
+        for got, want in ((bdx, dx), (bdy, dy), (bdv, dv)):
+            np.testing.assert_array_equal(got[:k], want[keep])
+            assert np.all(np.isnan(got[k:]))
+        np.testing.assert_array_equal(hit[:k], lo + np.flatnonzero(keep))
+        assert np.all(hit[k:] == -1)
+
+
 def test_cell_pairs_never_cross_scenes_and_handle_spread_scenes():
     rs = np.random.default_rng(3)
     xy = np.concatenate(

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from formation_control.swarm.cells import cell_sort, scene_grids
 from formation_control.swarm.plant import arc_motion, drive
+from formation_control.swarm.simd import LANES, SIMD_COMPACTION, compact_lanes
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -314,11 +315,19 @@ def _pair_forces(
                     xa, ya, vxa, vya = sx[a], sy[a], svx[a], svy[a]
                     # (1) candidates closer than P, compacted without a branch
                     k = zero
+                    ks = 0
                     for t in range(rows + 1):
                         if t == 0:  # own row: after a, up to r cells to the right
                             lo, hi = a + 1, start[row0 + hi_x + 1]
                         else:  # row t above, r cells either side
                             lo, hi = start[row0 + t * w + lo_x], start[row0 + t * w + hi_x + 1]
+                        if SIMD_COMPACTION:  # LANES at a time (same values, same order)
+                            for j in range(lo, hi, LANES):
+                                ks += compact_lanes(  # type: ignore[call-arg]
+                                    sx, sy, svx, svy, j, hi - j, xa, ya, vxa, vya, p2,
+                                    bdx, bdy, bdv, hit, ks,
+                                )  # fmt: skip
+                            continue
                         xs, ys, vxs, vys = sx[lo:hi], sy[lo:hi], svx[lo:hi], svy[lo:hi]
                         for j in range(hi - lo):
                             dx = xs[j] - xa
@@ -328,7 +337,7 @@ def _pair_forces(
                             bdy[k] = dy
                             bdv[k] = (vxa - vxs[j]) * dx + (vya - vys[j]) * dy
                             k += one if dx * dx + dy * dy < p2 else zero
-                    m = int(k)
+                    m = ks if SIMD_COMPACTION else int(k)
                     if rest_by_slot:
                         for q in range(m):
                             b = hitu[q]
