@@ -67,9 +67,9 @@ WS_FLOAT = 14
 sorted copies x, y, vx, vy, offset x, y, slot x, y."""
 WS_INT = 5
 """Rows of the integer workspace: sorted group, perm, rank, key, hit (N + 1 each)."""
-PAIR_ROWS = 8
+PAIR_ROWS = 7
 """Rows of the pair scratch of one robot's candidates: d_ab x, y, (v_a - v_b) . d_ab,
-|d_ab|, magnitude, force x, y, rest length (N + 1 each)."""
+magnitude, force x, y, rest length (N + 1 each)."""
 
 
 def workspace(n: int) -> tuple[Array, Index, Array, Array, Array]:
@@ -289,7 +289,7 @@ def _pair_forces(
     I2, rho, L = prm[K_I2], prm[K_RHO], prm[K_L]
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
-    bdx, bdy, bdv, bd, bmag, bfx, bfy, brest = (
+    bdx, bdy, bdv, bmag, bfx, bfy, brest = (
         buf[0],
         buf[1],
         buf[2],
@@ -297,7 +297,6 @@ def _pair_forces(
         buf[4],
         buf[5],
         buf[6],
-        buf[7],
     )
     # unsigned indices: numba then emits no negative-index wraparound
     hitu = hit.view(np.uint64)
@@ -352,25 +351,29 @@ def _pair_forces(
                     else:
                         brest[:m] = L
                     # (2) magnitudes, over contiguous rows (vectorised)
+                    coincident = 0
                     for q in range(m):
                         dx, dy = bdx[q], bdy[q]
                         d = math.sqrt(dx * dx + dy * dy)
                         inv = 1.0 / d
                         mag = neighbour_magnitude(d, bdv[q] * inv, brest[q], I2, rho, rep_only)
-                        bd[q] = d
+                        coincident += not d > _EPS
                         bmag[q] = mag
                         bfx[q] = mag * (dx * inv)
                         bfy[q] = mag * (dy * inv)
-                    ida = sid[a]
-                    for q in range(m):
-                        if not bd[q] > _EPS:  # coincident: (1, 0) from the lower robot index
-                            b = hitu[q]
-                            ux = 1.0 if ida < sid[b] else -1.0
-                            closing = (vxa - svx[b]) * ux
-                            mag = neighbour_magnitude(bd[q], closing, brest[q], I2, rho, rep_only)
-                            bmag[q] = mag
-                            bfx[q] = mag * ux
-                            bfy[q] = 0.0
+                    if coincident:  # (1, 0) from the lower robot index
+                        ida = sid[a]
+                        for q in range(m):
+                            dx, dy = bdx[q], bdy[q]
+                            d = math.sqrt(dx * dx + dy * dy)
+                            if not d > _EPS:
+                                b = hitu[q]
+                                ux = 1.0 if ida < sid[b] else -1.0
+                                closing = (vxa - svx[b]) * ux
+                                mag = neighbour_magnitude(d, closing, brest[q], I2, rho, rep_only)
+                                bmag[q] = mag
+                                bfx[q] = mag * ux
+                                bfy[q] = 0.0
                     # (3) both ends; a's sums in two chains (even and odd pairs)
                     fax = fay = gax = gay = rax = ray = 0.0
                     for p in range(m // 2):
@@ -532,13 +535,15 @@ def forces_and_commands(
         lw = lever * omega[i]
         vel_x[i] = v[i] * c + lw * -s
         vel_y[i] = v[i] * s + lw * c
+    rest_by_slot = flags[F_REST] != 0
     for k in range(n):
         i = perm[k]
         sx[k], sy[k] = x[i], y[i]
         svx[k], svy[k] = vel_x[i], vel_y[i]
-        sgrp[k] = group[i]
-        sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
-        sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
+        if rest_by_slot:  # only the formation rest lengths read these
+            sgrp[k] = group[i]
+            sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
+            sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
     wsp[:] = 0.0
     _pair_forces(
         sx,
