@@ -54,21 +54,28 @@ def scene_grids(
     y1 = np.full(n_scene, -inf)
     count = np.zeros(n_scene, np.intp)
     finite = True
+    # the box of the current run of one scene in registers (scenes are runs of robots in
+    # a batch; any order is correct, the box is written back when the scene changes)
+    cur = -1
+    lx, hx, ly, hy, cnt = inf, -inf, inf, -inf, 0
     for i in range(n):
         xi, yi = x[i], y[i]
         if not (np.isfinite(xi) and np.isfinite(yi)):
             finite = False
             continue
         s = scene[i]
-        count[s] += 1
-        if xi < x0[s]:
-            x0[s] = xi
-        if xi > x1[s]:
-            x1[s] = xi
-        if yi < y0[s]:
-            y0[s] = yi
-        if yi > y1[s]:
-            y1[s] = yi
+        if s != cur:
+            if cur >= 0:
+                x0[cur], x1[cur], y0[cur], y1[cur], count[cur] = lx, hx, ly, hy, cnt
+            cur = s
+            lx, hx, ly, hy, cnt = x0[s], x1[s], y0[s], y1[s], count[s]
+        cnt += 1
+        lx = xi if xi < lx else lx
+        hx = xi if xi > hx else hx
+        ly = yi if yi < ly else ly
+        hy = yi if yi > hy else hy
+    if cur >= 0:
+        x0[cur], x1[cur], y0[cur], y1[cur], count[cur] = lx, hx, ly, hy, cnt
     # a hair wider than radius / divisions, so that ``divisions`` cells always span radius
     side = radius / divisions * (1.0 + 1e-9)
     cell = np.full(n_scene, side)
