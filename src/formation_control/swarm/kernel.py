@@ -21,8 +21,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.swarm.cells import cell_sort, pair_ranges, scene_grids
+from formation_control.swarm.cells import cell_sort, scene_grids
 from formation_control.swarm.plant import arc_motion, drive
+from formation_control.swarm.simd import LANES, SIMD_COMPACTION, compact_lanes
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -66,12 +67,23 @@ WS_FLOAT = 14
 sorted copies x, y, vx, vy, offset x, y, slot x, y."""
 WS_INT = 5
 """Rows of the integer workspace: sorted group, perm, rank, key, hit (N + 1 each)."""
+PAIR_ROWS = 7
+"""Rows of the pair scratch of one robot's candidates: d_ab x, y, (v_a - v_b) . d_ab,
+magnitude, force x, y, rest length (N + 1 each)."""
 
 
-def workspace(n: int) -> tuple[Array, Index, Array]:
+def workspace(n: int) -> tuple[Array, Index, Array, Array, Array]:
     """Scratch arrays of :func:`forces_and_commands` for n robots (allocated once and
-    reused, so a large fleet does not page-fault fresh temporaries every tick)."""
-    return np.zeros((WS_FLOAT, n)), np.zeros((WS_INT, n + 1), np.intp), np.zeros((n, 4))
+    reused, so a large fleet does not page-fault fresh temporaries every tick), and the
+    heading memo (3, N): the headings the plant returned last (NaN where none) with
+    their cosines and sines."""
+    return (
+        np.zeros((WS_FLOAT, n)),
+        np.zeros((WS_INT, n + 1), np.intp),
+        np.zeros((n, 4)),
+        np.zeros((PAIR_ROWS, n + 1)),
+        np.full((3, n), np.nan),
+    )
 
 
 # --- one function per equation (scalars in, scalars out) --------------------------------
@@ -170,7 +182,7 @@ def finite_or_zero(a: float) -> float:
     return a if np.isfinite(a) else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def force_to_velocity(
     fx: float,
     fy: float,
@@ -204,7 +216,7 @@ def _clip(a: float, lo: float, hi: float) -> float:
     return min(max(a, lo), hi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def wheel_command(
     v: float, w: float, prev_left: float, prev_right: float, prm: Array
 ) -> tuple[float, float, float, float]:
@@ -257,68 +269,152 @@ def _pair_forces(
     prm: Array,
     flags: NDArray[np.int64],
     hit: Index,
+    buf: Array,
     f: Array,
 ) -> None:
     """Eq. 2 over every pair closer than P, each once, in sorted order (robots of one
-    grid row are contiguous, :func:`formation_control.swarm.cells.pair_ranges`). Adds
-    the force on a (+f) and b (-f) into fnb (N, 2) and its pushing part (eq. 10's F^ip)
-    into frep (N, 2). The unit vector is d_ab * (1 / |d_ab|) (one division a pair; it
-    differs from numpy's d_ab / |d_ab| by at most an ulp)."""
+    grid row are contiguous, :mod:`formation_control.swarm.cells`). Adds the force on a
+    (+f) and b (-f) into f[:, 0:2] (N, 4) and its pushing part (eq. 10's F^ip) into
+    f[:, 2:4].
+
+    Per robot a, in three passes over scratch rows of ``buf`` (PAIR_ROWS, N + 1) and
+    ``hit`` (N + 1,): (1) its candidates (contiguous sorted ranges: the rest of its row
+    up to ``reach`` cells to the right, then ``reach`` rows above) are compacted without
+    a branch into those closer than P, with d_ab and (v_a - v_b) . d_ab; (2) the pair
+    magnitudes over that contiguous list (a loop LLVM vectorises: square roots and
+    divisions several pairs at a time); (3) the forces are added to both robots. The unit
+    vector is d_ab * (1 / |d_ab|) and the closing speed ((v_a - v_b) . d_ab) / |d_ab|:
+    both differ from numpy's d_ab / |d_ab| and (v_a - v_b) . u by an ulp or so."""
     p2 = prm[K_P] * prm[K_P]
     I2, rho, L = prm[K_I2], prm[K_RHO], prm[K_L]
     rest_by_slot = flags[F_REST] != 0
     rep_only = flags[F_REP_ONLY] != 0
-    ranges = np.empty(2 * (int(reach.max()) + 1) if reach.shape[0] else 2, np.intp)
+    bdx, bdy, bdv, bmag, bfx, bfy, brest = (
+        buf[0],
+        buf[1],
+        buf[2],
+        buf[3],
+        buf[4],
+        buf[5],
+        buf[6],
+    )
+    # unsigned indices: numba then emits no negative-index wraparound
+    hitu = hit.view(np.uint64)
+    fx_out, fy_out, rx_out, ry_out = f[:, 0], f[:, 1], f[:, 2], f[:, 3]
+    one, zero = np.uint64(1), np.uint64(0)
     for s in range(nx.shape[0]):
         w, h, r = nx[s], ny[s], reach[s]
         for cy in range(h):
+            rows = min(r, h - 1 - cy)  # grid rows above within reach
             for cx in range(w):
-                c = base[s] + cy * w + cx
+                row0 = base[s] + cy * w  # first cell of this grid row
+                c = row0 + cx
+                lo_x, hi_x = max(cx - r, 0), min(cx + r, w - 1)
                 for a in range(start[c], start[c + 1]):
                     xa, ya, vxa, vya = sx[a], sy[a], svx[a], svy[a]
-                    ida = sid[a]
-                    fax = fay = rax = ray = 0.0
-                    m = pair_ranges(a, cx, cy, w, h, r, base[s], start, ranges)
-                    # branch-free compaction of the candidates closer than P (a branch
-                    # per candidate would be mispredicted about half the time)
-                    k = 0
-                    for t in range(m):
-                        for b in range(ranges[2 * t], ranges[2 * t + 1]):
-                            dx = sx[b] - xa
-                            dy = sy[b] - ya
-                            hit[k] = b
-                            k += dx * dx + dy * dy < p2
-                    for q in range(k):
-                        b = hit[q]
-                        dx = sx[b] - xa
-                        dy = sy[b] - ya
+                    # (1) candidates closer than P, compacted without a branch
+                    k = zero
+                    ks = 0
+                    for t in range(rows + 1):
+                        if t == 0:  # own row: after a, up to r cells to the right
+                            lo, hi = a + 1, start[row0 + hi_x + 1]
+                        else:  # row t above, r cells either side
+                            lo, hi = start[row0 + t * w + lo_x], start[row0 + t * w + hi_x + 1]
+                        if SIMD_COMPACTION:  # LANES at a time (same values, same order)
+                            for j in range(lo, hi, LANES):
+                                ks += compact_lanes(  # type: ignore[call-arg]
+                                    sx, sy, svx, svy, j, hi - j, xa, ya, vxa, vya, p2,
+                                    bdx, bdy, bdv, hit, ks,
+                                )  # fmt: skip
+                            continue
+                        xs, ys, vxs, vys = sx[lo:hi], sy[lo:hi], svx[lo:hi], svy[lo:hi]
+                        for j in range(hi - lo):
+                            dx = xs[j] - xa
+                            dy = ys[j] - ya
+                            hitu[k] = lo + j
+                            bdx[k] = dx
+                            bdy[k] = dy
+                            bdv[k] = (vxa - vxs[j]) * dx + (vya - vys[j]) * dy
+                            k += one if dx * dx + dy * dy < p2 else zero
+                    m = ks if SIMD_COMPACTION else int(k)
+                    if rest_by_slot:
+                        for q in range(m):
+                            b = hitu[q]
+                            rest = L
+                            if sgrp[a] == sgrp[b]:
+                                ex, ey = sox[a] - sox[b], soy[a] - soy[b]
+                                gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
+                                rest = min(
+                                    math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy)
+                                )
+                            brest[q] = rest
+                    else:
+                        brest[:m] = L
+                    # (2) magnitudes, over contiguous rows (vectorised)
+                    coincident = 0
+                    for q in range(m):
+                        dx, dy = bdx[q], bdy[q]
                         d = math.sqrt(dx * dx + dy * dy)
-                        if d > _EPS:
-                            inv = 1.0 / d
-                            ux, uy = dx * inv, dy * inv
-                        else:  # coincident: (1, 0) from the lower robot index
-                            ux, uy = (1.0 if ida < sid[b] else -1.0), 0.0
-                        closing = (vxa - svx[b]) * ux + (vya - svy[b]) * uy
-                        rest = L
-                        if rest_by_slot and sgrp[a] == sgrp[b]:
-                            ex, ey = sox[a] - sox[b], soy[a] - soy[b]
-                            gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
-                            rest = min(math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy))
-                        mag = neighbour_magnitude(d, closing, rest, I2, rho, rep_only)
-                        fx, fy = mag * ux, mag * uy
+                        inv = 1.0 / d
+                        mag = neighbour_magnitude(d, bdv[q] * inv, brest[q], I2, rho, rep_only)
+                        coincident += not d > _EPS
+                        bmag[q] = mag
+                        bfx[q] = mag * (dx * inv)
+                        bfy[q] = mag * (dy * inv)
+                    if coincident:  # (1, 0) from the lower robot index
+                        ida = sid[a]
+                        for q in range(m):
+                            dx, dy = bdx[q], bdy[q]
+                            d = math.sqrt(dx * dx + dy * dy)
+                            if not d > _EPS:
+                                b = hitu[q]
+                                ux = 1.0 if ida < sid[b] else -1.0
+                                closing = (vxa - svx[b]) * ux
+                                mag = neighbour_magnitude(d, closing, brest[q], I2, rho, rep_only)
+                                bmag[q] = mag
+                                bfx[q] = mag * ux
+                                bfy[q] = 0.0
+                    # (3) both ends; a's sums in two chains (even and odd pairs)
+                    fax = fay = gax = gay = rax = ray = 0.0
+                    for p in range(m // 2):
+                        q = 2 * p
+                        b, b1 = hitu[q], hitu[q + 1]
+                        fx, fy, gx, gy = bfx[q], bfy[q], bfx[q + 1], bfy[q + 1]
                         fax += fx
                         fay += fy
-                        f[b, 0] -= fx
-                        f[b, 1] -= fy
-                        if mag < 0.0:
+                        gax += gx
+                        gay += gy
+                        fx_out[b] -= fx
+                        fy_out[b] -= fy
+                        fx_out[b1] -= gx
+                        fy_out[b1] -= gy
+                        if bmag[q] < 0.0:
                             rax += fx
                             ray += fy
-                            f[b, 2] -= fx
-                            f[b, 3] -= fy
-                    f[a, 0] += fax
-                    f[a, 1] += fay
-                    f[a, 2] += rax
-                    f[a, 3] += ray
+                            rx_out[b] -= fx
+                            ry_out[b] -= fy
+                        if bmag[q + 1] < 0.0:
+                            rax += gx
+                            ray += gy
+                            rx_out[b1] -= gx
+                            ry_out[b1] -= gy
+                    if m & 1:
+                        q = m - 1
+                        b = hitu[q]
+                        fx, fy = bfx[q], bfy[q]
+                        fax += fx
+                        fay += fy
+                        fx_out[b] -= fx
+                        fy_out[b] -= fy
+                        if bmag[q] < 0.0:
+                            rax += fx
+                            ray += fy
+                            rx_out[b] -= fx
+                            ry_out[b] -= fy
+                    fx_out[a] += fax + gax
+                    fy_out[a] += fay + gay
+                    rx_out[a] += rax
+                    ry_out[a] += ray
 
 
 @njit(cache=True, error_model="numpy")
@@ -351,6 +447,8 @@ def forces_and_commands(
     wsf: Array,
     wsi: Index,
     wsp: Array,
+    wsb: Array,
+    memo: Array,
     exec_left: Array,
     exec_right: Array,
 ) -> tuple[int, Array, Array, NDArray[np.bool_], Array, Array]:
@@ -362,9 +460,13 @@ def forces_and_commands(
     arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
     is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
     (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
-    (WS_INT, N + 1), wsp (N, 4). With exec_left / exec_right (N,) (the wheel speeds
-    the drivers executed last tick) the ideal plant is stepped too, each robot right
-    after its command (measured pose = true pose); with (0,) arrays it is not.
+    (WS_INT, N + 1), wsp (N, 4), wsb (PAIR_ROWS, N + 1); memo (3, N) the heading memo
+    (a heading equal to one the plant returned takes its cosine and sine from there,
+    bit for bit those of ``math.cos`` / ``math.sin``; the plant refreshes it). With
+    exec_left / exec_right
+    (N,) (the wheel speeds the drivers executed last tick) the ideal plant is stepped
+    too, each robot right after its command (measured pose = true pose); with (0,)
+    arrays it is not.
 
     Returns (draws, forces, commands, flags, plant_xy, plant): draws = robots drawing a
     fresh eq. 9 disturbance (-1 if a position is not finite); forces (7, N, 2) =
@@ -422,19 +524,26 @@ def forces_and_commands(
     start = cell_sort(x, y, scene, x0, y0, cell, nx, ny, base, key, perm, rank)
     lever = prm[K_LEVER]
     # robot velocities (body centre) in input order, and the sorted copies
+    memo_th, memo_c, memo_s = memo[0], memo[1], memo[2]
     for i in range(n):
-        c, s = math.cos(theta[i]), math.sin(theta[i])
+        th = theta[i]
+        if th == memo_th[i]:
+            c, s = memo_c[i], memo_s[i]
+        else:
+            c, s = math.cos(th), math.sin(th)
         cos_t[i], sin_t[i] = c, s
         lw = lever * omega[i]
         vel_x[i] = v[i] * c + lw * -s
         vel_y[i] = v[i] * s + lw * c
+    rest_by_slot = flags[F_REST] != 0
     for k in range(n):
         i = perm[k]
         sx[k], sy[k] = x[i], y[i]
         svx[k], svy[k] = vel_x[i], vel_y[i]
-        sgrp[k] = group[i]
-        sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
-        sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
+        if rest_by_slot:  # only the formation rest lengths read these
+            sgrp[k] = group[i]
+            sox[k], soy[k] = offsets[i, 0], offsets[i, 1]
+            sslx[k], ssly[k] = slot_xy[i, 0], slot_xy[i, 1]
     wsp[:] = 0.0
     _pair_forces(
         sx,
@@ -455,6 +564,7 @@ def forces_and_commands(
         prm,
         flags,
         hit,
+        wsb,
         wsp,
     )
 
@@ -544,6 +654,7 @@ def forces_and_commands(
                 prm,
                 plant_xy,
                 plant,
+                memo,
             )
     return draws, forces, commands, masks, plant_xy, plant
 
@@ -568,12 +679,14 @@ def redo_drawn(
     exec_right: Array,
     plant_xy: Array,
     plant: Array,
+    memo: Array,
 ) -> None:
     """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
     a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
     disturbance, total force and commands (eqs. 4-8) are rewritten in place in the
     outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands), and so
-    is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it)."""
+    is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it; memo
+    the heading memo of :func:`forces_and_commands`)."""
     tau = prm[K_TAU]
     exact = flags[F_EXACT] != 0
     hold_out, left_out, right_out, v_out, w_out = (
@@ -610,10 +723,11 @@ def redo_drawn(
                 prm,
                 plant_xy,
                 plant,
+                memo,
             )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _drive_and_move(
     i: int,
     left_cmd: float,
@@ -628,9 +742,11 @@ def _drive_and_move(
     prm: Array,
     plant_xy: Array,
     plant: Array,
+    memo: Array,
 ) -> None:
     """The ideal plant for robot i (:func:`formation_control.swarm.plant.plant_step`):
-    drivers, eqs. 7-8, exact arc; writes row i of ``plant``."""
+    drivers, eqs. 7-8, exact arc; writes row i of ``plant`` and of the heading memo
+    (NaN where the new heading was wrapped, so its cosine is not the one computed)."""
     dt = prm[K_DT]
     left, right, v, w = drive(
         left_cmd,
@@ -641,6 +757,8 @@ def _drive_and_move(
         prm[K_WHEEL_MAX],
         prm[K_WHEEL_BASE],
     )
-    x1, y1, th1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
+    x1, y1, th1, c1, s1 = arc_motion(x[i], y[i], c0, s0, theta[i], v, w, dt, prm[K_AXLE])
+    memo[0, i] = th1 if th1 == theta[i] + w * dt else np.nan
+    memo[1, i], memo[2, i] = c1, s1
     plant_xy[i, 0], plant_xy[i, 1] = x1, y1
     plant[0, i], plant[1, i], plant[2, i], plant[3, i], plant[4, i] = th1, v, w, left, right
