@@ -365,8 +365,9 @@ def test_symmetry(pair: tuple[Case, Case]) -> None:
     d_ba, pa_ba, pb_ba, n_ba = dist1(b.shape, a.shape)
     assert d_ab == pytest.approx(d_ba, abs=1e-12)
     if d_ab > EXACT:
-        assert_allclose(n_ab, -n_ba, atol=1e-9)
         assert_allclose(pa_ab - pb_ab, pb_ba - pa_ba, atol=1e-9)
+    if d_ab > 1e-6:  # the normal is (pa - pb) / d: rounding grows as 1e-16 / d below this
+        assert_allclose(n_ab, -n_ba, atol=1e-9)
 
 
 @FAST
