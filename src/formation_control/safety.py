@@ -348,13 +348,13 @@ def _solve(
         bb = np.concatenate([bb, np.full((m, 2), SOFT_TURN_MAX)], axis=1)
     parts_a, parts_b = [ba * scale], [bb]
     parts_v = [np.ones(bb.shape, np.bool_)]
-    tiers = [(rows, MAX_ROWS)] + ([(soft, MAX_SOFT)] if soft is not None else [])
-    for (rw, ra, rb), keep in tiers:
+    tiers = [(rows, MAX_ROWS, 0.0)] + ([(soft, MAX_SOFT, slack)] if soft is not None else [])
+    for (rw, ra, rb), keep, loosen in tiers:
         if len(rw) == 0:
             continue
         mine = slot[rw] >= 0
         ra = ra[mine] * scale
-        rb = rb[mine] + (slack * np.linalg.norm(ra, axis=1) if keep == MAX_SOFT else 0.0)
+        rb = rb[mine] + loosen * np.linalg.norm(ra, axis=1)  # loosen m/s along the unit row
         sa, sb, sv = pad_rows(slot[rw[mine]], ra, rb, len(bad), keep)
         parts_a.append(sa)
         parts_b.append(sb)
