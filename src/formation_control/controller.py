@@ -200,7 +200,8 @@ class FleetController:
         # --- members that swapped places swap slots (default) -------------------------
         i, j = neighbour_pairs(state.xy, p.P)
         assign = self._reassign(state.xy, slots, i, j, memory.assign)
-        slots = _take(slots, assign)
+        if p.reassign_slots:
+            slots = _take(slots, assign)
         # --- slots relaxed around obstacles (default) ---------------------------------
         slots, relax_side, relax_offset = self._relax(slots, obstacles, memory)
         # --- detours where the straight line to the slot is blocked (default) ---------
