@@ -1,0 +1,49 @@
+"""Slot relaxation: moving slots step sideways, slots at rest step straight out."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from formation_control import geometry
+from formation_control.relax import relax_slots
+
+# a wall along y at x = 1 (0.10 m thick, surface at x = 0.95), 4 m long
+WALL = geometry.wall([1.0, -2.0], [1.0, 2.0], 0.10)
+GROW = 0.21  # half a robot width + margin
+
+
+def test_slot_at_rest_steps_straight_out_of_the_wall() -> None:
+    # formation heading +x, so the lateral axis is y (along the wall); the slot at rest
+    # sits 0.03 m inside the grown wall: it moves 0.03 m back along -x, not 2 m along y
+    slot = np.array([[0.95 - GROW + 0.03, 0.4]])
+    out, side = relax_slots(
+        slot, np.zeros((1, 2)), np.zeros(1), WALL, GROW, 5.0, np.zeros(1, np.int8)
+    )
+    assert_allclose(out[0], [0.95 - GROW, 0.4], atol=1e-9)
+    assert side[0] != 0
+
+
+def test_moving_slot_steps_sideways_along_the_lateral_axis() -> None:
+    # heading +y (lateral axis -x), slot moving at 0.1 m/s along the wall, 0.03 m inside
+    # the grown wall and leaning to -x: it moves along -x by 0.03 m (the same exit here)
+    slot = np.array([[0.95 - GROW + 0.03, 0.0]])
+    vel = np.array([[0.0, 0.1]])
+    out, side = relax_slots(slot, vel, np.full(1, np.pi / 2), WALL, GROW, 0.0, np.zeros(1, np.int8))
+    assert abs(out[0, 1] - slot[0, 1]) < 1e-12  # no motion along the heading
+    assert_allclose(out[0, 0], 0.95 - GROW, atol=2e-3)  # exit found by grid search
+    # heading +x instead (lateral axis y, along the wall): a moving slot exits past the
+    # wall's end, 2 m away, as the formation squeezes round it
+    out, _ = relax_slots(
+        slot, np.array([[0.1, 0.0]]), np.zeros(1), WALL, GROW, 0.0, np.zeros(1, np.int8)
+    )
+    assert abs(out[0, 1]) > 2.0
+
+
+def test_slots_clear_of_obstacles_are_untouched() -> None:
+    slot = np.array([[0.0, 0.0], [0.5, 1.0]])
+    out, side = relax_slots(
+        slot, np.zeros((2, 2)), np.zeros(2), WALL, GROW, 5.0, np.zeros(2, np.int8)
+    )
+    assert_allclose(out, slot)
+    assert np.all(side == 0)
