@@ -59,11 +59,9 @@ REASSIGN_GAIN = 0.05
 """m^2: two members exchange slots when that shortens their summed squared distances to
 their slots by more than this (hysteresis: members in formation lose 2 spacing^2)."""
 
-RECIPROCAL_NEIGHBOURS = 6
-"""Robots (the nearest, of other formations or astray) whose ORCA rows a robot meets. Six:
-the failed antipodal trials of a 750-trial run with 10 (RVO2's usual) were knots of
-robots whose many rows left no command and were loosened; with 6, 7 of those 9
-succeeded and seeds 0-13 of antipodal 8/16/32 kept their results."""
+RECIPROCAL_NEIGHBOURS = 10
+"""Robots of other formations (the nearest) whose ORCA rows a robot meets, as RVO2's
+maxNeighbors in the ORCA reference of the trap benchmark."""
 RECIPROCAL_ASTRAY = 0.25
 """m: a robot this far from its slot is out of formation, and its own formation's members
 are met by ORCA too (two members swapping places)."""
