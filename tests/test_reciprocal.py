@@ -96,90 +96,66 @@ def _box(n: int) -> tuple[np.ndarray, np.ndarray]:
     return safety.wheel_box(z, z, rb.speed_max, rb.wheel_speed_max, rb.accel_max, 0.25, 0.05)
 
 
-def test_soft_rows_are_met_when_they_can_be() -> None:
-    box_a, box_b = _box(1)
-    # request v = 0.02, omega = 0 (inside the wheel box); soft row v <= 0.01
-    soft = (np.array([0]), np.array([[1.0, 0.0]]), np.array([0.01]))
-    empty = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
-    v, w, gov = safety.filter_command(
-        np.array([0.02]),
-        np.zeros(1),
-        np.array([0.02]),
-        np.zeros(1),
-        *empty,
-        box_a,
-        box_b,
-        0.21,
-        soft=soft,
-    )
-    assert gov[0]
-    assert_allclose([v[0], w[0]], [0.01, 0.0], atol=1e-12)
+EMPTY = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
 
 
-def test_soft_rows_are_loosened_by_the_first_slack_that_leaves_a_command() -> None:
-    box_a, box_b = _box(1)
-    reach = RobotParams().accel_max * 0.05  # from rest the wheels reach |v| <= accel dt
-    empty = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
-    # soft row v >= reach + 0.01 is out of reach; loosened by the first slack (0.02 m/s)
-    # it reads v >= reach - 0.01, which the wheels reach: the closest such command
-    soft = (np.array([0]), np.array([[-1.0, 0.0]]), np.array([-(reach + 0.01)]))
-    v, w, gov = safety.filter_command(
-        np.zeros(1),
-        np.zeros(1),
-        np.zeros(1),
-        np.zeros(1),
-        *empty,
-        box_a,
-        box_b,
-        0.21,
-        soft=soft,
-    )
-    assert safety.SOFT_SLACK[0] == 0.02
-    assert gov[0]
-    assert_allclose([v[0], w[0]], [reach - 0.01, 0.0], atol=1e-12)
-
-
-def test_soft_rows_never_override_the_safety_rows() -> None:
-    box_a, box_b = _box(1)
-    # safety row v <= 0.01; soft row v >= 0.2, beyond every slack: the soft row goes and
-    # the answer is the safety-only QP's, v = 0.01
-    rows = (np.array([0]), np.array([[1.0, 0.0]]), np.array([0.01]))
-    soft = (np.array([0]), np.array([[-1.0, 0.0]]), np.array([-0.45]))
-    v, w, gov = safety.filter_command(
-        np.array([0.03]),
-        np.zeros(1),
-        np.array([0.03]),
-        np.zeros(1),
+def _filter_one(
+    v: float, w: float, rows: tuple, soft: tuple, box: tuple | None = None
+) -> tuple[float, float, bool]:
+    """The filter's (v, omega, governed) for one robot requesting (v, w) (inside the box)."""
+    box_a, box_b = _box(1) if box is None else box
+    vv, ww, gov = safety.filter_command(
+        np.array([v]),
+        np.array([w]),
+        np.array([v]),
+        np.array([w]),
         *rows,
         box_a,
         box_b,
         0.21,
         soft=soft,
     )
-    assert gov[0]
-    assert_allclose([v[0], w[0]], [0.01, 0.0], atol=1e-12)
+    return float(vv[0]), float(ww[0]), bool(gov[0])
+
+
+def row(a0: float, a1: float, b: float) -> tuple:
+    """One row a . (v, omega) <= b of robot 0."""
+    return np.array([0]), np.array([[a0, a1]]), np.array([b])
+
+
+def test_soft_rows_are_met_when_they_can_be() -> None:
+    # request v = 0.02, omega = 0 (inside the wheel box); soft row v <= 0.01
+    v, w, gov = _filter_one(0.02, 0.0, EMPTY, row(1.0, 0.0, 0.01))
+    assert gov
+    assert_allclose([v, w], [0.01, 0.0], atol=1e-12)
+
+
+def test_soft_rows_are_loosened_by_the_first_slack_that_leaves_a_command() -> None:
+    reach = RobotParams().accel_max * 0.05  # from rest the wheels reach |v| <= accel dt
+    # soft row v >= reach + 0.01 is out of reach; loosened by the first slack (0.02 m/s)
+    # it reads v >= reach - 0.01, which the wheels reach: the closest such command
+    v, w, gov = _filter_one(0.0, 0.0, EMPTY, row(-1.0, 0.0, -(reach + 0.01)))
+    assert safety.SOFT_SLACK[0] == 0.02
+    assert gov
+    assert_allclose([v, w], [reach - 0.01, 0.0], atol=1e-12)
+
+
+def test_soft_rows_never_override_the_safety_rows() -> None:
+    # safety row v <= 0.01; soft row v >= 0.45, beyond the largest slack (0.4 m/s): the
+    # soft row goes and the answer is the safety-only QP's, v = 0.01
+    v, w, gov = _filter_one(0.03, 0.0, row(1.0, 0.0, 0.01), row(-1.0, 0.0, -0.45))
+    assert gov
+    assert_allclose([v, w], [0.01, 0.0], atol=1e-12)
 
 
 def test_soft_rows_never_ask_for_fast_turning() -> None:
     rb = RobotParams()
     # turning at 0.8 rad/s (wheels -0.1, +0.1): this tick omega can reach 0.32-1.28 rad/s
     prev = np.array([-0.1]), np.array([0.1])
-    box_a, box_b = safety.wheel_box(*prev, rb.speed_max, rb.wheel_speed_max, 1.2, 0.25, 0.05)
-    empty = (np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0))
-    soft = (np.array([0]), np.array([[1.0, 0.0]]), np.array([-0.005]))  # v <= -0.005
-    v, w, gov = safety.filter_command(
-        np.zeros(1),
-        np.array([1.28]),
-        np.zeros(1),
-        np.array([1.28]),
-        *empty,
-        box_a,
-        box_b,
-        0.21,
-        soft=soft,
-    )
-    assert gov[0]
-    assert_allclose([v[0], w[0]], [-0.005, safety.SOFT_TURN_MAX], atol=1e-12)
+    box = safety.wheel_box(*prev, rb.speed_max, rb.wheel_speed_max, 1.2, 0.25, 0.05)
+    v, w, gov = _filter_one(0.0, 1.28, EMPTY, row(1.0, 0.0, -0.005), box)  # v <= -0.005
+    assert gov
+    assert_allclose([v, w], [-0.005, safety.SOFT_TURN_MAX], atol=1e-12)
 
 
 # ------------------------------------------------------------------ slot reassignment
