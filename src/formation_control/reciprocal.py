@@ -25,12 +25,12 @@ Index = NDArray[np.intp]
 
 
 def orca_half_planes(
-    rel_pos: Array, rel_vel: Array, vel: Array, radius: float | Array, horizon: float
+    rel_pos: Array, rel_vel: Array, vel: Array, radius: float, horizon: float
 ) -> tuple[Array, Array]:
     """ORCA half-plane of robot i against robot j (RVO2's computeNewVelocity).
 
     rel_pos (K, 2) = x_j - x_i, m; rel_vel (K, 2) = v_i - v_j, m/s; vel (K, 2) = v_i,
-    m/s; radius: combined disc radius R (scalar or (K,)), m; horizon tau, s. Pairs must be apart
+    m/s; radius: combined disc radius R, m; horizon tau, s. Pairs must be apart
     (|rel_pos| > R; overlapping discs are left to the safety rows). The velocity
     obstacle is the truncated cone of relative velocities that bring the discs within R
     before tau; u is the smallest change of relative velocity that leaves it, and robot
@@ -40,7 +40,7 @@ def orca_half_planes(
     """
     inv_t = 1.0 / horizon
     dist_sq = np.einsum("kd,kd->k", rel_pos, rel_pos)
-    r_sq = np.asarray(radius, np.float64) ** 2
+    r_sq = radius * radius
     w = rel_vel - inv_t * rel_pos  # from the cut-off circle's centre
     w_sq = np.einsum("kd,kd->k", w, w)
     dot1 = np.einsum("kd,kd->k", w, rel_pos)
@@ -50,7 +50,6 @@ def orca_half_planes(
     unit_w = w / w_len[:, None]
     u_circle = (radius * inv_t - w_len)[:, None] * unit_w
     # legs: project the relative velocity on the nearer leg of the cone
-    radius = np.broadcast_to(np.asarray(radius, np.float64), dist_sq.shape)
     leg = np.sqrt(np.maximum(dist_sq - r_sq, 0.0))
     px, py = rel_pos[:, 0], rel_pos[:, 1]
     left = (px * w[:, 1] - py * w[:, 0]) > 0.0
