@@ -317,8 +317,8 @@ SOFT_TURN_MAX = 1.0
 """rad/s: a command that meets soft rows turns no faster than this. The body centre sits
 0.10 m ahead of the axle, so a sideways ORCA velocity asks for 10 rad/s per m/s; spinning
 that fast beside another body swings corners in faster than the safety rows see (with
-discs 0.05 m over the half diagonal, two of 30 antipodal trials collided by 2 cm
-without this cap, none with it)."""
+discs 0.05 m over the half diagonal, 2 of 54 antipodal trials collided by 2 cm without
+this cap, 0 of 20 with it)."""
 SOFT_SLACK = (0.02, 0.05, 0.1, 0.2, 0.4)
 """m/s by which infeasible soft rows are relaxed in turn, all of a robot's at once."""
 
