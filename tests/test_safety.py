@@ -243,3 +243,8 @@ def test_compiled_qp_equals_the_numpy_reference(seed: int, m: int, k: int) -> No
     x1, ok1 = safety.closest_feasible(u, a, b, valid, hard)
     assert_allclose(x1, x0, atol=1e-12)
     assert ok1.tolist() == ok0.tolist()
+    # without the fallback: the same choice where feasible, the request where not
+    x2, ok2 = safety.closest_feasible(u, a, b, valid, hard, fallback=False)
+    assert ok2.tolist() == ok0.tolist()
+    assert_allclose(x2[ok0], x0[ok0], atol=1e-12)
+    assert_allclose(x2[~ok0], u[~ok0], atol=0)

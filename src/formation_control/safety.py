@@ -194,10 +194,17 @@ def pad_rows(
 
 
 def closest_feasible(
-    u: Array, a: Array, b: Array, valid: NDArray[np.bool_], hard: NDArray[np.bool_]
+    u: Array,
+    a: Array,
+    b: Array,
+    valid: NDArray[np.bool_],
+    hard: NDArray[np.bool_],
+    fallback: bool = True,
 ) -> tuple[Array, NDArray[np.bool_]]:
     """Exact solution of min |x - u|^2 s.t. a . x <= b, per robot in the plane (compiled;
-    see :func:`closest_feasible_numpy` for the definition and the shapes)."""
+    see :func:`closest_feasible_numpy` for the definition and the shapes). Without
+    ``fallback`` an infeasible robot's x is u instead of the least-violation choice
+    (for callers that only need to know it is infeasible)."""
     from formation_control import safety_kernels
 
     f64 = np.float64
@@ -207,6 +214,7 @@ def closest_feasible(
         np.ascontiguousarray(b, f64),
         np.ascontiguousarray(valid, np.bool_),
         np.ascontiguousarray(hard, np.bool_),
+        fallback,
     )
 
 
@@ -363,4 +371,6 @@ def _solve(
     rows_b = np.concatenate(parts_b, axis=1)
     valid = np.concatenate(parts_v, axis=1)
     hard = np.arange(rows_b.shape[1]) < bb.shape[1]
-    return closest_feasible(u, rows_a, rows_b, valid, hard)
+    # with soft rows an infeasible robot goes on to a larger slack or to the safety rows
+    # alone, so only the last of those needs the least-violation choice
+    return closest_feasible(u, rows_a, rows_b, valid, hard, fallback=soft is None)

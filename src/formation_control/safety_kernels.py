@@ -42,16 +42,48 @@ def _score(
 
 
 @njit(cache=True, nogil=True)
+def _meets(x: float, y: float, an: Array, bn: Array, valid: NDArray[np.bool_]) -> bool:
+    """Whether the point (x, y) meets every valid row of one robot (within TOL)."""
+    for k in range(bn.shape[0]):
+        if valid[k] and an[k, 0] * x + an[k, 1] * y - bn[k] > TOL:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def closest_feasible_rows(
-    u: Array, a: Array, b: Array, valid: NDArray[np.bool_], hard: NDArray[np.bool_]
+    u: Array,
+    a: Array,
+    b: Array,
+    valid: NDArray[np.bool_],
+    hard: NDArray[np.bool_],
+    fallback: bool = True,
 ) -> tuple[Array, NDArray[np.bool_]]:
     """u (M, 2), a (M, K, 2), b (M, K), valid (M, K), hard (K,): see
-    ``safety.closest_feasible``. Returns (x (M, 2), feasible (M,))."""
+    ``safety.closest_feasible``. Returns (x (M, 2), feasible (M,)).
+
+    Every candidate's cost (distance to u, squared) is computed first and the candidates
+    are tried cheapest first (a stable sort, so ties keep the reference's order); the
+    first that meets every row is the reference's choice, found after a few checks of
+    K rows instead of all C of them. Only when none does, and ``fallback`` is set, are
+    all candidates scored for the least worst violation; without it such a robot's x
+    is u (its caller discards it)."""
     m, k = b.shape
+    n_cand = 1 + k + k * (k - 1) // 2
     out = np.empty((m, 2))
     feasible = np.zeros(m, dtype=np.bool_)
     an = np.empty((k, 2))
     bn = np.empty(k)
+    cx = np.empty(n_cand)
+    cy = np.empty(n_cand)
+    cost = np.empty(n_cand)
+    pp = np.empty(n_cand, np.intp)  # pair (p, q) of each meeting-point candidate,
+    qq = np.empty(n_cand, np.intp)  # in np.triu_indices(k, 1) order
+    c = 1 + k
+    for p in range(k):
+        for q in range(p + 1, k):
+            pp[c], qq[c] = p, q
+            c += 1
     for r in range(m):
         for q in range(k):
             nn = math.sqrt(max(a[r, q, 0] * a[r, q, 0] + a[r, q, 1] * a[r, q, 1], 1e-24))
@@ -59,11 +91,10 @@ def closest_feasible_rows(
             an[q, 1] = a[r, q, 1] / nn
             bn[q] = b[r, q] / nn
         ux, uy = u[r, 0], u[r, 1]
-        best_cost, best_x, best_y = np.inf, ux, uy
-        fb_score, fb_x, fb_y = np.inf, ux, uy
         vr = valid[r]
         # candidates in the reference's order: u, projections, pairwise meeting points
-        for c in range(1 + k + k * (k - 1) // 2):
+        for c in range(n_cand):
+            cost[c] = np.inf
             if c == 0:
                 x, y = ux, uy
             elif c <= k:
@@ -73,13 +104,7 @@ def closest_feasible_rows(
                 viol = an[q, 0] * ux + an[q, 1] * uy - bn[q]
                 x, y = ux - viol * an[q, 0], uy - viol * an[q, 1]
             else:
-                # c - 1 - k -> (p, q) in np.triu_indices(k, 1) order
-                t = c - 1 - k
-                p = 0
-                while t >= k - 1 - p:
-                    t -= k - 1 - p
-                    p += 1
-                q = p + 1 + t
+                p, q = pp[c], qq[c]
                 if not (vr[p] and vr[q]):
                     continue
                 det = an[p, 0] * an[q, 1] - an[p, 1] * an[q, 0]
@@ -87,20 +112,29 @@ def closest_feasible_rows(
                     continue
                 x = (bn[p] * an[q, 1] - bn[q] * an[p, 1]) / det
                 y = (an[p, 0] * bn[q] - an[q, 0] * bn[p]) / det
-            hard_ok, worst = _score(x, y, an, bn, vr, hard)
+            cx[c], cy[c] = x, y
+            cost[c] = (x - ux) ** 2 + (y - uy) ** 2
+        order = np.argsort(cost, kind="mergesort")
+        out[r, 0], out[r, 1] = ux, uy
+        for c in order:
+            if cost[c] == np.inf:
+                break
+            if cost[c] != cost[c]:  # NaN: never chosen, as in the reference
+                continue
+            if _meets(cx[c], cy[c], an, bn, vr):
+                out[r, 0], out[r, 1] = cx[c], cy[c]
+                feasible[r] = True
+                break
+        if feasible[r] or not fallback:
+            continue
+        fb_score = np.inf
+        for c in range(n_cand):
+            if cost[c] == np.inf:
+                continue
+            hard_ok, worst = _score(cx[c], cy[c], an, bn, vr, hard)
             if not hard_ok:
                 continue
-            cost = (x - ux) ** 2 + (y - uy) ** 2
-            if worst <= TOL:
-                if cost < best_cost:
-                    best_cost, best_x, best_y = cost, x, y
-            else:
-                s = max(worst, 0.0) * 1e6 + cost
-                if s < fb_score:
-                    fb_score, fb_x, fb_y = s, x, y
-        if best_cost < np.inf:
-            out[r, 0], out[r, 1] = best_x, best_y
-            feasible[r] = True
-        else:
-            out[r, 0], out[r, 1] = fb_x, fb_y
+            s = max(worst, 0.0) * 1e6 + cost[c]
+            if s < fb_score:
+                fb_score, out[r, 0], out[r, 1] = s, cx[c], cy[c]
     return out, feasible
