@@ -31,6 +31,7 @@ DEFAULT_LIKE = preset("default").replace(
     estimate_gain=1.0,
     reassign_slots=False,
     reciprocal_horizon=0.0,
+    backoff_speed=0.0,
 )
 EAGER = {"deadlock_force": 0.5, "deadlock_window": 0.25, "disturbance_hold": 0.2}
 """Deadlock settings under which many robots are stuck and draw every few ticks."""

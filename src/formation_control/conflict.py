@@ -97,3 +97,26 @@ def choose_side(
     fresh = np.where(fresh == 0, 1, fresh).astype(np.int8)
     side = np.where(prev != 0, prev, fresh)
     return np.where(near, side, 0).astype(np.int8)
+
+
+def knot_yield(pinned: Bool, i: NDArray[np.intp], j: NDArray[np.intp], clear: Array) -> Bool:
+    """Who backs off in a knot (default): (N,) bool.
+
+    A knot is a set of pinned robots (``pinned`` (N,): stuck and stopped by the safety
+    filter) whose bodies touch, pairs (i, j) (K,) at clearance ``clear`` (K,) m below
+    KNOT_TOUCH. Every pinned robot blocks, and is blocked by, the next, so nobody can
+    move towards its slot; the robot whose index is below those of all its touching
+    pinned partners yields. Every knot has at least one such robot (its lowest index),
+    and robots that wait keep their place, so the knot opens from one side instead of
+    all of its members backing into each other.
+    """
+    n = pinned.shape[0]
+    touch = pinned[i] & pinned[j] & (clear < KNOT_TOUCH)
+    lowest = np.full(n, n, dtype=np.intp)  # the lowest index among each robot's partners
+    np.minimum.at(lowest, i[touch], j[touch])
+    np.minimum.at(lowest, j[touch], i[touch])
+    return np.asarray((lowest < n) & (np.arange(n) < lowest), dtype=np.bool_)
+
+
+KNOT_TOUCH = 0.06
+"""m: pinned robots whose bodies are closer than this form a knot."""

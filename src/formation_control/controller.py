@@ -10,7 +10,8 @@ One step, for the whole fleet:
 
 1. neighbours: pairs closer than P (:mod:`neighbours`), footprint clearances;
 2. forces: eq. 1 attraction, eq. 2 neighbours, eq. 3 obstacles (+ default extras);
-3. conflict: eq. 10 feedback on growing repulsion, eq. 9 deadlock disturbance;
+3. conflict: eq. 10 feedback on growing repulsion, eq. 9 deadlock disturbance
+   (default: a robot pinned in a knot with other formations' robots backs off);
 4. eq. 4 resultant -> eqs. 5-6 velocities -> governor -> eqs. 7-8 wheels -> limits.
 """
 
@@ -54,6 +55,15 @@ CROWD_REACH = 0.15
 """Bodies closer than this (m) count towards a crowd."""
 CROWD_COUNT = 2
 """A robot with this many bodies that close is in a crowd."""
+CROWD_TURN = 0.15
+"""m/s: the corners' turning speed (|omega| x (half diagonal + lever arm)) of a robot
+with one body of another formation within CROWD_REACH. A robot spinning at 2-3.5 rad/s
+beside another swept a corner 1-13 mm into it in 2 of 100 antipodal_32 trials with the
+knot back-off (the filter's rows follow the nearest points to first order)."""
+PINNED_SPEED = 0.01
+"""m/s: a stuck robot commanded slower than this (and PINNED_TURN) is pinned."""
+PINNED_TURN = 0.05
+"""rad/s: see PINNED_SPEED."""
 
 REASSIGN_GAIN = 0.05
 """m^2: two members exchange slots when that shortens their summed squared distances to
@@ -84,6 +94,7 @@ class ControllerMemory:
     est_xy, est_theta : the pose estimate (None while the estimator is off or unstarted).
     roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
     assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
+    backoff : (N,) seconds each robot has left backing out of a knot (None: off).
     """
 
     v: Array
@@ -105,6 +116,7 @@ class ControllerMemory:
     roadmap: navigate.Roadmap | None = None
     roadmap_of: object = None
     assign: Index | None = None
+    backoff: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -242,7 +254,7 @@ class FleetController:
 
         # --- eq. 9: deadlock detection and random disturbance ----------------------
         base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass)
-        stuck, disturbance, hold = self._deadlock(state, slots, base, memory, rng)
+        stuck, disturbance, hold, draw = self._deadlock(state, slots, base, memory, rng)
         total = forces.resultant(base, disturbance)
 
         # --- eqs. 5-6: force -> (v, omega); safety filter ----------------------------
@@ -258,6 +270,10 @@ class FleetController:
             exact=p.exact_linearisation,
             damping=p.damping,
         )
+        backoff = self._backoff(stuck, draw, bodies, memory)
+        if backoff is not None:  # out of a knot: straight back
+            v_new = np.where(backoff > 0.0, -p.backoff_speed, v_new)
+            w_new = np.where(backoff > 0.0, 0.0, w_new)
         # --- eqs. 7-8 and limits; the safety filter over what the wheels can reach ----
         cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
         governed = np.zeros(n, dtype=np.bool_)
@@ -335,6 +351,7 @@ class FleetController:
             roadmap=roadmap,
             roadmap_of=obstacles if roadmap is not None else None,
             assign=assign if p.reassign_slots else None,
+            backoff=backoff,
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -398,16 +415,23 @@ class FleetController:
         """Speed rows for robots in a crowd (default): with CROWD_COUNT or more bodies of
         other formations within CROWD_REACH, |v| and the corners' turning speed stay below
         ``crowd_speed``, so nobody slides fast along a neighbour whose normal may turn (a
-        formation's own members move with it and do not count)."""
+        formation's own members move with it and do not count); with one such body, the
+        corners' turning speed stays below CROWD_TURN."""
         group = self.group if len(self.group) else np.zeros(n, np.intp)
         close = (bodies.clear < CROWD_REACH) & (group[bodies.i] != group[bodies.j])
         count = np.bincount(bodies.i[close], minlength=n) + np.bincount(
             bodies.j[close], minlength=n
         )
+        r = self.robot.half_diagonal + self.params.lever_arm
+        one = np.flatnonzero((count >= 1) & (count < CROWD_COUNT))
+        if len(one):  # one body that close: the corners' turning speed only
+            turn = np.array([[0.0, r], [0.0, -r]])
+            who = np.concatenate([who, np.repeat(one, 2)]).astype(np.intp)
+            rows = np.concatenate([rows, np.tile(turn, (len(one), 1))])
+            bounds = np.concatenate([bounds, np.full(2 * len(one), CROWD_TURN)])
         crowded = np.flatnonzero(count >= CROWD_COUNT)
         if len(crowded) == 0:
             return who, rows, bounds
-        r = self.robot.half_diagonal + self.params.lever_arm
         extra = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, r], [0.0, -r]])
         k = len(crowded)
         return (
@@ -567,6 +591,31 @@ class FleetController:
             xy, vel, heading, i[keep], j[keep], radius, p.reciprocal_horizon, p.lever_arm
         )
 
+    def _backoff(
+        self,
+        stuck: NDArray[np.bool_],
+        draw: NDArray[np.bool_],
+        bodies: BodyPairs,
+        memory: ControllerMemory,
+    ) -> Array | None:
+        """Seconds each robot has left backing out of a knot (default; None when off).
+
+        A robot is pinned when it is stuck (eq. 9) and the safety filter held it still
+        last tick (|v| < PINNED_SPEED, |omega| < PINNED_TURN). A pinned robot that draws
+        an eq. 9 disturbance and yields in its knot with robots of other formations
+        (:func:`conflict.knot_yield`) backs off for ``backoff_hold`` seconds."""
+        p = self.params
+        if p.backoff_speed == 0.0:
+            return None
+        n = stuck.shape[0]
+        left = np.zeros(n) if memory.backoff is None else np.maximum(memory.backoff - p.dt, 0.0)
+        still = (np.abs(memory.v) < PINNED_SPEED) & (np.abs(memory.omega) < PINNED_TURN)
+        pinned = stuck & still & (left <= 0.0)
+        group = self.group if len(self.group) else np.zeros(n, np.intp)
+        other = group[bodies.i] != group[bodies.j]
+        knot = conflict.knot_yield(pinned, bodies.i[other], bodies.j[other], bodies.clear[other])
+        return np.where(draw & pinned & knot, p.backoff_hold, left)
+
     def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
         """Keep-right force between robots of different formations (default)."""
         p = self.params
@@ -583,8 +632,9 @@ class FleetController:
         base: Array,
         memory: ControllerMemory,
         rng: np.random.Generator,
-    ) -> tuple[NDArray[np.bool_], Array, Array]:
-        """Eq. 9: who is stuck, the disturbance in force and how long it is held."""
+    ) -> tuple[NDArray[np.bool_], Array, Array, NDArray[np.bool_]]:
+        """Eq. 9: who is stuck, the disturbance in force, how long it is held and who
+        drew a fresh one this tick."""
         p, n = self.params, state.n
         error = np.linalg.norm(slots.xy - state.xy, axis=1)  # to the (relaxed) slot
         progress = np.linalg.norm(state.xy - memory.history[memory.head], axis=1)
@@ -605,7 +655,7 @@ class FleetController:
             fresh = conflict.random_disturbance(n, p.tau, rng)
             disturbance = np.where(draw[:, None], fresh, disturbance)
             hold = np.where(draw, p.disturbance_hold, hold)
-        return stuck, disturbance, hold
+        return stuck, disturbance, hold, draw
 
 
 @dataclass(frozen=True)

@@ -202,6 +202,14 @@ class ControllerParams:
     reassign_slots: bool = param(
         False, "", "members of a formation that swapped places exchange their slots"
     )
+    backoff_speed: float = param(
+        0.0,
+        "m/s",
+        "a robot pinned in a knot with robots of other formations backs straight off at"
+        " this speed for backoff_hold (0 = off)",
+        ge=0,
+    )
+    backoff_hold: float = param(2.0, "s", "how long one back-off out of a knot lasts", gt=0)
     reciprocal_horizon: float = param(
         0.0,
         "s",
@@ -290,6 +298,7 @@ DEFAULT = ControllerParams(
     estimate_gain=0.1,
     pass_gain=1.0,
     pass_distance=2.5,
+    backoff_speed=0.05,
     crowd_speed=0.08,
     reciprocal_horizon=2.0,
     reassign_slots=True,
@@ -345,6 +354,10 @@ DEFAULT_CHANGES: dict[str, str] = {
     " apart, so a crowd crossing at one point packs into a ring nobody leaves; ORCA's"
     " half-planes (2 s horizon) in the safety filter share each avoidance and let it flow",
     "pass_distance": "2.5 m: a crowd crossing at one point starts circulating before it packs",
+    "backoff_speed": "robots of different formations packed into a knot (antipodal) are each"
+    " pinned: corners within the filter's reserve on both sides block turning, a neighbour"
+    " blocks the way ahead, and they wait for 20 s or more; the lowest-numbered of each"
+    " touching group backs straight off at 0.05 m/s for 2 s and opens it",
     "estimate_gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "governor": "a velocity safety filter over footprint constraints (translation and"

@@ -19,6 +19,7 @@ _UNSUPPORTED = (
     ("estimate_gain", "the pose estimator"),
     ("reassign_slots", "slot reassignment"),
     ("reciprocal_horizon", "the ORCA rows between formations"),
+    ("backoff_speed", "the knot back-off"),
 )
 
 _OFF = {"estimate_gain": 1.0}
