@@ -262,6 +262,9 @@ def test_runner_keeps_going_after_a_broken_trial_and_resumes(stub, tmp_path):
     )  # fmt: skip
     _, again = _rows(out / "results.csv")
     assert len(again) == 4
+    # 1 pair trial kept: the summary says so (the errored one is re-run, not kept)
+    assert "1 trials were kept from an earlier run (--resume)" in (out / "summary.md").read_text()
+    assert "that of the 3 run now" in (out / "summary.md").read_text()
     assert [r for r in again if r["family"] == "pair" and r["trial"] == "0"] == [first]
 
 

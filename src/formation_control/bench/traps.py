@@ -247,7 +247,9 @@ def run_traps(
             bar.close()
         wall = time.perf_counter() - start
         rows = _read_rows(csv_path)
-        write_summary(rows, out, fams, ctrls, table, trials, skipped, wall, interrupted)
+        write_summary(
+            rows, out, fams, ctrls, table, trials, skipped, wall, interrupted, len(kept)
+        )
     return out
 
 
@@ -369,8 +371,10 @@ def write_summary(
     skipped: dict[str, str] | None = None,
     wall_s: float | None = None,
     interrupted: bool = False,
+    kept: int = 0,
 ) -> tuple[Path, Path]:
-    """Write summary.md and summary.png from the results rows; their paths."""
+    """Write summary.md and summary.png from the results rows; their paths. ``kept``:
+    how many rows an earlier run wrote (``--resume``); the wall time is this run's."""
     skipped = skipped or {}
     by: dict[tuple[str, str], list[dict]] = {}
     by_scenario: dict[tuple[str, str], list[dict]] = {}
@@ -387,6 +391,12 @@ def write_summary(
         f"(seeds 0-{trials - 1}), families {', '.join(families)}; controllers "
         f"{', '.join(controllers) or 'none'}."
         + (f" Wall time {wall_s:.0f} s." if wall_s is not None else "")
+        + (
+            f" {kept} trials were kept from an earlier run (--resume); the wall time is"
+            f" that of the {total - kept} run now."
+            if kept
+            else ""
+        )
     )
     for name, reason in skipped.items():
         lines.append(f"\n{name}: {reason}; skipped.")
