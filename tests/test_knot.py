@@ -11,7 +11,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from formation_control import conflict
-from formation_control.controller import FleetController
+from formation_control.controller import CROWD_REACH, CROWD_TURN, FleetController
 from formation_control.geometry import empty_shapes
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
@@ -98,3 +98,35 @@ def test_back_off_switched_off_keeps_no_timer() -> None:
     ctrl = dataclasses.replace(ctrl, params=ctrl.params.replace(backoff_speed=0.0))
     _, mem, _ = ctrl.step(state, slots, empty_shapes(), mem, np.random.default_rng(0))
     assert mem.backoff is None
+
+
+def _turn_beside_a_neighbour(group: np.ndarray) -> float:
+    """Fastest turn (rad/s) robot 0 is commanded over 2 s while robot 1 sits 5 cm to its
+    side and robot 0's slot lies behind it (it wants to turn round)."""
+    from formation_control.sim.noise import IDEAL
+    from formation_control.sim.plant import DiffDrivePlant
+
+    robot = RobotParams()
+    xy = np.array([[0.0, 0.0], [0.0, robot.width + 0.05]])
+    slot_xy = np.array([[-2.0, -0.3], [0.0, robot.width + 0.05]])
+    ctrl = FleetController(preset("default"), robot, np.zeros((2, 2)), group)
+    plant = DiffDrivePlant(robot, IDEAL)
+    state = FleetState(xy, np.zeros(2), np.zeros(2), np.zeros(2))
+    slots = SlotTargets(slot_xy, np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), np.zeros(2))
+    mem, rng = ctrl.initial_memory(state), np.random.default_rng(0)
+    left, right, fastest = np.zeros(2), np.zeros(2), 0.0
+    for _ in range(40):
+        near = np.linalg.norm(state.xy[1] - state.xy[0]) < robot.width + CROWD_REACH
+        cmd, mem, _ = ctrl.step(state, slots, empty_shapes(), mem, rng)
+        if near:
+            fastest = max(fastest, abs(float(cmd.omega[0])))
+        state, left, right = plant.step(state, cmd.left, cmd.right, left, right, 0.05, rng)
+    return fastest
+
+
+def test_one_neighbour_of_another_formation_caps_the_turn() -> None:
+    robot = RobotParams()
+    cap = CROWD_TURN / (robot.half_diagonal + preset("default").lever_arm)
+    assert _turn_beside_a_neighbour(np.array([0, 1])) <= cap + 1e-9
+    # the same request beside a member of its own formation turns faster: the cap binds
+    assert _turn_beside_a_neighbour(np.array([0, 0])) > cap + 0.1

@@ -55,11 +55,13 @@ CROWD_REACH = 0.15
 """Bodies closer than this (m) count towards a crowd."""
 CROWD_COUNT = 2
 """A robot with this many bodies that close is in a crowd."""
-CROWD_TURN = 0.15
+CROWD_TURN = 0.30
 """m/s: the corners' turning speed (|omega| x (half diagonal + lever arm)) of a robot
-with one body of another formation within CROWD_REACH. A robot spinning at 2-3.5 rad/s
-beside another swept a corner 1-13 mm into it in 2 of 100 antipodal_32 trials with the
-knot back-off (the filter's rows follow the nearest points to first order)."""
+with one body of another formation within CROWD_REACH: 0.96 rad/s, about the soft rows'
+SOFT_TURN_MAX. A robot spinning at 2-3.5 rad/s beside another swept a corner 1-13 mm
+into it in 2 of 100 antipodal_32 trials with the knot back-off (the filter's rows follow
+the nearest points to first order); at 0.15 m/s the two front robots of head_on_3 could
+not turn out of each other's way in 3 of 50 trials."""
 PINNED_SPEED = 0.01
 """m/s: a stuck robot commanded slower than this (and PINNED_TURN) is pinned."""
 PINNED_TURN = 0.05

@@ -247,9 +247,7 @@ def run_traps(
             bar.close()
         wall = time.perf_counter() - start
         rows = _read_rows(csv_path)
-        write_summary(
-            rows, out, fams, ctrls, table, trials, skipped, wall, interrupted, len(kept)
-        )
+        write_summary(rows, out, fams, ctrls, table, trials, skipped, wall, interrupted, len(kept))
     return out
 
 
