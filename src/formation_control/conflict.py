@@ -102,8 +102,8 @@ def choose_side(
 def knot_yield(pinned: Bool, i: NDArray[np.intp], j: NDArray[np.intp], clear: Array) -> Bool:
     """Who backs off in a knot (default): (N,) bool.
 
-    A knot is a set of pinned robots (``pinned`` (N,): stuck and stopped by the safety
-    filter) whose bodies touch, pairs (i, j) (K,) at clearance ``clear`` (K,) m below
+    A knot is a set of pinned robots (``pinned`` (N,): stuck, and commanded still by
+    the safety filter) whose bodies touch, pairs (i, j) (K,) at clearance ``clear`` (K,) m below
     KNOT_TOUCH. Every pinned robot blocks, and is blocked by, the next, so nobody can
     move towards its slot; the robot whose index is below those of all its touching
     pinned partners yields. Every knot has at least one such robot (its lowest index),

@@ -602,10 +602,11 @@ class FleetController:
     ) -> Array | None:
         """Seconds each robot has left backing out of a knot (default; None when off).
 
-        A robot is pinned when it is stuck (eq. 9) and the safety filter held it still
-        last tick (|v| < PINNED_SPEED, |omega| < PINNED_TURN). A pinned robot that draws
-        an eq. 9 disturbance and yields in its knot with robots of other formations
-        (:func:`conflict.knot_yield`) backs off for ``backoff_hold`` seconds."""
+        A robot is pinned when it is stuck (eq. 9) and its last command was still
+        (|v| < PINNED_SPEED, |omega| < PINNED_TURN; in a knot, the safety filter's). A
+        pinned robot that draws an eq. 9 disturbance and yields in its knot with robots
+        of other formations (:func:`conflict.knot_yield`) backs off for ``backoff_hold``
+        seconds."""
         p = self.params
         if p.backoff_speed == 0.0:
             return None
