@@ -372,3 +372,15 @@ def test_default_floor_on_the_hard_traps(tmp_path):
     assert len(rows) == 6
     assert all(r["collision"] == "0" and r["error"] == "" for r in rows), rows
     assert sum(int(r["success"]) for r in rows) >= 5, rows
+
+
+@pytest.mark.skipif(not HAVE_TRAPS, reason=NO_TRAPS)
+def test_default_floor_on_the_antipodal_swaps(tmp_path):
+    """8 and 16 single robots swap across a circle (trial 0; the knot back-off and the
+    ORCA rows at work) without a collision, both arriving."""
+    out = runner.run_traps(["antipodal"], ["default"], 1, tmp_path, jobs=2, progress=False)
+    _, rows = _rows(out / "results.csv")
+    small = [r for r in rows if r["scenario"] in ("antipodal_8", "antipodal_16")]
+    assert len(rows) == 3 and len(small) == 2
+    assert all(r["collision"] == "0" and r["error"] == "" for r in rows), rows
+    assert all(r["success"] == "1" for r in small), small
