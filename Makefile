@@ -7,19 +7,32 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint clean lock
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e .
+# Installs come from the lock files (every version pinned), then the package itself
+# without resolving again: benchmarks rebuild with the versions they were measured on.
+$(STAMP): $(BIN)/python pyproject.toml requirements.lock
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $@
 
-$(TEST_STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+$(TEST_STAMP): $(BIN)/python pyproject.toml requirements-test.lock
+	$(BIN)/python -m pip install --quiet -r requirements-test.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $@ $(STAMP)
+
+# Re-resolve the lock files from pyproject.toml (pip-tools, in a throw-away venv).
+lock:
+	$(PY) -m venv .lock-venv && .lock-venv/bin/python -m pip install --quiet pip-tools
+	.lock-venv/bin/pip-compile -q --strip-extras --no-emit-index-url --no-emit-find-links \
+		-o requirements.lock pyproject.toml
+	.lock-venv/bin/pip-compile -q --strip-extras --extra test --no-emit-index-url \
+		--no-emit-find-links -o requirements-test.lock pyproject.toml
+	rm -rf .lock-venv
 
 demo: $(STAMP)
 	$(BIN)/formation reproduce all --out results/

@@ -268,6 +268,26 @@ def test_runner_keeps_going_after_a_broken_trial_and_resumes(stub, tmp_path):
     assert [r for r in again if r["family"] == "pair" and r["trial"] == "0"] == [first]
 
 
+def test_runner_runs_a_range_of_trials(stub, tmp_path):
+    """range(3, 5): a test set of seeds apart from the tuning seeds; trial = seed."""
+    out = runner.run_traps(
+        ["pair"], ["default"], range(3, 5), tmp_path, jobs=1, progress=False, module=stub
+    )
+    _, rows = _rows(out / "results.csv")
+    assert sorted(int(r["trial"]) for r in rows) == [3, 4]
+    assert sorted(int(r["seed"]) for r in rows) == [3, 4]
+    assert (
+        "2 of 2 trials: 2 per scenario and controller (seeds 3-4)"
+        in (out / "summary.md").read_text()
+    )
+
+
+@pytest.mark.parametrize("bad", [range(0), range(-1, 2), range(0, 4, 2)])
+def test_runner_rejects_bad_trial_ranges(stub, tmp_path, bad):
+    with pytest.raises(ValueError, match="trials: expected N >= 1 or a range A:B"):
+        runner.run_traps(["pair"], ["default"], bad, tmp_path, progress=False, module=stub)
+
+
 def test_runner_rejects_unknown_family(stub, tmp_path):
     with pytest.raises(ValueError, match="known families: line, pair, broken"):
         runner.run_traps(["nope"], ["default"], 1, tmp_path, progress=False, module=stub)
@@ -295,12 +315,22 @@ def stub_as_traps(stub, monkeypatch):
         (["--controllers", "default,bogus"], "known controllers: paper-no-escape, paper"),
         (["--families", "nope"], "known families: line, pair, broken"),
         (["--trials", "0"], "expected a positive integer"),
+        (["--trials", "5:5"], "expected A:B with 0 <= A < B, got '5:5'"),
+        (["--trials", "a:9"], "expected N or A:B with integers, got 'a:9'"),
         (["--jobs", "x"], "expected a positive integer"),
     ],
 )
 def test_cli_errors(stub_as_traps, tmp_path, capsys, argv, needle):
     assert main(["bench", "traps", "--out", str(tmp_path), *argv]) == 2
     assert needle in _one_error_line(capsys.readouterr().err)
+
+
+def test_cli_runs_a_range_of_trials(stub_as_traps, tmp_path, capsys):
+    argv = ["bench", "traps", "--families", "pair", "--controllers", "default"]
+    assert main([*argv, "--trials", "7:9", "--jobs", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    _, rows = _rows(tmp_path / "results.csv")
+    assert sorted(int(r["trial"]) for r in rows) == [7, 8]
+    assert "(seeds 7-8)" in capsys.readouterr().out
 
 
 def test_cli_needs_a_benchmark(capsys):

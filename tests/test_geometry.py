@@ -365,7 +365,11 @@ def test_symmetry(pair: tuple[Case, Case]) -> None:
     d_ba, pa_ba, pb_ba, n_ba = dist1(b.shape, a.shape)
     assert d_ab == pytest.approx(d_ba, abs=1e-12)
     if d_ab > EXACT:
-        assert_allclose(pa_ab - pb_ab, pb_ba - pa_ba, atol=1e-9)
+        # a tie in the distance at rounding level (delta ~ 1e-15 m) lets the witness points
+        # slide by sqrt(2 d delta) along a surface (a point 1 m off a segment 1e-9 m from
+        # parallel to the axis: its foot or the segment's end, 2e-9 m apart)
+        slide = np.sqrt(2.0 * d_ab * 1e-15)
+        assert_allclose(pa_ab - pb_ab, pb_ba - pa_ba, atol=1e-9 + slide)
     if d_ab > 1e-6:  # the normal is (pa - pb) / d: rounding grows as 1e-16 / d below this
         assert_allclose(n_ab, -n_ba, atol=1e-9)
 

@@ -131,13 +131,28 @@ def _error_row(job: Job, exc: BaseException) -> dict:
     return _row(job, None, 0.0, first)
 
 
+def trial_range(trials: int | range) -> range:
+    """The trials to run: ``n`` means trials 0 .. n-1; a range is taken as it is.
+    ValueError (one line) on an empty range, a negative start or a step other than 1."""
+    r = range(trials) if isinstance(trials, int) else trials
+    if len(r) < 1 or r.start < 0 or r.step != 1:
+        raise ValueError(f"trials: expected N >= 1 or a range A:B with 0 <= A < B, got {trials}")
+    return r
+
+
+def describe_trials(trials: range) -> str:
+    """``"seeds 0-49"`` for the summary (a trial's seed is its index)."""
+    return f"seeds {trials.start}-{trials.stop - 1}"
+
+
 def plan(
-    families: Sequence[str], controllers: Sequence[str], trials: int, table: dict
+    families: Sequence[str], controllers: Sequence[str], trials: int | range, table: dict
 ) -> list[Job]:
-    """Every trial, trial-major (trial 0 of every family x scenario x controller first)."""
+    """Every trial, trial-major (the first trial of every family x scenario x controller
+    first)."""
     return [
         Job(family, scenario, controller, trial)
-        for trial in range(trials)
+        for trial in trial_range(trials)
         for family in families
         for scenario in table[family]
         for controller in controllers
@@ -163,7 +178,7 @@ def _row_key(row: dict) -> tuple[str, str, str, int]:
 def run_traps(
     families: Sequence[str] | None,
     controllers: Sequence[str] | None,
-    trials: int,
+    trials: int | range,
     out_dir: str | Path,
     jobs: int = 2,
     progress: bool = True,
@@ -180,7 +195,8 @@ def run_traps(
     families : family names (``None``: all of ``FAMILIES``).
     controllers : controller names (``None``: :data:`registry.DEFAULT_CONTROLLERS`).
         ``orca`` without pyrvo is skipped with one line on ``stream`` and in summary.md.
-    trials : trials per scenario and controller (seeds 0 .. trials-1), >= 1.
+    trials : trials per scenario and controller: n (seeds 0 .. n-1, n >= 1) or a range of
+        seeds (``range(100, 150)``: a test set apart from the seeds 0-49 tuned on).
     out_dir : output directory (created); results.csv, summary.md, summary.png.
     jobs : worker processes (``spawn``); 1 runs the trials in this process.
     progress : a tqdm bar on ``stream`` (trials done / total, ETA, successes).
@@ -195,8 +211,9 @@ def run_traps(
     trials is written, then the interrupt propagates.
     """
     stream = sys.stderr if stream is None else stream
-    if trials < 1 or jobs < 1:
-        raise ValueError(f"expected trials >= 1 and jobs >= 1, got {trials} and {jobs}")
+    trials = trial_range(trials)
+    if jobs < 1:
+        raise ValueError(f"jobs: expected >= 1, got {jobs}")
     traps = load_traps(module)
     table: dict[str, tuple[str, ...]] = {k: tuple(v) for k, v in traps.FAMILIES.items()}
     fams = check_families(table if families is None else families, table)
@@ -365,7 +382,7 @@ def write_summary(
     families: Sequence[str],
     controllers: Sequence[str],
     table: dict[str, tuple[str, ...]],
-    trials: int,
+    trials: int | range,
     skipped: dict[str, str] | None = None,
     wall_s: float | None = None,
     interrupted: bool = False,
@@ -374,6 +391,7 @@ def write_summary(
     """Write summary.md and summary.png from the results rows; their paths. ``kept``:
     how many rows an earlier run wrote (``--resume``); the wall time is this run's."""
     skipped = skipped or {}
+    trials = trial_range(trials)
     by: dict[tuple[str, str], list[dict]] = {}
     by_scenario: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
@@ -382,11 +400,11 @@ def write_summary(
     cells = {(f, c): aggregate(by.get((f, c), [])) for f in families for c in controllers}
     lines = ["# Trap benchmark", ""]
     total = sum(cell.trials for cell in cells.values())
-    expected = trials * sum(len(table[f]) for f in families) * len(controllers)
+    expected = len(trials) * sum(len(table[f]) for f in families) * len(controllers)
     status = " (interrupted)" if interrupted else ""
     lines.append(
-        f"{total} of {expected} trials{status}: {trials} per scenario and controller "
-        f"(seeds 0-{trials - 1}), families {', '.join(families)}; controllers "
+        f"{total} of {expected} trials{status}: {len(trials)} per scenario and controller "
+        f"({describe_trials(trials)}), families {', '.join(families)}; controllers "
         f"{', '.join(controllers) or 'none'}."
         + (f" Wall time {wall_s:.0f} s." if wall_s is not None else "")
         + (

@@ -20,6 +20,20 @@ from formation_control.cli.reproduce import int_at_least
 _positive_int = int_at_least(1, "positive")
 
 
+def _trials(text: str) -> range:
+    """``N`` (seeds 0..N-1) or ``A:B`` (seeds A..B-1) for --trials."""
+    if ":" not in text:
+        return range(_positive_int(text))
+    a, _, b = text.partition(":")
+    try:
+        lo, hi = int(a), int(b)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or A:B with integers, got {text!r}") from None
+    if not 0 <= lo < hi:
+        raise argparse.ArgumentTypeError(f"expected A:B with 0 <= A < B, got {text!r}")
+    return range(lo, hi)
+
+
 def _names(text: str) -> list[str]:
     """argparse type: a comma-separated list of names."""
     names = [t.strip() for t in text.split(",") if t.strip()]
@@ -61,7 +75,11 @@ def add_parser(sub: Any) -> None:
         help=f"controllers (default: {','.join(DEFAULT_CONTROLLERS)})",
     )
     t.add_argument(
-        "--trials", type=_positive_int, default=100, metavar="N", help="trials per scenario"
+        "--trials",
+        type=_trials,
+        default=range(100),
+        metavar="N|A:B",
+        help="trials per scenario: N runs seeds 0..N-1, A:B runs seeds A..B-1 (default 100)",
     )
     t.add_argument("--jobs", type=_positive_int, default=2, metavar="N", help="processes")
     t.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
