@@ -1,0 +1,290 @@
+"""ORCA rows between formations, compiled: the soft rows of the safety filter.
+
+The fleet-level functions mirror, operation for operation and row for row,
+``reciprocal.orca_half_planes``, ``reciprocal.velocity_rows`` and
+``reciprocal.reciprocal_rows`` (:mod:`formation_control.reciprocal`; RVO2's conventions:
+relative position x_j - x_i, relative velocity v_i - v_j, combined disc radius R, the
+permitted side of a line (point, normal) is normal . (v - point) >= 0), and
+:func:`reciprocal` mirrors the pair selection of ``FleetController._reciprocal``
+(:mod:`formation_control.controller`). Lengths in m, speeds in m/s, times in s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+
+# ------------------------------------------------------------------ per-element rules
+@njit(cache=True, error_model="numpy", inline="always")
+def orca_half_plane(
+    px: float,
+    py: float,
+    rvx: float,
+    rvy: float,
+    vx: float,
+    vy: float,
+    radius: float,
+    horizon: float,
+) -> tuple[float, float, float, float]:
+    """ORCA half-plane of robot i against robot j (RVO2's computeNewVelocity), one pair.
+
+    (px, py) = x_j - x_i (m), (rvx, rvy) = v_i - v_j and (vx, vy) = v_i (m/s), combined
+    disc radius R (m), horizon tau (s). The velocity obstacle is the cone of relative
+    velocities that bring the discs within R before tau, cut off by the circle of
+    centre p / tau and radius R / tau; u is the smallest change of relative velocity
+    that leaves it (along w = v_rel - p / tau from the circle, else onto the nearer
+    leg), and i takes half: point = v_i + u / 2, normal = u / |u| out of the cone.
+    Pairs must be apart (|p| > R); |w| and |p|^2 are floored at 1e-12 and 1e-24 as in
+    numpy, so nothing is NaN when they vanish. Returns (point_x, point_y, normal_x,
+    normal_y)."""
+    inv_t = 1.0 / horizon
+    dist_sq = px * px + py * py
+    r_sq = radius * radius
+    wx = rvx - inv_t * px
+    wy = rvy - inv_t * py
+    w_sq = wx * wx + wy * wy
+    dot1 = wx * px + wy * py
+    if dot1 < 0.0 and dot1 * dot1 > r_sq * w_sq:  # nearest to the cut-off circle
+        w_len = math.sqrt(max(w_sq, 1e-24))
+        ux = wx / w_len
+        uy = wy / w_len
+        scale = radius * inv_t - w_len
+        return vx + 0.5 * (scale * ux), vy + 0.5 * (scale * uy), ux, uy
+    leg = dist_sq - r_sq
+    leg = math.sqrt(leg if leg > 0.0 else 0.0)
+    if (px * wy - py * wx) > 0.0:  # left leg
+        dx = px * leg - py * radius
+        dy = px * radius + py * leg
+    else:  # right leg
+        dx = -(px * leg + py * radius)
+        dy = -(-px * radius + py * leg)
+    d_sq = max(dist_sq, 1e-24)
+    dx = dx / d_sq
+    dy = dy / d_sq
+    dot2 = rvx * dx + rvy * dy
+    return vx + 0.5 * (dot2 * dx - rvx), vy + 0.5 * (dot2 * dy - rvy), -dy, dx
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def velocity_row(
+    ptx: float, pty: float, nx: float, ny: float, hx: float, hy: float, lever: float
+) -> tuple[float, float, float]:
+    """A half-plane normal . (V - point) >= 0 on the body-centre velocity V as a row
+    a . (v, omega) <= b: the body centre, ``lever`` (m) ahead of the axle, moves at
+    V = v h + lever omega J h for the unit heading h = (hx, hy), J h = (-hy, hx), so
+    a = (-(n . h), -lever (n . J h)), b = -(n . point). Returns (a0, a1, b)."""
+    a0 = -(nx * hx + ny * hy)
+    a1 = -lever * (nx * -hy + ny * hx)
+    return a0, a1, -(nx * ptx + ny * pty)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _insert_by_distance(slots: Index, start: int, count: int, d: Array) -> None:
+    """Stable insertion sort of slots[start:start + count] (pair indices, in increasing
+    order on entry) by d: ties keep increasing pair index, as np.lexsort does."""
+    for s in range(start + 1, start + count):
+        k = slots[s]
+        t = s
+        while t > start and d[slots[t - 1]] > d[k]:
+            slots[t] = slots[t - 1]
+            t -= 1
+        slots[t] = k
+
+
+@njit(cache=True, error_model="numpy")
+def _rank_keep(end: Index, d: Array, n: int, nearest: int, keep: NDArray[np.bool_]) -> None:
+    """Marks in ``keep`` (K,) each pair among the ``nearest`` of its ``end`` robot (K,
+    values in [0, n)) by distance d (K,): its rank in np.lexsort((d, end)) within its
+    end's group is below ``nearest``. A counting sort by end (stable) and an insertion
+    sort by d inside each group give exactly lexsort's order."""
+    k_pairs = end.shape[0]
+    start = np.zeros(n + 1, np.intp)
+    for k in range(k_pairs):
+        start[end[k] + 1] += 1
+    for r in range(n):
+        start[r + 1] += start[r]
+    fill = start[:n].copy()
+    slots = np.empty(k_pairs, np.intp)
+    for k in range(k_pairs):
+        slots[fill[end[k]]] = k
+        fill[end[k]] += 1
+    for r in range(n):
+        count = start[r + 1] - start[r]
+        _insert_by_distance(slots, start[r], count, d)
+        for s in range(min(count, nearest)):
+            keep[slots[start[r] + s]] = True
+
+
+# ------------------------------------------------------------------ fleet level
+@njit(cache=True, error_model="numpy")
+def orca_half_planes(
+    rel_pos: Array, rel_vel: Array, vel: Array, radius: float, horizon: float
+) -> tuple[Array, Array]:
+    """``reciprocal.orca_half_planes`` over K pairs (:func:`orca_half_plane`): rel_pos
+    (K, 2) = x_j - x_i m, rel_vel (K, 2) = v_i - v_j m/s, vel (K, 2) = v_i m/s, radius R
+    m, horizon tau s. Returns (point (K, 2) m/s, normal (K, 2) unit)."""
+    k_pairs = rel_pos.shape[0]
+    point = np.empty((k_pairs, 2))
+    normal = np.empty((k_pairs, 2))
+    for k in range(k_pairs):
+        point[k, 0], point[k, 1], normal[k, 0], normal[k, 1] = orca_half_plane(
+            rel_pos[k, 0],
+            rel_pos[k, 1],
+            rel_vel[k, 0],
+            rel_vel[k, 1],
+            vel[k, 0],
+            vel[k, 1],
+            radius,
+            horizon,
+        )
+    return point, normal
+
+
+@njit(cache=True, error_model="numpy")
+def velocity_rows(point: Array, normal: Array, heading: Array, lever: float) -> tuple[Array, Array]:
+    """``reciprocal.velocity_rows`` over K half-planes (:func:`velocity_row`): point (K, 2)
+    m/s, unit normal (K, 2), unit heading (K, 2), lever m. Returns a (K, 2), b (K,)."""
+    k_pairs = point.shape[0]
+    a = np.empty((k_pairs, 2))
+    b = np.empty(k_pairs)
+    for k in range(k_pairs):
+        a[k, 0], a[k, 1], b[k] = velocity_row(
+            point[k, 0],
+            point[k, 1],
+            normal[k, 0],
+            normal[k, 1],
+            heading[k, 0],
+            heading[k, 1],
+            lever,
+        )
+    return a, b
+
+
+@njit(cache=True, error_model="numpy")
+def reciprocal_rows(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    i: Index,
+    j: Index,
+    radius: float,
+    horizon: float,
+    lever: float,
+) -> tuple[Index, Array, Array]:
+    """Soft rows of every pair (i, j) (K,) for both of its robots:
+    ``reciprocal.reciprocal_rows``. xy, vel, heading (N, 2): body centres (m), their
+    velocities (m/s), unit headings; ``radius`` the combined disc radius (m), horizon
+    s, lever m. Pairs whose discs overlap (|x_j - x_i|^2 <= R^2) give no row.
+
+    Rows in numpy's order: the apart pairs for i (relative position x_j - x_i), then for
+    j (its negation). Returns (who (R,) intp, a (R, 2), b (R,) m/s), R = 2 x apart pairs."""
+    k_pairs = i.shape[0]
+    r_sq = radius * radius
+    n_apart = 0
+    for k in range(k_pairs):
+        rx = xy[j[k], 0] - xy[i[k], 0]
+        ry = xy[j[k], 1] - xy[i[k], 1]
+        if rx * rx + ry * ry > r_sq:
+            n_apart += 1
+    who = np.empty(2 * n_apart, np.intp)
+    a = np.empty((2 * n_apart, 2))
+    b = np.empty(2 * n_apart)
+    row = 0
+    for side in range(2):
+        for k in range(k_pairs):
+            rx = xy[j[k], 0] - xy[i[k], 0]
+            ry = xy[j[k], 1] - xy[i[k], 1]
+            if not rx * rx + ry * ry > r_sq:
+                continue
+            if side == 0:
+                me, other = i[k], j[k]
+            else:
+                me, other = j[k], i[k]
+                rx, ry = -rx, -ry
+            ptx, pty, nx, ny = orca_half_plane(
+                rx,
+                ry,
+                vel[me, 0] - vel[other, 0],
+                vel[me, 1] - vel[other, 1],
+                vel[me, 0],
+                vel[me, 1],
+                radius,
+                horizon,
+            )
+            who[row] = me
+            a[row, 0], a[row, 1], b[row] = velocity_row(
+                ptx, pty, nx, ny, heading[me, 0], heading[me, 1], lever
+            )
+            row += 1
+    return who, a, b
+
+
+@njit(cache=True, error_model="numpy")
+def reciprocal(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    i: Index,
+    j: Index,
+    slot_xy: Array,
+    group: Index,
+    horizon: float,
+    lever: float,
+    half_diagonal: float,
+    astray: float,
+    nearest: int,
+    margin: float,
+) -> tuple[Index, Array, Array]:
+    """ORCA rows between robots of different formations: ``FleetController._reciprocal``
+    with the constants as arguments (astray = RECIPROCAL_ASTRAY m, nearest =
+    RECIPROCAL_NEIGHBOURS, margin = RECIPROCAL_MARGIN m).
+
+    xy, vel, heading (N, 2) body centres (m), velocities (m/s), unit headings; i, j (K,)
+    the neighbour pairs; slot_xy (N, 2) the (relaxed) slots, m; group (N,) formation
+    index; horizon s (0 = off), lever m, half_diagonal m. A pair is met when its robots
+    belong to different formations or either is more than ``astray`` from its slot; of
+    those a pair is kept when it is among the ``nearest`` pairs by centre distance of
+    either end, ranked as numpy does: once among the pairs sharing their i, once among
+    those sharing their j (np.lexsort, ties by pair order). Discs of radius
+    2 (half_diagonal + margin) (:func:`reciprocal_rows`).
+
+    Returns (who (R,) intp, a (R, 2), b (R,)); where numpy returns None (horizon 0, no
+    pairs, no pair met) the rows are empty, which ``safety.filter_command`` treats as
+    None."""
+    n = xy.shape[0]
+    if horizon == 0.0 or i.shape[0] == 0:
+        return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
+    away = np.empty(n, np.bool_)
+    for r in range(n):
+        dx = xy[r, 0] - slot_xy[r, 0]
+        dy = xy[r, 1] - slot_xy[r, 1]
+        away[r] = math.sqrt(dx * dx + dy * dy) > astray
+    n_met = 0
+    for k in range(i.shape[0]):
+        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
+            n_met += 1
+    if n_met == 0:
+        return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
+    mi = np.empty(n_met, np.intp)
+    mj = np.empty(n_met, np.intp)
+    d = np.empty(n_met)
+    c = 0
+    for k in range(i.shape[0]):
+        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
+            mi[c], mj[c] = i[k], j[k]
+            dx = xy[j[k], 0] - xy[i[k], 0]
+            dy = xy[j[k], 1] - xy[i[k], 1]
+            d[c] = math.sqrt(dx * dx + dy * dy)
+            c += 1
+    keep = np.zeros(n_met, np.bool_)
+    _rank_keep(mi, d, n, nearest, keep)
+    _rank_keep(mj, d, n, nearest, keep)
+    radius = 2.0 * (half_diagonal + margin)
+    return reciprocal_rows(xy, vel, heading, mi[keep], mj[keep], radius, horizon, lever)
