@@ -1,0 +1,72 @@
+"""The contact barrier between robot bodies (default controller), compiled.
+
+Mirrors :func:`formation_control.forces.contact_force`: for a body pair (i, j) at
+clearance c below ``distance`` (m), robot i is pushed along the footprint normal (from
+j's body towards i's) with magnitude gain * (1/max(c, 1 mm) - 1/distance), N, and robot
+j receives the opposite force. Lengths in m, forces in N, ``gain`` in N m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+CONTACT_FLOOR = 1e-3
+"""m: clearances below this count as this in the barrier (no division by zero)."""
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def barrier_magnitude(clear: float, gain: float, distance: float) -> float:
+    """Near-contact barrier magnitude (default's contact rule), N.
+
+    gain * (1/max(c, 1 mm) - 1/distance) for clearance c (m) < ``distance`` (m), else 0.
+    ``gain`` N m. Never infinite: the clearance is floored at CONTACT_FLOOR; a NaN
+    clearance gives 0 (numpy's mask). The same
+    formula as :func:`formation_control.forces.obstacle_barrier` (body-obstacle pairs).
+    """
+    if clear < distance:
+        c = clear if clear > CONTACT_FLOOR else CONTACT_FLOOR
+        return gain * (1.0 / c - 1.0 / distance)
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def contact_force(
+    clearance: Array,
+    normal: Array,
+    i: Index,
+    j: Index,
+    gain: float,
+    distance: float,
+    n: int,
+) -> Array:
+    """Contact barrier summed per robot (default's contact rule), (n, 2) N.
+
+    Mirrors :func:`formation_control.forces.contact_force`. clearance (K,) m body
+    clearances of the pairs (i, j) (K,) int; normal (K, 2) unit vectors from j's body
+    towards i's; gain N m; distance m; n robots. Robot i gets +mag * normal, robot j
+    -mag * normal (:func:`barrier_magnitude`); zero beyond ``distance``, with no pairs or
+    with gain 0. As numpy's bincount, the +f of every pair on its i and the f of every
+    pair on its j are summed separately (in pair order) and then subtracted.
+    """
+    out = np.zeros((n, 2))
+    k = i.shape[0]
+    if k == 0 or gain == 0.0:
+        return out
+    minus = np.zeros((n, 2))
+    for p in range(k):
+        mag = barrier_magnitude(clearance[p], gain, distance)
+        fx = mag * normal[p, 0]
+        fy = mag * normal[p, 1]
+        out[i[p], 0] += fx
+        out[i[p], 1] += fy
+        minus[j[p], 0] += fx
+        minus[j[p], 1] += fy
+    for r in range(n):
+        out[r, 0] -= minus[r, 0]
+        out[r, 1] -= minus[r, 1]
+    return out

@@ -1,0 +1,153 @@
+"""Keep-right between robots on a collision course (default controller), compiled.
+
+Mirrors :func:`formation_control.forces.passing_force` and the filter of
+``FleetController._passing`` (only pairs of different formations). Lengths in m,
+forces in N.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+Bool = NDArray[np.bool_]
+
+PASS_EPS = 1e-9
+"""m: robots closer than this have no line between them and get no keep-right force."""
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def keep_right_pair(
+    dx: float,
+    dy: float,
+    axi: float,
+    ayi: float,
+    axj: float,
+    ayj: float,
+    gain: float,
+    distance: float,
+) -> tuple[bool, float, float, float, float]:
+    """Keep-right forces of one pair (default's passing rule).
+
+    (dx, dy) = xy_j - xy_i, m; (axi, ayi), (axj, ayj) the attractions of i and j, N;
+    gain dimensionless; distance m. With d = |(dx, dy)| in (PASS_EPS, distance), e the
+    unit vector from i to j, w = 1 - d / distance and right = (e_y, -e_x), robot i gets
+    gain * max(F_att,i . e, 0) * w * right and robot j
+    -gain * max(F_att,j . (-e), 0) * w * right (each to its own right).
+    Returns (acts, fix, fiy, fjx, fjy); acts False (and zeros) for pairs too far apart or
+    coincident.
+    """
+    d = math.sqrt(dx * dx + dy * dy)
+    if not (d < distance and d > PASS_EPS):
+        return False, 0.0, 0.0, 0.0, 0.0
+    ex = dx / d
+    ey = dy / d
+    w = 1.0 - d / distance
+    rx = ey
+    ry = -ex
+    ti = axi * ex + ayi * ey
+    if ti < 0.0:
+        ti = 0.0
+    tj = axj * -ex + ayj * -ey
+    if tj < 0.0:
+        tj = 0.0
+    mi = gain * ti * w
+    mj = -(gain * tj * w)
+    return True, mi * rx, mi * ry, mj * rx, mj * ry
+
+
+@njit(cache=True, error_model="numpy")
+def _passing_pairs(
+    xy: Array,
+    attraction: Array,
+    i: Index,
+    j: Index,
+    keep: Bool,
+    gain: float,
+    distance: float,
+) -> Array:
+    """Keep-right summed per robot over the pairs with keep[p] (see passing_force).
+    As numpy's np.add.at, all i-side terms are added (in pair order) before all
+    j-side terms."""
+    n = xy.shape[0]
+    k = i.shape[0]
+    out = np.zeros((n, 2))
+    acts = np.zeros(k, np.bool_)
+    fj = np.zeros((k, 2))
+    for p in range(k):
+        if not keep[p]:
+            continue
+        a = i[p]
+        b = j[p]
+        ok, fix, fiy, fjx, fjy = keep_right_pair(
+            xy[b, 0] - xy[a, 0],
+            xy[b, 1] - xy[a, 1],
+            attraction[a, 0],
+            attraction[a, 1],
+            attraction[b, 0],
+            attraction[b, 1],
+            gain,
+            distance,
+        )
+        if ok:
+            acts[p] = True
+            out[a, 0] += fix
+            out[a, 1] += fiy
+            fj[p, 0] = fjx
+            fj[p, 1] = fjy
+    for p in range(k):
+        if acts[p]:
+            out[j[p], 0] += fj[p, 0]
+            out[j[p], 1] += fj[p, 1]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def passing_force(
+    xy: Array,
+    attraction: Array,
+    i: Index,
+    j: Index,
+    gain: float,
+    distance: float,
+) -> Array:
+    """Keep-right between all listed pairs (default's passing rule), (N, 2) N.
+
+    Mirrors :func:`formation_control.forces.passing_force` (:func:`keep_right_pair`
+    per pair). xy (N, 2) m; attraction (N, 2) N; pairs i, j (K,) int; gain
+    dimensionless; distance m. Zeros with no pairs or gain 0.
+    """
+    if i.shape[0] == 0 or gain == 0.0:
+        return np.zeros((xy.shape[0], 2))
+    keep = np.ones(i.shape[0], np.bool_)
+    return _passing_pairs(xy, attraction, i, j, keep, gain, distance)
+
+
+@njit(cache=True, error_model="numpy")
+def passing(
+    xy: Array,
+    f_att: Array,
+    i: Index,
+    j: Index,
+    group: Index,
+    gain: float,
+    distance: float,
+) -> Array:
+    """Keep-right between robots of different formations (default), (N, 2) N.
+
+    Mirrors ``FleetController._passing``: :func:`passing_force` over the pairs (i, j)
+    (K,) with group[i] != group[j]. group (N,) int formation index of each robot;
+    other arguments as :func:`passing_force`. Zeros with no pairs or gain 0.
+    """
+    k = i.shape[0]
+    if k == 0 or gain == 0.0:
+        return np.zeros((xy.shape[0], 2))
+    keep = np.empty(k, np.bool_)
+    for p in range(k):
+        keep[p] = group[i[p]] != group[j[p]]
+    return _passing_pairs(xy, f_att, i, j, keep, gain, distance)
