@@ -8,7 +8,8 @@ flagged; the caller draws their angles from its numpy Generator exactly as
 :class:`formation_control.controller.FleetController` does, and ``redo_drawn`` recomputes
 those robots' total force and commands. Every formula is the one of
 :mod:`formation_control.forces`, :mod:`~formation_control.conflict` and
-:mod:`~formation_control.dynamics`, written per robot (one function per equation).
+:mod:`~formation_control.dynamics`, written per robot (one function per equation) in
+:mod:`formation_control.laws` and imported from there.
 
 Parameters travel as one float64 vector (indices below) and one int64 flag vector.
 """
@@ -21,6 +22,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.laws.attraction import attraction_paper_robot, attraction_pd_robot
+from formation_control.laws.conflict import deadlocked, repulsion_feedback_robot
+from formation_control.laws.dynamics import force_to_velocity_robot, wheel_command_robot
+from formation_control.laws.neighbours import neighbour_magnitude
+from formation_control.laws.resultant import finite_or_zero
 from formation_control.swarm.cells import cell_sort, scene_grids
 from formation_control.swarm.plant import arc_motion, drive
 from formation_control.swarm.simd import LANES, SIMD_COMPACTION, compact_lanes
@@ -86,166 +92,45 @@ def workspace(n: int) -> tuple[Array, Index, Array, Array, Array]:
     )
 
 
-# --- one function per equation (scalars in, scalars out) --------------------------------
-@njit(cache=True, error_model="numpy")
-def attraction_paper(
-    dx: float, dy: float, vx: float, vy: float, svx: float, svy: float, I1: float, mu: float
+# --- the laws' per-robot functions with their parameters read from ``prm`` -------------
+@njit(cache=True, error_model="numpy", inline="always")
+def _velocity(
+    fx: float, fy: float, c: float, s: float, v: float, w: float, prm: Array, exact: bool
 ) -> tuple[float, float]:
-    """Eq. 1 as printed for one robot: (I1 ||d|| + mu (v_r - v_ir)) along u = d / ||d||.
-    d = slot - robot (m), v robot velocity, sv slot velocity (m/s); returns N (zero on the
-    slot). Same formula as :func:`formation_control.forces.attraction_paper`."""
-    dist = math.sqrt(dx * dx + dy * dy)
-    if dist > _EPS:
-        ux, uy = dx / dist, dy / dist
-    else:
-        ux, uy = 0.0, 0.0
-    v_r = svx * ux + svy * uy
-    v_ir = vx * ux + vy * uy
-    mag = I1 * dist + mu * (v_r - v_ir)
-    return mag * ux, mag * uy
-
-
-@njit(cache=True, error_model="numpy")
-def attraction_pd(
-    dx: float,
-    dy: float,
-    vx: float,
-    vy: float,
-    svx: float,
-    svy: float,
-    ax: float,
-    ay: float,
-    I1: float,
-    mu: float,
-    mass: float,
-    limit: float,
-) -> tuple[float, float]:
-    """Eq. 1, default variant for one robot: sat(I1 d) + mu (v* - v) + M a*, N
-    (:func:`formation_control.forces.attraction_pd`); a = (0, 0) without feed-forward."""
-    spx, spy = I1 * dx, I1 * dy
-    if limit > 0:
-        mag = math.sqrt(spx * spx + spy * spy)
-        k = min(1.0, limit / max(mag, 1e-12))
-        spx, spy = spx * k, spy * k
-    return spx + mu * (svx - vx) + mass * ax, spy + mu * (svy - vy) + mass * ay
-
-
-@njit(cache=True, error_model="numpy")
-def neighbour_magnitude(
-    d: float, closing: float, rest: float, I2: float, rho: float, repulsive_only: bool
-) -> float:
-    """Eq. 2 signed magnitude I2 (d - rest) - rho closing for one pair (positive
-    attracts), N; with ``repulsive_only`` the spring only pushes and the damper acts only
-    while closing and pushing (:func:`formation_control.forces.neighbour_force`)."""
-    spring = I2 * (d - rest)
-    damper = -rho * closing
-    if repulsive_only:
-        spring = min(spring, 0.0)
-        if not closing > 0.0:
-            damper = 0.0
-        if not spring < 0.0:
-            damper = 0.0
-    return spring + damper
-
-
-@njit(cache=True, error_model="numpy")
-def feedback(rx: float, ry: float, px: float, py: float, kp: float) -> tuple[float, float, bool]:
-    """Eq. 10 for one robot: kp (F^ip_now - F^ip_prev) where |F^ip| grows by more than a
-    relative 1e-9 (:func:`formation_control.conflict.repulsion_feedback`); N, and the flag."""
-    now2 = rx * rx + ry * ry
-    prev2 = px * px + py * py
-    if now2 > prev2 * (1.0 + 1e-9) + 1e-24 and kp > 0:
-        return kp * (rx - px), kp * (ry - py), True
-    return 0.0, 0.0, False
-
-
-@njit(cache=True, error_model="numpy")
-def deadlocked(
-    force_norm: float,
-    error: float,
-    progress: float,
-    window_full: bool,
-    away: float,
-    force_eps: float,
-    progress_eps: float,
-) -> bool:
-    """Eq. 9 detection for one robot (:func:`formation_control.conflict.deadlock_mask`)."""
-    stuck = force_norm < force_eps
-    if window_full:
-        stuck = stuck or (progress < progress_eps)
-    return (error >= away) and stuck
-
-
-@njit(cache=True, error_model="numpy")
-def finite_or_zero(a: float) -> float:
-    """eq. 4's guard: non-finite force components become 0 (``np.nan_to_num``)."""
-    return a if np.isfinite(a) else 0.0
+    """Eqs. 5-6 for one robot (:func:`formation_control.laws.dynamics.force_to_velocity_robot`)."""
+    return force_to_velocity_robot(
+        fx,
+        fy,
+        c,
+        s,
+        v,
+        w,
+        prm[K_MASS],
+        prm[K_INERTIA],
+        prm[K_LEVER],
+        prm[K_DT],
+        exact,
+        prm[K_DAMPING],
+    )
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def force_to_velocity(
-    fx: float,
-    fy: float,
-    c: float,
-    s: float,
-    v: float,
-    w: float,
-    prm: Array,
-    exact: bool,
-) -> tuple[float, float]:
-    """Eqs. 5-6 (eq. 6 with sin) for one robot: heading (c, s), previous (v, w) ->
-    (v, w) at t + dt (:func:`formation_control.dynamics.force_to_velocity`)."""
-    lever = prm[K_LEVER]
-    damping = prm[K_DAMPING]
-    f_long = fx * c + fy * s
-    f_lat = -fx * s + fy * c
-    if damping != 0.0:
-        f_long = f_long - damping * v
-        f_lat = f_lat - damping * lever * w
-    dv = f_long / prm[K_MASS]
-    dw = f_lat * lever / prm[K_INERTIA]
-    if exact:
-        dv = dv + lever * w**2
-        dw = dw - v * w / lever
-    dt = prm[K_DT]
-    return v + dv * dt, w + dw * dt
-
-
-@njit(cache=True, error_model="numpy")
-def _clip(a: float, lo: float, hi: float) -> float:
-    return min(max(a, lo), hi)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def wheel_command(
+def _command(
     v: float, w: float, prev_left: float, prev_right: float, prm: Array
 ) -> tuple[float, float, float, float]:
-    """Eqs. 7-8 and the limits for one robot: (left, right, v, omega) of the limited
-    wheels (:func:`formation_control.dynamics.wheel_command` and ``limit_wheels``)."""
-    base = prm[K_WHEEL_BASE]
-    wmax = prm[K_WHEEL_MAX]
-    half = 0.5 * base * w
-    left, right = v - half, v + half
-    if not (np.isfinite(left) and np.isfinite(right)):
-        left, right = prev_left, prev_right
-    big = 1e3 * wmax
-    left = _clip(left, -big, big)
-    right = _clip(right, -big, big)
-    vb = 0.5 * (left + right)
-    wb = (right - left) / base
-    vb = _clip(vb, -prm[K_SPEED_MAX], prm[K_SPEED_MAX])
-    half = 0.5 * base * wb
-    left, right = vb - half, vb + half
-    peak = max(abs(left), abs(right))
-    if peak > wmax:
-        k = wmax / max(peak, 1e-12)
-        left, right = left * k, right * k
-    dl, dr = left - prev_left, right - prev_right
-    step = max(abs(dl), abs(dr))
-    room = prm[K_ACCEL_MAX] * prm[K_DT]
-    k = room / max(step, 1e-12) if step > room else 1.0
-    left, right = prev_left + dl * k, prev_right + dr * k
-    return left, right, 0.5 * (left + right), (right - left) / base
+    """Eqs. 7-8 and the limits for one robot
+    (:func:`formation_control.laws.dynamics.wheel_command_robot`): (left, right, v, omega)."""
+    return wheel_command_robot(
+        v,
+        w,
+        prev_left,
+        prev_right,
+        prm[K_SPEED_MAX],
+        prm[K_WHEEL_MAX],
+        prm[K_ACCEL_MAX],
+        prm[K_WHEEL_BASE],
+        prm[K_DT],
+    )
 
 
 # --- the fused step ---------------------------------------------------------------------
@@ -579,7 +464,7 @@ def forces_and_commands(
         dx, dy = slot_xy[i, 0] - xi, slot_xy[i, 1] - yi
         if pd:
             ax, ay = (slot_acc[i, 0], slot_acc[i, 1]) if ff else (0.0, 0.0)
-            fax, fay = attraction_pd(
+            fax, fay = attraction_pd_robot(
                 dx,
                 dy,
                 vel_x[i],
@@ -594,13 +479,15 @@ def forces_and_commands(
                 prm[K_ATT_LIMIT],
             )
         else:
-            fax, fay = attraction_paper(
+            fax, fay = attraction_paper_robot(
                 dx, dy, vel_x[i], vel_y[i], slot_vel[i, 0], slot_vel[i, 1], I1, mu
             )
         nbx, nby = wsp[r, 0], wsp[r, 1]
         rpx = f_obs[i, 0] + wsp[r, 2]
         rpy = f_obs[i, 1] + wsp[r, 3]
-        fbx, fby, active = feedback(rpx, rpy, rep_prev[i, 0], rep_prev[i, 1], prm[K_KP])
+        fbx, fby, active = repulsion_feedback_robot(
+            rpx, rpy, rep_prev[i, 0], rep_prev[i, 1], prm[K_KP]
+        )
         bx = finite_or_zero(fax + nbx + f_obs[i, 0] + fbx)
         by = finite_or_zero(fay + nby + f_obs[i, 1] + fby)
         # eq. 9: progress over the window, then the window row is replaced by xy
@@ -624,8 +511,8 @@ def forces_and_commands(
         draws += draw
         tx = finite_or_zero(bx + ddx)
         ty = finite_or_zero(by + ddy)
-        vn, wn = force_to_velocity(tx, ty, cos_t[i], sin_t[i], mem_v[i], mem_omega[i], prm, exact)
-        left, right, vc, wc = wheel_command(vn, wn, mem_left[i], mem_right[i], prm)
+        vn, wn = _velocity(tx, ty, cos_t[i], sin_t[i], mem_v[i], mem_omega[i], prm, exact)
+        left, right, vc, wc = _command(vn, wn, mem_left[i], mem_right[i], prm)
         att[i, 0], att[i, 1] = fax, fay
         nb[i, 0], nb[i, 1] = nbx, nby
         rep[i, 0], rep[i, 1] = rpx, rpy
@@ -702,8 +589,8 @@ def redo_drawn(
         tx = finite_or_zero(base[i, 0] + ddx)
         ty = finite_or_zero(base[i, 1] + ddy)
         c, s = math.cos(theta[i]), math.sin(theta[i])
-        vn, wn = force_to_velocity(tx, ty, c, s, mem_v[i], mem_omega[i], prm, exact)
-        left, right, vc, wc = wheel_command(vn, wn, mem_left[i], mem_right[i], prm)
+        vn, wn = _velocity(tx, ty, c, s, mem_v[i], mem_omega[i], prm, exact)
+        left, right, vc, wc = _command(vn, wn, mem_left[i], mem_right[i], prm)
         dist[i, 0], dist[i, 1] = ddx, ddy
         total[i, 0], total[i, 1] = tx, ty
         hold_out[i] = prm[K_HOLD]
