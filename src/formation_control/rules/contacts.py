@@ -1,0 +1,400 @@
+"""Contacts, compiled: footprints, body-to-obstacle and body-to-body clearances, and the
+corner contacts of the safety filter.
+
+The per-tick geometry of the default controller (``FleetController`` in
+:mod:`formation_control.controller`), one small pure numba function per rule and one
+fleet-level function per numpy function it mirrors:
+
+=======================  ==========================================================
+``rect_vertices``        ``geometry.rect_vertices``: footprints (N, 4, 2)
+``obstacle_clearance``   ``controller.obstacle_clearance``: (N, K) body clearances
+``body_pairs``           ``FleetController._body_pairs``: neighbour pairs' clearances
+``corner_contacts``      ``FleetController._corner_contacts`` with
+                         ``corners.point_polygon`` and ``corners.pair_corner_contacts``
+=======================  ==========================================================
+
+Clearances of rounded convex polygons run the compiled distance of
+:mod:`formation_control.geometry_kernels` (``_row_distance``, the row kernel behind
+``geometry.clearance``), so they agree with numpy to the last bit. Obstacles arrive as
+``verts (K, V, 2)`` and ``radius (K,)`` (the fields of ``geometry.Shapes``); lengths are
+metres, float64; indices int64 (np.intp).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from formation_control.geometry_kernels import _row_distance
+
+Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+__all__ = [
+    "body_pairs",
+    "corner_contacts",
+    "obstacle_clearance",
+    "pair_corner_contacts",
+    "point_polygon",
+    "point_polygon_rows",
+    "rect_vertices",
+    "rounded_clearance",
+]
+
+EPS = 1e-12
+"""corners.EPS: squared edge lengths and distances below this are degenerate."""
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rounded_clearance(
+    a: Array, ra: float, b: Array, rb: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """Signed clearance between two rounded convex polygons (one row of
+    ``geometry.clearance``): cores ``a`` (Va, 2) and ``b`` (Vb, 2), radii ``ra``, ``rb``, m.
+
+    Returns ``clear, nx, ny, pax, pay, pbx, pby``: the gap (m, minus the penetration depth
+    when <= 0), the unit normal from b towards a, the points on the rounded surfaces of a
+    and b (m). Never NaN for finite input (coincident points fall back to (1, 0)).
+    """
+    d, pax, pay, pbx, pby, nx, ny = _row_distance(a, b)
+    return d - ra - rb, nx, ny, pax - ra * nx, pay - ra * ny, pbx + rb * nx, pby + rb * ny
+
+
+@njit(cache=True, error_model="numpy")
+def rect_vertices(center: Array, theta: Array, length: float, width: float) -> Array:
+    """Footprints: corners (N, 4, 2) of rectangles ``length`` x ``width`` (m) centred at
+    ``center`` (N, 2) and turned by ``theta`` (N,) rad, CCW from the rear-right corner
+    (rear-right, front-right, front-left, rear-left), as ``geometry.rect_vertices``."""
+    n = center.shape[0]
+    out = np.empty((n, 4, 2))
+    hl = 0.5 * length
+    hw = 0.5 * width
+    for r in range(n):
+        c = math.cos(theta[r])
+        s = math.sin(theta[r])
+        for q in range(4):
+            lx = (-1.0 if q == 0 or q == 3 else 1.0) * hl
+            ly = (-1.0 if q < 2 else 1.0) * hw
+            out[r, q, 0] = center[r, 0] + c * lx - s * ly
+            out[r, q, 1] = center[r, 1] + s * lx + c * ly
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def obstacle_clearance(
+    body: Array, verts: Array, radius: Array, body_radius: float
+) -> tuple[Array, Array, Array]:
+    """Body-to-surface clearance of every robot to every obstacle (eq. 3's distance
+    measured from the body), as ``controller.obstacle_clearance``.
+
+    body (N, 4, 2) footprint cores rounded by ``body_radius`` (m); verts (K, V, 2) and
+    radius (K,) the obstacles. Returns clear (N, K) m, normal (N, K, 2) unit vectors from
+    each obstacle towards each robot, point (N, K, 2) the nearest point on each robot's
+    rounded surface, m. K = 0 gives (N, 0[, 2]) arrays.
+    """
+    n = body.shape[0]
+    k = verts.shape[0]
+    clear = np.empty((n, k))
+    normal = np.empty((n, k, 2))
+    point = np.empty((n, k, 2))
+    for r in range(n):
+        for o in range(k):
+            c, nx, ny, pax, pay, _, _ = rounded_clearance(body[r], body_radius, verts[o], radius[o])
+            clear[r, o] = c
+            normal[r, o, 0] = nx
+            normal[r, o, 1] = ny
+            point[r, o, 0] = pax
+            point[r, o, 1] = pay
+    return clear, normal, point
+
+
+@njit(cache=True, error_model="numpy")
+def body_pairs(
+    xy: Array,
+    body: Array,
+    i: Index,
+    j: Index,
+    body_radius: float,
+    half_diagonal: float,
+    body_reach: float,
+    enabled: bool,
+) -> tuple[Index, Index, Array, Array, Array, Array]:
+    """Footprint clearances of the neighbour pairs whose bodies can come within
+    ``body_reach`` (the contact barrier's and the safety filter's pairs), as
+    ``FleetController._body_pairs``.
+
+    xy (N, 2) centres, body (N, 4, 2) footprint cores rounded by ``body_radius`` (m);
+    i, j (P,) the neighbour pairs. A pair is kept when its centres are closer than
+    2 half_diagonal + body_reach (squared distances compared); none when ``enabled`` is
+    False (contact_gain == 0 and no governor). Returns the BodyPairs fields in the pairs'
+    order: i, j (M,), clear (M,) m, normal (M, 2) from j's body towards i's, point_i,
+    point_j (M, 2) the nearest points on each rounded body.
+    """
+    reach = 2.0 * half_diagonal + body_reach
+    reach2 = reach * reach
+    p = i.shape[0]
+    keep = np.zeros(p, dtype=np.bool_)
+    m = 0
+    if enabled:
+        for q in range(p):
+            dx = xy[j[q], 0] - xy[i[q], 0]
+            dy = xy[j[q], 1] - xy[i[q], 1]
+            if dx * dx + dy * dy < reach2:
+                keep[q] = True
+                m += 1
+    ci = np.empty(m, dtype=np.intp)
+    cj = np.empty(m, dtype=np.intp)
+    clear = np.empty(m)
+    normal = np.empty((m, 2))
+    pi = np.empty((m, 2))
+    pj = np.empty((m, 2))
+    r = 0
+    for q in range(p):
+        if not keep[q]:
+            continue
+        a, b = i[q], j[q]
+        c, nx, ny, pax, pay, pbx, pby = rounded_clearance(
+            body[a], body_radius, body[b], body_radius
+        )
+        ci[r] = a
+        cj[r] = b
+        clear[r] = c
+        normal[r, 0] = nx
+        normal[r, 1] = ny
+        pi[r, 0] = pax
+        pi[r, 1] = pay
+        pj[r, 0] = pbx
+        pj[r, 1] = pby
+        r += 1
+    return ci, cj, clear, normal, pi, pj
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def point_polygon(
+    px: float, py: float, poly: Array, radius: float
+) -> tuple[float, float, float, float, float]:
+    """Signed distance from the point (px, py) to a rounded convex polygon (core ``poly``
+    (V, 2) CCW, repeated vertices, segments and single points allowed; radius m), as one
+    entry of ``corners.point_polygon``.
+
+    Returns ``dist, nx, ny, qx, qy``: the distance to the rounded surface (m, negative
+    inside), the unit normal from the polygon towards the point and the nearest point on
+    the rounded surface. The nearest edge is the first of the minimal squared distance;
+    on the core's boundary the normal is that edge's outward normal, then (1, 0).
+    """
+    nv = poly.shape[0]
+    best = np.inf
+    qx = 0.0
+    qy = 0.0
+    ex_k = 0.0
+    ey_k = 0.0
+    inside = True
+    any_edge = False
+    for v in range(nv):
+        w = v + 1 if v + 1 < nv else 0
+        ax = poly[v, 0]
+        ay = poly[v, 1]
+        ex = poly[w, 0] - ax
+        ey = poly[w, 1] - ay
+        len2 = ex * ex + ey * ey
+        wx = px - ax
+        wy = py - ay
+        t = 0.0
+        if len2 > EPS:
+            t = (wx * ex + wy * ey) / max(len2, EPS)
+            t = min(max(t, 0.0), 1.0)
+            any_edge = True
+        fx = ax + t * ex
+        fy = ay + t * ey
+        d2 = (px - fx) ** 2 + (py - fy) ** 2
+        if v == 0 or d2 < best:
+            best = d2
+            qx = fx
+            qy = fy
+            ex_k = ex
+            ey_k = ey
+        cross = ex * wy - ey * wx
+        if not (cross > EPS or len2 <= EPS):
+            inside = False
+    inside = inside and any_edge
+    dn = math.sqrt(best)
+    if dn > EPS:
+        den = max(dn, EPS)
+        nx = (px - qx) / den
+        ny = (py - qy) / den
+        if inside:
+            nx = -nx
+            ny = -ny
+    else:
+        ox = ey_k
+        oy = -ex_k
+        olen = math.sqrt(ox * ox + oy * oy)
+        if olen > EPS:
+            nx = ox / max(olen, EPS)
+            ny = oy / max(olen, EPS)
+        else:
+            nx = 1.0
+            ny = 0.0
+    dist = (-dn if inside else dn) - radius
+    return dist, nx, ny, qx + radius * nx, qy + radius * ny
+
+
+@njit(cache=True, error_model="numpy")
+def point_polygon_rows(points: Array, poly: Array, radius: Array) -> tuple[Array, Array, Array]:
+    """``corners.point_polygon`` over rows: points (K, P, 2) against row-paired rounded
+    polygons poly (K, V, 2), radius (K,). Returns dist (K, P) m, normal (K, P, 2) from
+    the polygon towards each point, nearest (K, P, 2) points on the rounded surface."""
+    k, npt = points.shape[0], points.shape[1]
+    dist = np.empty((k, npt))
+    normal = np.empty((k, npt, 2))
+    nearest = np.empty((k, npt, 2))
+    for r in range(k):
+        for q in range(npt):
+            d, nx, ny, qx, qy = point_polygon(points[r, q, 0], points[r, q, 1], poly[r], radius[r])
+            dist[r, q] = d
+            normal[r, q, 0] = nx
+            normal[r, q, 1] = ny
+            nearest[r, q, 0] = qx
+            nearest[r, q, 1] = qy
+    return dist, normal, nearest
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def pair_corner_contacts(body_i: Array, body_j: Array, radius: float, out: Array) -> None:
+    """The 8 corner contacts of one robot pair (``corners.pair_corner_contacts``): the
+    corners of i (4, 2) against j's rounded body, then j's corners against i's.
+
+    Writes ``out`` (8, 7): per contact the clearance (m), the normal from j's body
+    towards i's (2), the point on i (2) and the point on j (2).
+    """
+    for q in range(4):  # i's corners against j: normal from j towards the corner
+        d, nx, ny, qx, qy = point_polygon(body_i[q, 0], body_i[q, 1], body_j, radius)
+        out[q, 0] = d
+        out[q, 1] = nx
+        out[q, 2] = ny
+        out[q, 3] = body_i[q, 0] - radius * nx
+        out[q, 4] = body_i[q, 1] - radius * ny
+        out[q, 5] = qx
+        out[q, 6] = qy
+    for q in range(4):  # j's corners against i: normal from i towards j, reversed
+        d, nx, ny, qx, qy = point_polygon(body_j[q, 0], body_j[q, 1], body_i, radius)
+        out[4 + q, 0] = d
+        out[4 + q, 1] = -nx
+        out[4 + q, 2] = -ny
+        out[4 + q, 3] = qx
+        out[4 + q, 4] = qy
+        out[4 + q, 5] = body_j[q, 0] - radius * nx
+        out[4 + q, 6] = body_j[q, 1] - radius * ny
+
+
+@njit(cache=True, error_model="numpy")
+def corner_contacts(
+    body: Array,
+    bi: Index,
+    bj: Index,
+    bclear: Array,
+    bnormal: Array,
+    bpoint_i: Array,
+    bpoint_j: Array,
+    verts: Array,
+    radius: Array,
+    oc: Array,
+    body_radius: float,
+    corner_reach: float,
+) -> tuple[Index, Index, Array, Array, Array, Array, Index, Array, Array, Array]:
+    """The body pairs plus one contact for every corner within ``corner_reach`` (m) of
+    another body, robots and obstacles, for the safety filter, as
+    ``FleetController._corner_contacts``.
+
+    body (N, 4, 2) footprint cores rounded by ``body_radius``; bi .. bpoint_j the body
+    pairs (M,) / (M, 2) of :func:`body_pairs`; verts (K, V, 2), radius (K,) the
+    obstacles; oc (N, K) the body-to-obstacle clearances of :func:`obstacle_clearance`.
+
+    Returns the extended pairs (i, j, clear, normal, point_i, point_j): the M pairs, then
+    for each pair with clear < corner_reach (in order) its 8 corner contacts
+    (:func:`pair_corner_contacts`) closer than corner_reach; and the obstacle corner
+    contacts (who (C,), clear (C,), normal (C, 2) from the obstacle, point (C, 2) on the
+    robot's rounded surface): for each (robot, obstacle) with oc < corner_reach in
+    row-major order, the robot's 4 corners against the obstacle grown by body_radius,
+    kept where closer than corner_reach.
+    """
+    m = bi.shape[0]
+    close = np.flatnonzero(bclear < corner_reach)
+    buf = np.empty((close.shape[0], 8, 7))
+    extra = 0
+    for c in range(close.shape[0]):
+        r = close[c]
+        pair_corner_contacts(body[bi[r]], body[bj[r]], body_radius, buf[c])
+        for q in range(8):
+            if buf[c, q, 0] < corner_reach:
+                extra += 1
+    tot = m + extra
+    ci = np.empty(tot, dtype=np.intp)
+    cj = np.empty(tot, dtype=np.intp)
+    clear = np.empty(tot)
+    normal = np.empty((tot, 2))
+    pi = np.empty((tot, 2))
+    pj = np.empty((tot, 2))
+    ci[:m] = bi
+    cj[:m] = bj
+    clear[:m] = bclear
+    normal[:m] = bnormal
+    pi[:m] = bpoint_i
+    pj[:m] = bpoint_j
+    w = m
+    for c in range(close.shape[0]):
+        r = close[c]
+        for q in range(8):
+            if buf[c, q, 0] < corner_reach:
+                ci[w] = bi[r]
+                cj[w] = bj[r]
+                clear[w] = buf[c, q, 0]
+                normal[w, 0] = buf[c, q, 1]
+                normal[w, 1] = buf[c, q, 2]
+                pi[w, 0] = buf[c, q, 3]
+                pi[w, 1] = buf[c, q, 4]
+                pj[w, 0] = buf[c, q, 5]
+                pj[w, 1] = buf[c, q, 6]
+                w += 1
+
+    n, k = oc.shape[0], oc.shape[1]
+    cnt = 0
+    for a in range(n):
+        for o in range(k):
+            if oc[a, o] < corner_reach:
+                cnt += 1
+    owho = np.empty(cnt * 4, dtype=np.intp)
+    obuf = np.empty((cnt * 4, 5))
+    keep = 0
+    for a in range(n):
+        for o in range(k):
+            if not oc[a, o] < corner_reach:
+                continue
+            grown = radius[o] + body_radius
+            for q in range(4):
+                cx = body[a, q, 0]
+                cy = body[a, q, 1]
+                d, nx, ny, _, _ = point_polygon(cx, cy, verts[o], grown)
+                if d < corner_reach:
+                    owho[keep] = a
+                    obuf[keep, 0] = d
+                    obuf[keep, 1] = nx
+                    obuf[keep, 2] = ny
+                    obuf[keep, 3] = cx - body_radius * nx  # on the robot's rounded surface
+                    obuf[keep, 4] = cy - body_radius * ny
+                    keep += 1
+    return (
+        ci,
+        cj,
+        clear,
+        normal,
+        pi,
+        pj,
+        owho[:keep].copy(),
+        obuf[:keep, 0].copy(),
+        obuf[:keep, 1:3].copy(),
+        obuf[:keep, 3:5].copy(),
+    )

@@ -1,0 +1,248 @@
+"""Detours, compiled: the per-tick query of the roadmap round the obstacles.
+
+Mirrors ``navigate.Roadmap.lookup``, ``Roadmap.segment_free`` and ``navigate.detour``
+and the composition ``FleetController._detour`` (see :mod:`formation_control.navigate`
+for the rule). The roadmap itself (clearance field, nodes, node-to-node shortest paths)
+is built once per obstacle set by the numpy ``navigate.build_roadmap`` and arrives here
+as arrays: origin (2,) m, field (H, W) m, nodes (V, 2) m, dist (V, V) m (inf: no path),
+the required clearance m, and the constants CELL and TOL (m) of :mod:`navigate`.
+
+``segment_free`` samples every segment of a batch at the same fractions, as many as the
+batch's longest segment needs (numpy samples the whole batch at once); each fleet-level
+function here computes that count over the same batch as numpy does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from formation_control.laws.attraction import unit
+
+Array = NDArray[np.float64]
+Bool = NDArray[np.bool_]
+
+__all__ = [
+    "detour",
+    "detour_targets",
+    "lookup",
+    "lookup_point",
+    "sample_count",
+    "segment_clear",
+    "segment_free",
+]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def lookup_point(x: float, y: float, origin: Array, field: Array, cell: float) -> float:
+    """Clearance (m) at (x, y): the value of the field (H, W) cell (side ``cell`` m, grid
+    from ``origin`` (2,)) that holds the point, +inf off the grid (Roadmap.lookup)."""
+    h, w = field.shape
+    fc = math.floor((x - origin[0]) / cell)
+    fr = math.floor((y - origin[1]) / cell)
+    if fc >= 0 and fc < w and fr >= 0 and fr < h:
+        return field[int(fr), int(fc)]
+    return np.inf
+
+
+@njit(cache=True, error_model="numpy")
+def lookup(pts: Array, origin: Array, field: Array, cell: float) -> Array:
+    """Roadmap.lookup over points (M, 2): clearances (M,) m (+inf off the grid)."""
+    m = pts.shape[0]
+    out = np.empty(m)
+    for r in range(m):
+        out[r] = lookup_point(pts[r, 0], pts[r, 1], origin, field, cell)
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def sample_count(longest: float, cell: float) -> int:
+    """Samples per segment for a batch whose longest segment is ``longest`` m (>= 0):
+    one every half cell, ends included, at least 2 (Roadmap.segment_free)."""
+    return max(2, int(math.ceil(longest / (0.5 * cell))) + 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def segment_clear(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    steps: int,
+    threshold: float,
+    origin: Array,
+    field: Array,
+    cell: float,
+) -> bool:
+    """Whether the field stays >= ``threshold`` (m) at ``steps`` points (>= 2) evenly
+    spaced from (ax, ay) to (bx, by), ends included, at the fractions of
+    np.linspace(0, 1, steps) (q / (steps - 1), the last exactly 1)."""
+    ex = bx - ax
+    ey = by - ay
+    step = 1.0 / (steps - 1)
+    for q in range(steps):
+        s = 1.0 if q == steps - 1 else q * step + 0.0
+        if not lookup_point(ax + s * ex, ay + s * ey, origin, field, cell) >= threshold:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def segment_free(
+    a: Array, b: Array, need: Array, origin: Array, field: Array, cell: float, tol: float
+) -> Bool:
+    """Roadmap.segment_free over a batch: whether each segment a -> b ((M, 2) each, m)
+    keeps the clearance ``need`` (M,) m to within ``tol`` m, sampled at the count the
+    batch's longest segment needs (:func:`sample_count`). Returns (M,) bool."""
+    m = a.shape[0]
+    longest = 0.0
+    for r in range(m):
+        dx = b[r, 0] - a[r, 0]
+        dy = b[r, 1] - a[r, 1]
+        longest = max(longest, math.sqrt(dx * dx + dy * dy))
+    steps = sample_count(longest, cell)
+    out = np.empty(m, dtype=np.bool_)
+    for r in range(m):
+        out[r] = segment_clear(
+            a[r, 0], a[r, 1], b[r, 0], b[r, 1], steps, need[r] - tol, origin, field, cell
+        )
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def detour(
+    xy: Array,
+    goal: Array,
+    origin: Array,
+    field: Array,
+    nodes: Array,
+    dist: Array,
+    clearance: float,
+    cell: float,
+    tol: float,
+) -> tuple[Array, Array, Bool]:
+    """Where each robot heads and how far it has to go (navigate.detour).
+
+    xy, goal (N, 2) robot centres and their slots, m; the roadmap as in the module
+    docstring. A robot whose straight line to its goal is not free (clearance
+    min(clearance, c(x), c(goal))) takes the node pair (a, b) with the smallest
+    |x - a| + dist(a, b) + |b - goal| (first minimum in row-major order) over the free
+    segments x -> a and b -> goal, and heads for a. Returns aim (N, 2) (the goal, or node
+    a), length (N,) m (|goal - x|, or that path's length) and blocked (N,) bool; a robot
+    with no free path keeps its straight line; no node: nobody is blocked.
+    """
+    n = xy.shape[0]
+    v = nodes.shape[0]
+    aim = goal.copy()
+    length = np.empty(n)
+    for r in range(n):
+        dx = goal[r, 0] - xy[r, 0]
+        dy = goal[r, 1] - xy[r, 1]
+        length[r] = math.sqrt(dx * dx + dy * dy)
+    blocked = np.zeros(n, dtype=np.bool_)
+    if v == 0 or n == 0:
+        return aim, length, blocked
+    c_x = lookup(xy, origin, field, cell)
+    c_g = lookup(goal, origin, field, cell)
+    steps = sample_count(np.max(length), cell)
+    idx = np.empty(n, dtype=np.intp)
+    nb = 0
+    for r in range(n):
+        need = min(clearance, min(c_x[r], c_g[r]))
+        free = segment_clear(
+            xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1], steps, need - tol, origin, field, cell
+        )
+        if not free:
+            idx[nb] = r
+            nb += 1
+    if nb == 0:
+        return aim, length, blocked
+    # distances robot -> node and node -> goal of the blocked robots, and the batches'
+    # sample counts (numpy samples the (B, V) batches x -> nodes and nodes -> goal)
+    d_x = np.empty((nb, v))
+    d_g = np.empty((nb, v))
+    for b in range(nb):
+        r = idx[b]
+        for a in range(v):
+            dx = nodes[a, 0] - xy[r, 0]
+            dy = nodes[a, 1] - xy[r, 1]
+            d_x[b, a] = math.sqrt(dx * dx + dy * dy)
+            gx = goal[r, 0] - nodes[a, 0]
+            gy = goal[r, 1] - nodes[a, 1]
+            d_g[b, a] = math.sqrt(gx * gx + gy * gy)
+    steps_x = sample_count(np.max(d_x), cell)
+    steps_g = sample_count(np.max(d_g), cell)
+    for b in range(nb):
+        r = idx[b]
+        need_x = min(clearance, c_x[r]) - tol
+        need_g = min(clearance, c_g[r]) - tol
+        for a in range(v):
+            nx, ny = nodes[a, 0], nodes[a, 1]
+            if not segment_clear(xy[r, 0], xy[r, 1], nx, ny, steps_x, need_x, origin, field, cell):
+                d_x[b, a] = np.inf
+            if not segment_clear(
+                nx, ny, goal[r, 0], goal[r, 1], steps_g, need_g, origin, field, cell
+            ):
+                d_g[b, a] = np.inf
+        best = np.inf
+        first = 0
+        for a in range(v):
+            for c in range(v):
+                tot = d_x[b, a] + dist[a, c] + d_g[b, c]
+                if (a == 0 and c == 0) or tot < best:
+                    best = tot
+                    first = a
+        if np.isfinite(best):
+            aim[r, 0] = nodes[first, 0]
+            aim[r, 1] = nodes[first, 1]
+            length[r] = best
+            blocked[r] = True
+    return aim, length, blocked
+
+
+@njit(cache=True, error_model="numpy")
+def detour_targets(
+    xy: Array,
+    slot_xy: Array,
+    slot_vel: Array,
+    slot_acc: Array,
+    origin: Array,
+    field: Array,
+    nodes: Array,
+    dist: Array,
+    clearance: float,
+    cell: float,
+    tol: float,
+    enabled: bool,
+) -> tuple[Array, Array, Array]:
+    """The slots of blocked robots replaced by their detour targets, as
+    FleetController._detour: a blocked robot (:func:`detour`) aims at the point at its
+    path's length along the way to the path's first node (the way: unit(aim - x), else
+    unit(slot - x), else zero; laws.attraction.unit), with velocity and acceleration
+    zero.
+
+    xy (N, 2) robot centres; slot_xy, slot_vel, slot_acc (N, 2) the slots; the roadmap as
+    in the module docstring; ``enabled``: navigate on and some obstacle. Returns new
+    target xy, vel, acc (N, 2) (copies of the slots' where nothing is blocked).
+    """
+    target = slot_xy.copy()
+    vel = slot_vel.copy()
+    acc = slot_acc.copy()
+    if not enabled:
+        return target, vel, acc
+    aim, length, blocked = detour(xy, slot_xy, origin, field, nodes, dist, clearance, cell, tol)
+    for r in range(xy.shape[0]):
+        if not blocked[r]:
+            continue
+        gx, gy, _ = unit(slot_xy[r, 0] - xy[r, 0], slot_xy[r, 1] - xy[r, 1], 0.0, 0.0)
+        wx, wy, _ = unit(aim[r, 0] - xy[r, 0], aim[r, 1] - xy[r, 1], gx, gy)
+        target[r, 0] = xy[r, 0] + wx * length[r]
+        target[r, 1] = xy[r, 1] + wy * length[r]
+        vel[r, 0] = slot_vel[r, 0] * 0.0
+        vel[r, 1] = slot_vel[r, 1] * 0.0
+        acc[r, 0] = slot_acc[r, 0] * 0.0
+        acc[r, 1] = slot_acc[r, 1] * 0.0
+    return target, vel, acc
