@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from formation_control import formation, geometry
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.params import RobotParams, preset
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant

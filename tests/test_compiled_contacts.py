@@ -13,16 +13,16 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import ConvexHull
 
 from formation_control import corners, geometry, traps
-from formation_control.controller import (
-    BODY_REACH,
-    CORNER_REACH,
-    BodyPairs,
-    FleetController,
-    obstacle_clearance,
-)
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams
 from formation_control.rules import contacts
+from reference_controller import (
+    BODY_REACH,
+    CORNER_REACH,
+    BodyPairs,
+    ReferenceController,
+    obstacle_clearance,
+)
 
 ATOL = 1e-9
 SQUARE = RobotParams()  # 0.30 x 0.30 m
@@ -135,12 +135,14 @@ def test_obstacle_clearance_matches_numpy_on_trap_scenes(name: str) -> None:
 # ------------------------------------------------------------------------ body pairs
 
 
-def _controller(params: ControllerParams = DEFAULT, robot: RobotParams = SQUARE) -> FleetController:
-    return FleetController(params, robot, np.zeros((0, 2)))
+def _controller(
+    params: ControllerParams = DEFAULT, robot: RobotParams = SQUARE
+) -> ReferenceController:
+    return ReferenceController(params, robot, np.zeros((0, 2)))
 
 
 def _compiled_pairs(
-    ctrl: FleetController, xy: np.ndarray, body: np.ndarray, i: np.ndarray, j: np.ndarray
+    ctrl: ReferenceController, xy: np.ndarray, body: np.ndarray, i: np.ndarray, j: np.ndarray
 ) -> tuple[np.ndarray, ...]:
     p, rb = ctrl.params, ctrl.robot
     enabled = p.contact_gain > 0 or p.governor
@@ -218,7 +220,11 @@ def test_pair_corner_contacts_matches_numpy() -> None:
 
 
 def _compiled_corners(
-    ctrl: FleetController, body: np.ndarray, bodies: BodyPairs, obs: geometry.Shapes, oc: np.ndarray
+    ctrl: ReferenceController,
+    body: np.ndarray,
+    bodies: BodyPairs,
+    obs: geometry.Shapes,
+    oc: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     b = bodies
     return contacts.corner_contacts(
@@ -260,7 +266,7 @@ def test_corner_contacts_hand_value() -> None:
 
 
 def _check_corners(
-    ctrl: FleetController, xy: np.ndarray, theta: np.ndarray, obs: geometry.Shapes
+    ctrl: ReferenceController, xy: np.ndarray, theta: np.ndarray, obs: geometry.Shapes
 ) -> None:
     rb = ctrl.robot
     body = geometry.rect_vertices(xy, theta, rb.length, rb.width)

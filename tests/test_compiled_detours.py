@@ -15,11 +15,11 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import ConvexHull
 
 from formation_control import geometry, navigate, relax, traps
-from formation_control.controller import ControllerMemory, FleetController
 from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams
 from formation_control.rules import detours, relaxation
 from formation_control.scenario.library import load_builtin
 from formation_control.state import FleetState, SlotTargets
+from reference_controller import ControllerMemory, ReferenceController
 
 ATOL = 1e-9
 ROBOT = RobotParams()
@@ -84,8 +84,8 @@ def random_slots(rng: np.random.Generator, xy: np.ndarray) -> SlotTargets:
     )
 
 
-def _controller(params: ControllerParams = DEFAULT) -> FleetController:
-    return FleetController(params, ROBOT, np.zeros((0, 2)))
+def _controller(params: ControllerParams = DEFAULT) -> ReferenceController:
+    return ReferenceController(params, ROBOT, np.zeros((0, 2)))
 
 
 # ------------------------------------------------------------------------- relaxation
@@ -209,7 +209,9 @@ def test_relax_slots_match_numpy_on_a_large_fleet() -> None:
     assert _check_relax_slots(rng, obs, around(obs, rng, 400, 0.0)) > 0
 
 
-def _memory(ctrl: FleetController, xy: np.ndarray, rng: np.random.Generator) -> ControllerMemory:
+def _memory(
+    ctrl: ReferenceController, xy: np.ndarray, rng: np.random.Generator
+) -> ControllerMemory:
     n = len(xy)
     mem = ctrl.initial_memory(FleetState.at_rest(xy, np.zeros(n)))
     return replace(

@@ -1,5 +1,5 @@
 """The compiled laws (formation_control.laws, eqs. 1-10) against hand values and against
-their numpy counterparts in forces / dynamics / conflict / FleetController, at 1e-9."""
+their numpy counterparts in forces / dynamics / conflict / ReferenceController, at 1e-9."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 from formation_control import conflict, dynamics, forces
-from formation_control.controller import FleetController
 from formation_control.laws import attraction as A
 from formation_control.laws import conflict as C
 from formation_control.laws import dynamics as D
@@ -21,6 +20,7 @@ from formation_control.laws import neighbours as NB
 from formation_control.laws import obstacles as O
 from formation_control.laws import resultant as R
 from formation_control.params import RobotParams
+from reference_controller import ReferenceController
 
 PROP = settings(max_examples=40, deadline=None)
 SEEDS = st.integers(0, 2**32 - 1)
@@ -184,11 +184,11 @@ def test_eq2_newtons_third_law(seed: int, n: int, k: int, repulsive_only: bool) 
 
 
 def _numpy_rest(i, j, group, offsets, assign, slot_xy, L, by_slot):
-    """FleetController._rest_lengths on a stand-in with just the attributes it reads."""
+    """ReferenceController._rest_lengths on a stand-in with just the attributes it reads."""
     ctrl = SimpleNamespace(
         params=SimpleNamespace(L=L, formation_rest_lengths=by_slot), group=group, offsets=offsets
     )
-    return FleetController._rest_lengths(ctrl, i, j, slot_xy, assign)  # type: ignore[arg-type]
+    return ReferenceController._rest_lengths(ctrl, i, j, slot_xy, assign)  # type: ignore[arg-type]
 
 
 def test_rest_lengths_hand_values() -> None:

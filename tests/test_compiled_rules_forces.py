@@ -1,6 +1,6 @@
 """Compiled default-controller force and memory rules (formation_control.rules: contact,
 escape, passing, knot, exchange, estimator) against hand values and their numpy
-counterparts (forces, conflict, assign, estimate and FleetController's compositions)."""
+counterparts (forces, conflict, assign, estimate and ReferenceController's compositions)."""
 
 from __future__ import annotations
 
@@ -12,17 +12,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control import assign, conflict, estimate, forces
-from formation_control.controller import (
-    PINNED_SPEED,
-    PINNED_TURN,
-    REASSIGN_GAIN,
-    BodyPairs,
-    FleetController,
-)
 from formation_control.geometry import Shapes
 from formation_control.params import RobotParams, preset
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
 from formation_control.state import FleetState, SlotTargets
+from reference_controller import (
+    PINNED_SPEED,
+    PINNED_TURN,
+    REASSIGN_GAIN,
+    BodyPairs,
+    ReferenceController,
+)
 
 SEEDS = range(8)
 
@@ -41,10 +41,10 @@ def unit_rows(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     return np.stack([np.cos(ang), np.sin(ang)], axis=-1)
 
 
-def controller(group: np.ndarray, **changes: float) -> FleetController:
+def controller(group: np.ndarray, **changes: float) -> ReferenceController:
     n = group.shape[0]
     params = preset("default").replace(**changes)
-    return FleetController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
+    return ReferenceController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
 
 
 # --- contact ---------------------------------------------------------------------------
@@ -239,7 +239,7 @@ def test_knot_matches_numpy(seed: int) -> None:
     np.testing.assert_array_equal(
         knot.knot_yield(pinned, i, j, clear), conflict.knot_yield(pinned, i, j, clear)
     )
-    # the back-off timers through FleetController._backoff
+    # the back-off timers through ReferenceController._backoff
     group = rng.integers(0, 3, n).astype(np.intp)
     stuck, draw = rng.uniform(size=n) < 0.8, rng.uniform(size=n) < 0.8
     v = rng.choice([0.0, 0.005, -0.009, 0.01, 0.3], n)

@@ -1,5 +1,5 @@
 """Compiled safety rows and ORCA rows (rules.safety_rows, rules.orca) against hand values
-and against the numpy references in safety, reciprocal and FleetController."""
+and against the numpy references in safety, reciprocal and ReferenceController."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from formation_control import controller as ctl
+import reference_controller as ctl
 from formation_control import reciprocal, safety
-from formation_control.controller import BodyPairs, FleetController
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import RobotParams, preset
 from formation_control.rules import orca, safety_rows
+from reference_controller import BodyPairs, ReferenceController
 
 ATOL = 1e-9
 PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -197,12 +197,12 @@ def test_wheel_box_matches_numpy() -> None:
 
 
 # ------------------------------------------------------------------ crowd rows
-def _controller(n: int, group: np.ndarray | None) -> FleetController:
+def _controller(n: int, group: np.ndarray | None) -> ReferenceController:
     grp = np.zeros(0, np.intp) if group is None else group
-    return FleetController(preset("default"), RobotParams(), np.zeros((n, 2)), grp)
+    return ReferenceController(preset("default"), RobotParams(), np.zeros((n, 2)), grp)
 
 
-def _crowd(fc: FleetController, bp: BodyPairs, n: int, rows: tuple) -> tuple:
+def _crowd(fc: ReferenceController, bp: BodyPairs, n: int, rows: tuple) -> tuple:
     group = fc.group if len(fc.group) else np.zeros(n, np.intp)
     return safety_rows.crowd_rows(
         bp.i, bp.j, bp.clear, group, n, *rows, ctl.CROWD_REACH, ctl.CROWD_COUNT,
@@ -350,7 +350,7 @@ def test_reciprocal_rows_match_numpy(seed: int) -> None:
 
 # ------------------------------------------------------------------ pair selection
 def _select(
-    fc: FleetController,
+    fc: ReferenceController,
     xy: np.ndarray,
     vel: np.ndarray,
     heading: np.ndarray,
@@ -382,7 +382,7 @@ def test_reciprocal_selection_hand_values() -> None:
     # Slots at the robots: nobody astray. Every kept pair is apart (R = 0.464 m).
     xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.8, 0.0], [1.2, 0.0], [0.0, 1.4]])
     n = len(xy)
-    fc = FleetController(
+    fc = ReferenceController(
         preset("default").replace(P=1.9),
         RobotParams(),
         np.zeros((n, 2)),
@@ -440,7 +440,7 @@ def test_reciprocal_selection_off_and_empty() -> None:
     assert len(want[0]) == 0
     _same_rows(got, want)
     # horizon 0 (off) and no pairs at all
-    fc = FleetController(
+    fc = ReferenceController(
         preset("default").replace(reciprocal_horizon=0.0),
         RobotParams(),
         np.zeros((n, 2)),

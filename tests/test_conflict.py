@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import conflict, geometry, params
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.sim.plant import integrate_unicycle
 from formation_control.state import FleetState, SlotTargets
 

@@ -12,9 +12,10 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import forces, geometry, params
-from formation_control.controller import FleetController, obstacle_clearance
+from formation_control.control.fleet import FleetController
 from formation_control.neighbours import neighbour_pairs
 from formation_control.state import FleetState, SlotTargets
+from reference_controller import obstacle_clearance
 
 PROP = settings(max_examples=40, deadline=None)
 LOOP = settings(max_examples=60, deadline=None)

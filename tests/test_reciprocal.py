@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import assign, reciprocal, safety
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.geometry import empty_shapes
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import corners, dynamics, geometry, safety
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.kinematics import integrate_body
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets

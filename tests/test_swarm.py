@@ -8,7 +8,7 @@ import pytest
 
 from formation_control import geometry
 from formation_control.bench.scale import field
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.neighbours import all_pairs, tree_pairs
 from formation_control.params import ControllerParams, RobotParams, preset
 from formation_control.reference import LeaderSet, slot_targets

@@ -40,7 +40,7 @@ import numpy as np
 import workload as wl
 
 from formation_control import geometry
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.params import RobotParams, preset
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant

@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import dynamics
-from formation_control.controller import Diagnostics
+from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
 from formation_control.params import RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import formation, geometry
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.params import RobotParams, preset
 from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
 from formation_control.sim.noise import IDEAL

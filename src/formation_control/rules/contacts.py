@@ -2,7 +2,7 @@
 corner contacts of the safety filter.
 
 The per-tick geometry of the default controller (``FleetController`` in
-:mod:`formation_control.controller`), one small pure numba function per rule and one
+tests/reference_controller.py), one small pure numba function per rule and one
 fleet-level function per numpy function it mirrors:
 
 =======================  ==========================================================

@@ -6,7 +6,7 @@ The fleet-level functions mirror, operation for operation and row for row,
 relative position x_j - x_i, relative velocity v_i - v_j, combined disc radius R, the
 permitted side of a line (point, normal) is normal . (v - point) >= 0), and
 :func:`reciprocal` mirrors the pair selection of ``FleetController._reciprocal``
-(:mod:`formation_control.controller`). Lengths in m, speeds in m/s, times in s.
+(the numpy reference, tests/reference_controller.py). Lengths in m, speeds in m/s, times in s.
 """
 
 from __future__ import annotations

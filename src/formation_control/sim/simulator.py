@@ -16,7 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.controller import Diagnostics
+from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
 from formation_control.params import ControllerParams
 from formation_control.sim.plant import DiffDrivePlant

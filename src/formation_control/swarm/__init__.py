@@ -1,7 +1,7 @@
 """Large fleets: a compiled (numba) fused controller step, a cell list and a batched mode.
 
 :class:`formation_control.swarm.controller.SwarmController` computes what
-:class:`formation_control.controller.FleetController` computes (for the parameters it
+:class:`formation_control.control.fleet.FleetController` computes (for the parameters it
 supports) in one compiled call; :func:`make_controller` chooses between them by fleet
 size; :mod:`.batch` steps many independent scenarios at once. Importing this package does
 not load numba; the compiled modules do.

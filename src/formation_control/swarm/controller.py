@@ -1,7 +1,7 @@
 """``SwarmController``: the fleet controller as one compiled step, for large fleets.
 
 Same ``initial_memory`` / ``step`` interface and memory as
-:class:`formation_control.controller.FleetController`, and the same results (to
+:class:`formation_control.control.fleet.FleetController`, and the same results (to
 floating-point round-off) for the parameters it supports: the ``paper`` preset and every
 switch of the default that needs no robot footprint (vector_pd, accel_feedforward,
 attraction_limit, exact_linearisation, damping, formation_rest_lengths,
@@ -35,13 +35,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import forces, geometry
-from formation_control.controller import (
-    ControllerMemory,
-    Diagnostics,
-    FleetController,
-    obstacle_clearance,
-)
+from formation_control.control.fleet import FleetController
+from formation_control.control.memory import ControllerMemory, Diagnostics
 from formation_control.params import ControllerParams, RobotParams
+from formation_control.rules.contacts import obstacle_clearance
 from formation_control.state import FleetState, SlotTargets, WheelCommand
 from formation_control.swarm import kernel as K
 from formation_control.swarm.cells import CELL_DIVISIONS
@@ -138,7 +135,7 @@ _PLAIN: dict[type, bool] = {
 class SwarmController:
     """The multi-input feedback controller for N robots as one compiled step.
 
-    Parameters as :class:`formation_control.controller.FleetController`, plus
+    Parameters as :class:`formation_control.control.fleet.FleetController`, plus
     ``scene`` (N,): scenario index of each robot for batched runs (robots of different
     scenes never interact; see :mod:`formation_control.swarm.batch`), non-decreasing;
     empty = one scene. With several scenes ``step`` takes one numpy Generator per scene.
@@ -406,7 +403,9 @@ class SwarmController:
         jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
         vel = state.v[:, None] * heading + (p.lever_arm * state.omega)[:, None] * jh
         body = geometry.rect_vertices(state.xy, state.theta, rb.length, rb.width)
-        oc, on, _ = obstacle_clearance(body, obstacles, rb.radius)
+        oc, on, _ = obstacle_clearance(
+            body, np.ascontiguousarray(obstacles.vertices), obstacles.radius, rb.radius
+        )
         f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
         f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
         f = _c(f_obs + f_bar)

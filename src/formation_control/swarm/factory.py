@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.controller import FleetController
+from formation_control.control.fleet import FleetController
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.swarm.support import choose_backend
 

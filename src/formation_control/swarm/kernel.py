@@ -5,7 +5,7 @@
 detection, eqs. 5-6 and eqs. 7-8 with the wheel limits, and writes the deadlock window
 (a ring buffer, in place). Robots that draw a fresh eq. 9 disturbance this tick are
 flagged; the caller draws their angles from its numpy Generator exactly as
-:class:`formation_control.controller.FleetController` does, and ``redo_drawn`` recomputes
+:class:`formation_control.control.fleet.FleetController` does, and ``redo_drawn`` recomputes
 those robots' total force and commands. Every formula is the one of
 :mod:`formation_control.forces`, :mod:`~formation_control.conflict` and
 :mod:`~formation_control.dynamics`, written per robot (one function per equation) in
@@ -342,7 +342,7 @@ def forces_and_commands(
     Inputs: measured pose xy (N, 2), theta (N,), v, omega (N,); slots xy / vel / acc
     (N, 2); offsets (N, 2) and group (N,) (rest lengths); scene (N,) in [0, n_scene);
     f_obs (N, 2) eq. 3 force computed outside (zeros without obstacles); the memory
-    arrays of :class:`formation_control.controller.ControllerMemory`; history (W, N, 2)
+    arrays of :class:`formation_control.control.memory.ControllerMemory`; history (W, N, 2)
     is read at ``head`` and overwritten there with xy (the ring buffer). Workspace
     (reused from tick to tick, see :func:`workspace`): wsf (WS_FLOAT, N), wsi
     (WS_INT, N + 1), wsp (N, 4), wsb (PAIR_ROWS, N + 1); memo (3, N) the heading memo

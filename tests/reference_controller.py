@@ -1,4 +1,9 @@
-"""The fleet controller (the paper's "upper computer"): one step for all robots at once.
+"""The numpy reference of the fleet controller (tests only): one step, vectorised rule by rule.
+
+The production controller is the compiled :class:`formation_control.control.FleetController`;
+this class computes the same step with numpy, one stage at a time, so the tests can check
+the compiled step against it (and its stages one by one).
+
 
 ``FleetController.step(measured_state, slots, obstacles, memory, rng)`` returns
 wheel commands, the new memory and diagnostics. Memory is explicit (previous
@@ -34,6 +39,20 @@ from formation_control import (
     reciprocal,
     safety,
 )
+from formation_control.control.memory import ControllerMemory, Diagnostics
+from formation_control.control.settings import (
+    BODY_REACH,
+    CORNER_REACH,
+    CROWD_COUNT,
+    CROWD_REACH,
+    CROWD_TURN,
+    PINNED_SPEED,
+    PINNED_TURN,
+    REASSIGN_GAIN,
+    RECIPROCAL_ASTRAY,
+    RECIPROCAL_MARGIN,
+    RECIPROCAL_NEIGHBOURS,
+)
 from formation_control.neighbours import neighbour_pairs
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.relax import approach_offset, relax_slots
@@ -42,106 +61,10 @@ from formation_control.state import FleetState, SlotTargets, WheelCommand
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-BODY_REACH = 0.5
-"""Footprint clearances (contact barrier, safety filter) are computed for robot pairs
-whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
-stopping distance at 0.5 m/s is 0.17 m)."""
-
-CORNER_REACH = 0.30
-"""Corners closer than this to another body (m) give the safety filter a row of their own
-(a corner turning at the top rate sweeps 0.05 m a tick)."""
-
-CROWD_REACH = 0.15
-"""Bodies closer than this (m) count towards a crowd."""
-CROWD_COUNT = 2
-"""A robot with this many bodies that close is in a crowd."""
-CROWD_TURN = 0.30
-"""m/s: the corners' turning speed (|omega| x (half diagonal + lever arm)) of a robot
-with one body of another formation within CROWD_REACH: 0.96 rad/s, about the soft rows'
-SOFT_TURN_MAX. A robot spinning at 2-3.5 rad/s beside another swept a corner 1-13 mm
-into it in 2 of 100 antipodal_32 trials with the knot back-off (the filter's rows follow
-the nearest points to first order); at 0.15 m/s the two front robots of head_on_3 could
-not turn out of each other's way in 3 of 50 trials."""
-PINNED_SPEED = 0.01
-"""m/s: a stuck robot commanded slower than this (and PINNED_TURN) is pinned."""
-PINNED_TURN = 0.05
-"""rad/s: see PINNED_SPEED."""
-
-REASSIGN_GAIN = 0.05
-"""m^2: two members exchange slots when that shortens their summed squared distances to
-their slots by more than this (hysteresis: members in formation lose 2 spacing^2)."""
-
-RECIPROCAL_NEIGHBOURS = 10
-"""Robots of other formations (the nearest) whose ORCA rows a robot meets, as RVO2's
-maxNeighbors in the ORCA reference of the trap benchmark."""
-RECIPROCAL_ASTRAY = 0.25
-"""m: a robot this far from its slot is out of formation, and its own formation's members
-are met by ORCA too (two members swapping places)."""
-RECIPROCAL_MARGIN = 0.02
-"""m added to the half diagonal for ORCA's disc (as the trap benchmark's ORCA)."""
-
 
 @dataclass(frozen=True)
-class ControllerMemory:
-    """Everything the controller carries from one tick to the next (N robots).
-
-    v, omega, left, right : (N,) previous commands (eqs. 5-6 integrate from them).
-    rep_prev : (N, 2) previous repulsive force F^ip_t (eq. 10).
-    history : (W, N, 2) measured positions over the deadlock window; ``filled`` counts
-        valid rows, ``head`` is the next row to write.
-    disturbance : (N, 2) active eq. 9 force; hold : (N,) its remaining time, s.
-    side : (N,) int8 circulation side around the nearest obstacle (0 = none).
-    stuck : (N,) bool deadlock flag of the previous tick (to count new events).
-    relax_side, relax_offset : (N,) kept side and (N, 2) current shift of relaxed slots.
-    est_xy, est_theta : the pose estimate (None while the estimator is off or unstarted).
-    roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
-    assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
-    backoff : (N,) seconds each robot has left backing out of a knot (None: off).
-    """
-
-    v: Array
-    omega: Array
-    left: Array
-    right: Array
-    rep_prev: Array
-    history: Array
-    filled: int
-    head: int
-    disturbance: Array
-    hold: Array
-    side: NDArray[np.int8]
-    stuck: NDArray[np.bool_]
-    relax_side: NDArray[np.int8]
-    relax_offset: Array
-    est_xy: Array | None = None
-    est_theta: Array | None = None
-    roadmap: navigate.Roadmap | None = None
-    roadmap_of: object = None
-    assign: Index | None = None
-    backoff: Array | None = None
-
-
-@dataclass(frozen=True)
-class Diagnostics:
-    """Per-robot force components (N, 2) and flags (N,) of one step."""
-
-    attraction: Array
-    neighbour: Array
-    obstacle: Array
-    disturbance: Array
-    feedback: Array
-    total: Array
-    deadlocked: NDArray[np.bool_]
-    new_deadlocks: NDArray[np.bool_]
-    feedback_active: NDArray[np.bool_]
-    governed: NDArray[np.bool_]
-    slot_index: Index | None = None
-    """(N,) the slot each robot tracked this tick (None: its own)."""
-
-
-@dataclass(frozen=True)
-class FleetController:
-    """The multi-input feedback controller for N robots.
+class ReferenceController:
+    """The multi-input feedback controller for N robots (numpy reference).
 
     Parameters
     ----------
