@@ -10,14 +10,20 @@ waypoint.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.state import SlotTargets
 
 Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+STRAIGHT_CURVATURE = 1e-12
+"""1/m: a path segment with |curvature| below this is a straight line."""
 
 
 @dataclass(frozen=True)
@@ -114,20 +120,6 @@ class PolylineLeader:
         self._s0 = np.concatenate([[0.0], np.cumsum(self._len)[:-1]])
         self.length = float(np.sum(self._len))
 
-    def _at_arclength(self, s: Array) -> tuple[Array, Array, Array]:
-        s = np.clip(s, 0.0, self.length)
-        k = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self._len) - 1)
-        u = s - self._s0[k]
-        kap = self._kappa[k]
-        h0 = self._h0[k]
-        h = h0 + kap * u
-        straight = np.abs(kap) < 1e-12
-        safe = np.where(straight, 1.0, kap)
-        dx = np.where(straight, u * np.cos(h0), (np.sin(h) - np.sin(h0)) / safe)
-        dy = np.where(straight, u * np.sin(h0), -(np.cos(h) - np.cos(h0)) / safe)
-        xy = self._p0[k] + np.stack([dx, dy], axis=1)
-        return xy, h, kap
-
     # -- timing ---------------------------------------------------------------------
     def _constants(self) -> tuple[float, float, float, float, float, float]:
         """(a, vmax, t1, cruise_t, t2, t3) of the trapezoid profile (triangular if short)."""
@@ -146,10 +138,6 @@ class PolylineLeader:
         t3 = t2 + (ramp if self.stop_at_end else 0.0)
         return a, vmax, t1, cruise_t, t2, t3
 
-    def _profile(self, t: Array) -> tuple[Array, Array, Array]:
-        """Arc length s, speed and tangential acceleration at times t (trapezoid)."""
-        return _trapezoid(t, self.start_time, *self._constants(), self.length)
-
     @property
     def duration(self) -> float:
         """Time at which the leader reaches the last waypoint, s."""
@@ -160,54 +148,213 @@ class PolylineLeader:
             return self.start_time + 2 * ramp + (self.length - self.accel * ramp**2) / self.cruise
         return self.start_time + ramp + (self.length - 0.5 * self.accel * ramp**2) / self.cruise
 
+    def _profile_row(self) -> Array:
+        """(8,) [start, a, vmax, t1, cruise_t, t2, t3, total] of :func:`trapezoid`."""
+        return np.array([self.start_time, *self._constants(), self.length])
+
     def sample(self, t: object) -> LeaderSample:
         """Leader kinematics at times ``t`` (scalar or (M,)), arrays of shape (M, ...)."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        s, speed, acc = self._profile(tt)
-        xy, h, kap = self._at_arclength(s)
+        tt = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)).ravel())
+        xy, h, speed, acc, kap = sample_leaders(
+            tt,
+            np.zeros(tt.shape[0], dtype=np.intp),
+            self._p0[None],
+            self._h0[None],
+            self._kappa[None],
+            self._s0[None],
+            self._profile_row()[None],
+            np.array([self._len.shape[0]], dtype=np.intp),
+        )
         return LeaderSample(xy, h, speed, acc, kap)
 
 
-def _trapezoid(
-    t: Array,
-    start: Array | float,
-    a: Array | float,
-    vmax: Array | float,
-    t1: Array | float,
-    cruise_t: Array | float,
-    t2: Array | float,
-    t3: Array | float,
-    total: Array | float,
-) -> tuple[Array, Array, Array]:
-    """Arc length (m), speed (m/s) and acceleration (m/s^2) of trapezoid profiles at t;
-    every argument broadcasts (one leader over many times, or many leaders at one time)."""
-    tau = np.maximum(t - start, 0.0)
-    s = np.where(
-        tau < t1,
-        0.5 * a * tau**2,
-        np.where(
-            tau < t2,
-            0.5 * a * t1**2 + vmax * (tau - t1),
-            0.5 * a * t1**2 + vmax * cruise_t + vmax * (tau - t2) - 0.5 * a * (tau - t2) ** 2,
-        ),
-    )
-    speed = np.where(tau < t1, a * tau, np.where(tau < t2, vmax, vmax - a * (tau - t2)))
-    acc = np.where(tau < t1, a, np.where(tau < t2, 0.0, -a))
+# ---------------------------------------------------------------- compiled formulas
+@njit(cache=True, error_model="numpy", inline="always")
+def trapezoid(
+    t: float,
+    start: float,
+    a: float,
+    vmax: float,
+    t1: float,
+    cruise_t: float,
+    t2: float,
+    t3: float,
+    total: float,
+) -> tuple[float, float, float]:
+    """Arc length s (m), speed (m/s) and acceleration (m/s^2) along the path of one
+    leader's trapezoid speed profile at time t (s): at rest until ``start``, then with
+    tau = t - start: s = a tau^2/2 while tau < t1 (ramp up), a t1^2/2 + vmax (tau - t1)
+    while tau < t2 (cruise), then the ramp down at -a; from tau >= t3 at rest on s =
+    total. Speed never below 0, s never above total; the acceleration is 0 at rest."""
+    tau = max(t - start, 0.0)
+    if tau < t1:
+        s, speed, acc = 0.5 * a * tau**2, a * tau, a
+    elif tau < t2:
+        s, speed, acc = 0.5 * a * t1**2 + vmax * (tau - t1), vmax, 0.0
+    else:
+        r = tau - t2
+        s = 0.5 * a * t1**2 + vmax * cruise_t + vmax * r - 0.5 * a * r**2
+        speed, acc = vmax - a * r, -a
     done = tau >= t3
-    s = np.where(done, total, np.minimum(s, total))
-    speed = np.where(done, 0.0, np.maximum(speed, 0.0))
-    acc = np.where(done | (tau <= 0) & (t <= start), 0.0, acc)
-    acc = np.where(np.greater(start, 0) & (t < start), 0.0, acc)
+    s = total if done else min(s, total)
+    speed = 0.0 if done else max(speed, 0.0)
+    if done or (tau <= 0 and t <= start):
+        acc = 0.0
+    if start > 0 and t < start:
+        acc = 0.0
     return s, speed, acc
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def leader_at(
+    t: float, g: int, p0: Array, h0: Array, kappa: Array, s0: Array, prof: Array, count: Index
+) -> tuple[float, float, float, float, float, float]:
+    """Leader g at time t (s): its :func:`trapezoid` arc length s, clipped to [0, total],
+    falls on segment k (the last whose start s0[g, k] <= s, at least 0, at most
+    count[g] - 1); u = s - s0[g, k] along it from p0[g, k] (m) with start heading
+    h0[g, k] (rad) and curvature kappa[g, k] (1/m):
+    h = h0 + kappa u; p = p0 + (sin h - sin h0, -(cos h - cos h0)) / kappa, or
+    p0 + u (cos h0, sin h0) where |kappa| < STRAIGHT_CURVATURE.
+    Tables as in :class:`LeaderSet`. Returns (x, y, h, speed, accel, kappa)."""
+    pr = prof[g]
+    s, spd, acc = trapezoid(t, pr[0], pr[1], pr[2], pr[3], pr[4], pr[5], pr[6], pr[7])
+    s = min(max(s, 0.0), pr[7])
+    k = -1
+    for q in range(count[g]):  # segment starts are sorted
+        if s0[g, q] <= s:
+            k = q
+        else:
+            break
+    k = min(max(k, 0), count[g] - 1)
+    u = s - s0[g, k]
+    kap = kappa[g, k]
+    hh0 = h0[g, k]
+    h = hh0 + kap * u
+    if abs(kap) < STRAIGHT_CURVATURE:
+        dx, dy = u * math.cos(hh0), u * math.sin(hh0)
+    else:
+        dx = (math.sin(h) - math.sin(hh0)) / kap
+        dy = -(math.cos(h) - math.cos(hh0)) / kap
+    return p0[g, k, 0] + dx, p0[g, k, 1] + dy, h, spd, acc, kap
+
+
+@njit(cache=True, error_model="numpy")
+def sample_leaders(
+    times: Array,
+    rows: Index,
+    p0: Array,
+    h0: Array,
+    kappa: Array,
+    s0: Array,
+    prof: Array,
+    count: Index,
+) -> tuple[Array, Array, Array, Array, Array]:
+    """:func:`leader_at` of leader rows[m] at times[m], m < M (the fleet function of
+    :meth:`PolylineLeader.sample` and :meth:`LeaderSet.sample`). Tables as in
+    :class:`LeaderSet`. Returns xy (M, 2) m, heading (M,) rad, speed (M,) m/s,
+    accel (M,) m/s^2, curvature (M,) 1/m."""
+    m_n = times.shape[0]
+    xy = np.empty((m_n, 2))
+    heading = np.empty(m_n)
+    speed = np.empty(m_n)
+    accel = np.empty(m_n)
+    curv = np.empty(m_n)
+    for m in range(m_n):
+        x, y, h, spd, acc, kap = leader_at(times[m], rows[m], p0, h0, kappa, s0, prof, count)
+        xy[m, 0], xy[m, 1] = x, y
+        heading[m], speed[m], accel[m], curv[m] = h, spd, acc, kap
+    return xy, heading, speed, accel, curv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def rigid_slot(
+    px: float,
+    py: float,
+    psi: float,
+    spd: float,
+    acc_t: float,
+    kap: float,
+    ox: float,
+    oy: float,
+) -> tuple[float, float, float, float, float, float, float]:
+    """The slot at offset (ox, oy) (m, leader frame) of a leader at (px, py) (m) with
+    heading psi (rad), speed spd (m/s), acceleration acc_t (m/s^2) along its path and
+    curvature kap (1/m); psi_dot = kap spd, psi_ddot = kap acc_t, t = (cos, sin) psi,
+    n = J t, J the 90-degree rotation:
+    slot = p + R(psi) o; vel = spd t + psi_dot J R(psi) o;
+    acc = acc_t t + spd^2 kap n + psi_ddot J R(psi) o - psi_dot^2 R(psi) o.
+    Returns (x, y, vx, vy, ax, ay, psi_dot)."""
+    c, s_ = math.cos(psi), math.sin(psi)
+    rox, roy = c * ox - s_ * oy, s_ * ox + c * oy
+    jx, jy = -roy, rox
+    wdot = kap * spd
+    wddot = kap * acc_t
+    cen = spd**2 * kap
+    w2 = wdot**2
+    return (
+        px + rox,
+        py + roy,
+        spd * c + wdot * jx,
+        spd * s_ + wdot * jy,
+        acc_t * c + cen * -s_ + wddot * jx - w2 * rox,
+        acc_t * s_ + cen * c + wddot * jy - w2 * roy,
+        wdot,
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def slot_arrays(
+    t: float,
+    p0: Array,
+    h0: Array,
+    kappa: Array,
+    s0: Array,
+    prof: Array,
+    count: Index,
+    group: Index,
+    offsets: Array,
+    xy: Array,
+    vel: Array,
+    acc: Array,
+    heading: Array,
+    rate: Array,
+) -> None:
+    """Slots of N robots at time t (s) (the fleet function of :func:`slot_targets`):
+    robot i is :func:`rigid_slot` at offsets[i] (N, 2) of leader group[i] (N,)
+    (:func:`leader_at`, once per leader). Tables as in :class:`LeaderSet`.
+    Writes xy (N, 2) m, vel (N, 2) m/s, acc (N, 2) m/s^2, heading (N,) rad and
+    rate (N,) rad/s into the arrays given (allocated by the caller: cheaper than
+    returning new arrays to Python). A group index outside the leaders raises
+    IndexError."""
+    if offsets.shape[0] != group.shape[0]:
+        raise ValueError("slot_targets: group (N,) and offsets (N, 2) differ in N")
+    g_n = prof.shape[0]
+    lead = np.empty((g_n, 6))
+    for g in range(g_n):
+        lead[g, 0], lead[g, 1], lead[g, 2], lead[g, 3], lead[g, 4], lead[g, 5] = leader_at(
+            t, g, p0, h0, kappa, s0, prof, count
+        )
+    for i in range(group.shape[0]):
+        g = group[i]
+        if g < 0 or g >= g_n:
+            raise IndexError("slot_targets: group index outside the leaders")
+        ld = lead[g]
+        xy[i, 0], xy[i, 1], vel[i, 0], vel[i, 1], acc[i, 0], acc[i, 1], rate[i] = rigid_slot(
+            ld[0], ld[1], ld[2], ld[3], ld[4], ld[5], offsets[i, 0], offsets[i, 1]
+        )
+        heading[i] = ld[2]
+
+
+# ---------------------------------------------------------------- many leaders at once
 class LeaderSet:
     """Many leaders sampled at one instant without a Python loop over them.
 
-    The segments of every leader are padded into (G, S) arrays (padding starts at +inf
-    arc length, so it is never selected) and the profile constants into (G,) arrays;
-    :meth:`sample` evaluates the same formulas as :meth:`PolylineLeader.sample`, so the
-    results are identical to sampling each leader in turn.
+    The segments of every leader are padded into (G, S) tables (p0 (G, S, 2) segment
+    starts, m; h0 (G, S) start headings, rad; kappa (G, S) curvatures, 1/m; s0 (G, S)
+    arc lengths at the starts, m, padding +inf; count (G,) segments per leader) and the
+    profile constants into prof (G, 8) [start, a, vmax, t1, cruise_t, t2, t3, total];
+    :meth:`sample` evaluates the same compiled formulas as :meth:`PolylineLeader.sample`,
+    so the results are identical to sampling each leader in turn.
     """
 
     def __init__(self, leaders: list[PolylineLeader]) -> None:
@@ -218,40 +365,32 @@ class LeaderSet:
         self._h0 = np.zeros((g, s_max))
         self._kappa = np.zeros((g, s_max))
         self._s0 = np.full((g, s_max), np.inf)
-        consts = np.zeros((g, 6))
+        self._prof = np.zeros((g, 8))
         for k, ld in enumerate(leaders):  # once, at construction
             m = len(ld._len)
             self._p0[k, :m] = ld._p0
             self._h0[k, :m] = ld._h0
             self._kappa[k, :m] = ld._kappa
             self._s0[k, :m] = ld._s0
-            consts[k] = ld._constants()
-        self._consts = consts.T
-        self._start = np.array([ld.start_time for ld in leaders])
-        self._total = np.array([ld.length for ld in leaders])
-        self._count = np.array([len(ld._len) for ld in leaders])
+            self._prof[k] = ld._profile_row()
+        self._count = np.array([len(ld._len) for ld in leaders], dtype=np.intp)
+        self._rows = np.arange(g, dtype=np.intp)
 
     def sample(self, t: float) -> LeaderSample:
         """Kinematics of every leader at time t, (G, ...) arrays."""
         tt = np.full(len(self.leaders), float(t))
-        c = self._consts
-        s, speed, acc = _trapezoid(tt, self._start, c[0], c[1], c[2], c[3], c[4], c[5], self._total)
-        s = np.clip(s, 0.0, self._total)
-        k = np.clip(np.sum(self._s0 <= s[:, None], axis=1) - 1, 0, self._count - 1)
-        rows = np.arange(len(self.leaders))
-        u = s - self._s0[rows, k]
-        kap = self._kappa[rows, k]
-        h0 = self._h0[rows, k]
-        h = h0 + kap * u
-        straight = np.abs(kap) < 1e-12
-        safe = np.where(straight, 1.0, kap)
-        dx = np.where(straight, u * np.cos(h0), (np.sin(h) - np.sin(h0)) / safe)
-        dy = np.where(straight, u * np.sin(h0), -(np.cos(h) - np.cos(h0)) / safe)
-        xy = self._p0[rows, k] + np.stack([dx, dy], axis=1)
+        xy, h, speed, acc, kap = sample_leaders(
+            tt, self._rows, self._p0, self._h0, self._kappa, self._s0, self._prof, self._count
+        )
         return LeaderSample(xy, h, speed, acc, kap)
 
 
-_SAMPLE_FIELDS = ("xy", "heading", "speed", "accel", "curvature")
+def _as(a: object, dtype: type, ndim: int) -> np.ndarray:
+    """a as a C-contiguous array of ``dtype`` (itself when it already is one)."""
+    if isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous:
+        return a
+    out: np.ndarray = np.ascontiguousarray(a, dtype=dtype)
+    return out.reshape(-1, 2) if ndim == 2 else out.reshape(-1)
 
 
 def slot_targets(
@@ -264,37 +403,30 @@ def slot_targets(
     curvature kappa (so psi_dot = kappa s and, on arcs, psi_ddot = kappa a):
     slot = p + R(psi) o; vel = s t + psi_dot R(psi) J o;
     acc = a t + s^2 kappa n + psi_ddot R(psi) J o - psi_dot^2 R(psi) o,
-    with t, n the path tangent and normal and J the 90-degree rotation. ``leaders`` may
-    be a :class:`LeaderSet` (no Python loop over leaders: large fleets).
+    with t, n the path tangent and normal and J the 90-degree rotation
+    (:func:`rigid_slot`). ``leaders`` may be a :class:`LeaderSet` (built once: large
+    fleets, every tick) or a list (a LeaderSet is built for the call).
     Shapes: group (N,), offsets (N, 2); returns (N, ...) arrays.
     """
-    if isinstance(leaders, LeaderSet):
-        sample = leaders.sample(t)
-    else:
-        parts = [ld.sample(t) for ld in leaders]
-        sample = LeaderSample(
-            *(np.concatenate([getattr(x, f) for x in parts]) for f in _SAMPLE_FIELDS)
-        )
-    p = sample.xy[group]
-    psi = sample.heading[group]
-    spd = sample.speed[group]
-    acc_t = sample.accel[group]
-    kap = sample.curvature[group]
-    c, s_ = np.cos(psi), np.sin(psi)
-    tan = np.stack([c, s_], axis=1)
-    nor = np.stack([-s_, c], axis=1)
-    ro = np.stack(
-        [c * offsets[:, 0] - s_ * offsets[:, 1], s_ * offsets[:, 0] + c * offsets[:, 1]], 1
+    ls = leaders if isinstance(leaders, LeaderSet) else LeaderSet(list(leaders))
+    grp = _as(group, np.intp, 1)
+    n = grp.shape[0]
+    xy, vel, acc = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    heading, rate = np.empty(n), np.empty(n)
+    slot_arrays(
+        float(t),
+        ls._p0,
+        ls._h0,
+        ls._kappa,
+        ls._s0,
+        ls._prof,
+        ls._count,
+        grp,
+        _as(offsets, np.float64, 2),
+        xy,
+        vel,
+        acc,
+        heading,
+        rate,
     )
-    jro = np.stack([-ro[:, 1], ro[:, 0]], axis=1)
-    wdot = kap * spd
-    wddot = kap * acc_t
-    xy = p + ro
-    vel = spd[:, None] * tan + wdot[:, None] * jro
-    acc = (
-        acc_t[:, None] * tan
-        + (spd**2 * kap)[:, None] * nor
-        + wddot[:, None] * jro
-        - (wdot**2)[:, None] * ro
-    )
-    return SlotTargets(xy=xy, vel=vel, acc=acc, heading=psi, rate=wdot)
+    return SlotTargets(xy=xy, vel=vel, acc=acc, heading=heading, rate=rate)

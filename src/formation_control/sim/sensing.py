@@ -9,7 +9,9 @@ from numpy.typing import NDArray
 
 from formation_control.dynamics import body_velocity, wheel_speeds
 from formation_control.geometry import Shapes
-from formation_control.sim.plant import DiffDrivePlant, integrate_body
+from formation_control.kinematics import integrate_body
+from formation_control.sim.plant import DiffDrivePlant
+from formation_control.sim.sensors import points_to_shapes, sonar_points, sonar_ranges
 from formation_control.sim.setup import Setup
 from formation_control.state import FleetState
 
@@ -45,8 +47,6 @@ class Sensing:
     def observe(
         self, k: int, state: FleetState, rng: np.random.Generator
     ) -> tuple[FleetState, Shapes, Array | None]:
-        from formation_control.sim.sensors import points_to_shapes, sonar_points, sonar_ranges
-
         measured = self.plant.measure(state, rng)
         if self.odometry is not None:  # encoders replace the absolute pose measurement
             measured = FleetState(
