@@ -28,7 +28,8 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from formation_control import corners, geometry
+from formation_control import geometry
+from formation_control.rules import contacts, detours
 
 Array = NDArray[np.float64]
 
@@ -80,13 +81,15 @@ def clearance_field(obstacles: geometry.Shapes, lo: Array, hi: Array) -> tuple[A
     ys = lo[1] + CELL * (np.arange(h) + 0.5)
     gx, gy = np.meshgrid(xs, ys)
     pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    field = np.full(len(pts), np.inf)
-    for k in range(len(obstacles)):  # once per obstacle set, not per tick
-        d, _, _ = corners.point_polygon(
-            pts[None], obstacles.vertices[k : k + 1], obstacles.radius[k : k + 1]
-        )
-        field = np.minimum(field, d[0])
-    return field.reshape(h, w), lo.copy()
+    k = len(obstacles)
+    if k == 0:
+        return np.full((h, w), np.inf), lo.copy()
+    d, _, _ = contacts.point_polygon_rows(  # compiled; once per obstacle set, not per tick
+        np.broadcast_to(pts, (k, *pts.shape)).copy(),
+        np.ascontiguousarray(obstacles.vertices, dtype=np.float64),
+        np.ascontiguousarray(obstacles.radius, dtype=np.float64),
+    )
+    return d.min(axis=0).reshape(h, w), lo.copy()
 
 
 def path_nodes(obstacles: geometry.Shapes, offset: float) -> Array:
@@ -129,13 +132,14 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
     field, origin = clearance_field(obstacles, lo, hi)
     empty = Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
     nodes = path_nodes(obstacles, node_clearance)
-    nodes = nodes[empty.lookup(nodes) >= clearance]
+    nodes = nodes[detours.lookup(nodes, origin, field, CELL) >= clearance]
     v = len(nodes)
     if v == 0:
         return empty
-    rm = Roadmap(origin, field, nodes, np.zeros((v, v)), clearance)
     i, j = np.triu_indices(v, 1)
-    free = rm.segment_free(nodes[i], nodes[j], np.full(len(i), clearance))
+    free = detours.segment_free(
+        nodes[i], nodes[j], np.full(len(i), clearance), origin, field, CELL, TOL
+    )
     length = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     graph = csr_matrix((length[free], (i[free], j[free])), shape=(v, v))
     dist = shortest_path(graph, method="D", directed=False)

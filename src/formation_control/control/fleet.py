@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from formation_control import geometry, navigate
 from formation_control.control.memory import ControllerMemory, Diagnostics
-from formation_control.control.settings import StepSettings, settings
+from formation_control.control.settings import as_record, settings
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand
 
@@ -54,7 +54,7 @@ class FleetController:
     robot: RobotParams
     offsets: Array
     group: Index = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
-    _settings: StepSettings = field(init=False, repr=False, compare=False)
+    _settings: np.ndarray = field(init=False, repr=False, compare=False)
     _group: Index = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -64,7 +64,7 @@ class FleetController:
             grp = np.zeros(n, np.intp)
         if grp.shape != (n,):
             raise ValueError(f"group: expected shape ({n},), got {self.group.shape}")
-        object.__setattr__(self, "_settings", settings(self.params, self.robot))
+        object.__setattr__(self, "_settings", as_record(settings(self.params, self.robot)))
         object.__setattr__(self, "_group", grp)
         object.__setattr__(self, "offsets", np.ascontiguousarray(self.offsets, dtype=np.float64))
 

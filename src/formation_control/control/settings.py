@@ -1,15 +1,19 @@
-"""Everything the compiled step reads, as one typed tuple numba can take as an argument.
+"""Everything the compiled step reads, as one numpy record numba takes as an argument.
 
 :func:`settings` turns a :class:`~formation_control.params.ControllerParams` and a
-:class:`~formation_control.params.RobotParams` into a :class:`StepSettings`: the gains
-and switches, the robot's footprint and limits, and the rules' reach and count
-constants. Numba specialises the step on the tuple's field types only, so new values
-never recompile it. Units are those of the parameter declarations (m, s, N, kg).
+:class:`~formation_control.params.RobotParams` into the fields of :class:`StepSettings`
+(the gains and switches, the robot's footprint and limits, the rules' reach and count
+constants) held in a structured array of one element (:func:`as_record`): the step reads
+``cfg[0].I1`` and so on. A record is typed by its dtype alone (a 76-field tuple costs
+numba 45 us a call to type, the record 2.5 us), and new values never recompile the
+step. Units are those of the parameter declarations (m, s, N, kg).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, get_type_hints
+
+import numpy as np
 
 from formation_control import conflict, estimate, navigate, relax, safety
 from formation_control.params import ControllerParams, RobotParams
@@ -220,3 +224,15 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         cell=navigate.CELL,
         detour_tol=navigate.TOL,
     )
+
+
+def record_dtype() -> np.dtype:
+    """The structured dtype of :class:`StepSettings` (float64, int64, bool fields)."""
+    kinds = {float: np.float64, int: np.int64, bool: np.bool_}
+    hints = get_type_hints(StepSettings)
+    return np.dtype([(name, kinds[hints[name]]) for name in StepSettings._fields])
+
+
+def as_record(values: StepSettings) -> np.ndarray:
+    """The settings as a structured array of shape (1,) (see the module docstring)."""
+    return np.array([tuple(values)], dtype=record_dtype())

@@ -16,7 +16,7 @@ One tick for N robots, in the order of the rules' dependencies:
 
 Each stage calls the pure functions of :mod:`formation_control.laws` and
 :mod:`formation_control.rules`; no formula is written here. Settings travel as one
-:class:`~formation_control.control.settings.StepSettings` tuple.
+:func:`~formation_control.control.settings.as_record` record ``cfg`` (shape (1,)).
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def _distances(a: Array, b: Array) -> Array:
 
 @njit(cache=True, error_model="numpy")
 def plan(
-    s,  # StepSettings
+    cfg: np.ndarray,
     xy_m: Array,
     theta_m: Array,
     v_m: Array,
@@ -132,6 +132,7 @@ def plan(
     fb_active (N,), side (N,), f_rep, base (N, 2), stuck (N,), hold (N,), draw (N,),
     disturbance (N, 2) (the held part; fresh draws are the caller's).
     """
+    s = cfg[0]
     n = xy_m.shape[0]
     # --- the pose the controller acts on -------------------------------------------
     if s.estimate_gain >= 1.0 or not est_started:
@@ -274,7 +275,7 @@ def plan(
 
 @njit(cache=True, error_model="numpy")
 def command(
-    s,  # StepSettings
+    cfg: np.ndarray,
     xy: Array,
     theta: Array,
     heading: Array,
@@ -309,6 +310,7 @@ def command(
     """Stage 3 of a tick: eq. 4 with eq. 9's disturbance (N, 2) N, eqs. 5-8, the knot
     back-off and the safety filter. Returns (total (N, 2), left, right, v, omega (N,)
     the wheel command, governed (N,) bool, backoff (N,) s left)."""
+    s = cfg[0]
     n = xy.shape[0]
     parts = np.empty((2, n, 2))
     parts[0], parts[1] = base, disturbance
