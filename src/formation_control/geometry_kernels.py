@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-__all__ = ["clearance_rows", "polygon_distance_rows"]
+__all__ = ["clearance_row", "clearance_rows", "polygon_distance_rows"]
 
 # np.finfo(np.float64).tiny: the smallest positive normal float64.  An edge whose squared
 # length is not above it is treated as a point when projecting onto it.
@@ -241,10 +241,25 @@ def polygon_distance_rows(a: Array, b: Array) -> tuple[Array, Array, Array, Arra
     return dist, pa, pb, normal
 
 
+@njit(cache=True, nogil=True, inline="always")
+def clearance_row(
+    a: Array, ra: float, b: Array, rb: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """Signed clearance of one row of ``geometry.clearance``: cores ``a`` (Va, 2) and
+    ``b`` (Vb, 2) rounded by radii ``ra`` and ``rb``, m.
+
+    Returns ``clear, nx, ny, pax, pay, pbx, pby``: the gap (m, minus the penetration depth
+    when <= 0), the unit normal from b towards a, the points on the rounded surfaces of a
+    and b (m). Never NaN for finite input (coincident points fall back to (1, 0)).
+    """
+    d, pax, pay, pbx, pby, nx, ny = _row_distance(a, b)
+    return d - ra - rb, nx, ny, pax - ra * nx, pay - ra * ny, pbx + rb * nx, pby + rb * ny
+
+
 @njit(cache=True, nogil=True)
 def clearance_rows(a: Array, ra: Array, b: Array, rb: Array) -> tuple[Array, Array, Array, Array]:
-    """Row-by-row ``geometry.clearance``: cores ``a`` (K, Va, 2) and ``b`` (K, Vb, 2) rounded
-    by radii ``ra`` (K,) and ``rb`` (K,), m.
+    """Row-by-row ``geometry.clearance`` (:func:`clearance_row` per row): cores ``a``
+    (K, Va, 2) and ``b`` (K, Vb, 2) rounded by radii ``ra`` (K,) and ``rb`` (K,), m.
 
     Returns clear (K,) m, normal (K, 2) unit vectors from b towards a, pa (K, 2) and
     pb (K, 2) points on the rounded surfaces, m.  Inputs are not validated.
@@ -255,14 +270,14 @@ def clearance_rows(a: Array, ra: Array, b: Array, rb: Array) -> tuple[Array, Arr
     pb = np.empty((k, 2))
     normal = np.empty((k, 2))
     for r in range(k):
-        d, pax, pay, pbx, pby, nx, ny = _row_distance(a[r], b[r])
-        clear[r] = d - ra[r] - rb[r]
+        c, nx, ny, pax, pay, pbx, pby = clearance_row(a[r], ra[r], b[r], rb[r])
+        clear[r] = c
         normal[r, 0] = nx
         normal[r, 1] = ny
-        pa[r, 0] = pax - ra[r] * nx
-        pa[r, 1] = pay - ra[r] * ny
-        pb[r, 0] = pbx + rb[r] * nx
-        pb[r, 1] = pby + rb[r] * ny
+        pa[r, 0] = pax
+        pa[r, 1] = pay
+        pb[r, 0] = pbx
+        pb[r, 1] = pby
     return clear, normal, pa, pb
 
 

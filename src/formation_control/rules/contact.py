@@ -3,7 +3,9 @@
 Mirrors :func:`formation_control.forces.contact_force`: for a body pair (i, j) at
 clearance c below ``distance`` (m), robot i is pushed along the footprint normal (from
 j's body towards i's) with magnitude gain * (1/max(c, 1 mm) - 1/distance), N, and robot
-j receives the opposite force. Lengths in m, forces in N, ``gain`` in N m.
+j receives the opposite force: the barrier of the obstacles,
+:func:`formation_control.laws.obstacles.barrier_magnitude`, between bodies. Lengths in m,
+forces in N, ``gain`` in N m.
 """
 
 from __future__ import annotations
@@ -12,26 +14,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.laws.obstacles import barrier_magnitude
+
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
-
-CONTACT_FLOOR = 1e-3
-"""m: clearances below this count as this in the barrier (no division by zero)."""
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def barrier_magnitude(clear: float, gain: float, distance: float) -> float:
-    """Near-contact barrier magnitude (default's contact rule), N.
-
-    gain * (1/max(c, 1 mm) - 1/distance) for clearance c (m) < ``distance`` (m), else 0.
-    ``gain`` N m. Never infinite: the clearance is floored at CONTACT_FLOOR; a NaN
-    clearance gives 0 (numpy's mask). The same
-    formula as :func:`formation_control.forces.obstacle_barrier` (body-obstacle pairs).
-    """
-    if clear < distance:
-        c = clear if clear > CONTACT_FLOOR else CONTACT_FLOOR
-        return gain * (1.0 / c - 1.0 / distance)
-    return 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -49,9 +35,10 @@ def contact_force(
     Mirrors :func:`formation_control.forces.contact_force`. clearance (K,) m body
     clearances of the pairs (i, j) (K,) int; normal (K, 2) unit vectors from j's body
     towards i's; gain N m; distance m; n robots. Robot i gets +mag * normal, robot j
-    -mag * normal (:func:`barrier_magnitude`); zero beyond ``distance``, with no pairs or
-    with gain 0. As numpy's bincount, the +f of every pair on its i and the f of every
-    pair on its j are summed separately (in pair order) and then subtracted.
+    -mag * normal (mag: :func:`~formation_control.laws.obstacles.barrier_magnitude`);
+    zero beyond ``distance``, with no pairs or with gain 0. As numpy's bincount, the +f
+    of every pair on its i and the f of every pair on its j are summed separately (in
+    pair order) and then subtracted.
     """
     out = np.zeros((n, 2))
     k = i.shape[0]

@@ -14,7 +14,7 @@ fleet-level function per numpy function it mirrors:
 =======================  ==========================================================
 
 Clearances of rounded convex polygons run the compiled distance of
-:mod:`formation_control.geometry_kernels` (``_row_distance``, the row kernel behind
+:mod:`formation_control.geometry_kernels` (``clearance_row``, the row kernel behind
 ``geometry.clearance``), so they agree with numpy to the last bit. Obstacles arrive as
 ``verts (K, V, 2)`` and ``radius (K,)`` (the fields of ``geometry.Shapes``); lengths are
 metres, float64; indices int64 (np.intp).
@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.geometry_kernels import _row_distance
+from formation_control.geometry_kernels import clearance_row
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -41,26 +41,10 @@ __all__ = [
     "point_polygon",
     "point_polygon_rows",
     "rect_vertices",
-    "rounded_clearance",
 ]
 
 EPS = 1e-12
 """corners.EPS: squared edge lengths and distances below this are degenerate."""
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def rounded_clearance(
-    a: Array, ra: float, b: Array, rb: float
-) -> tuple[float, float, float, float, float, float, float]:
-    """Signed clearance between two rounded convex polygons (one row of
-    ``geometry.clearance``): cores ``a`` (Va, 2) and ``b`` (Vb, 2), radii ``ra``, ``rb``, m.
-
-    Returns ``clear, nx, ny, pax, pay, pbx, pby``: the gap (m, minus the penetration depth
-    when <= 0), the unit normal from b towards a, the points on the rounded surfaces of a
-    and b (m). Never NaN for finite input (coincident points fall back to (1, 0)).
-    """
-    d, pax, pay, pbx, pby, nx, ny = _row_distance(a, b)
-    return d - ra - rb, nx, ny, pax - ra * nx, pay - ra * ny, pbx + rb * nx, pby + rb * ny
 
 
 @njit(cache=True, error_model="numpy")
@@ -102,7 +86,7 @@ def obstacle_clearance(
     point = np.empty((n, k, 2))
     for r in range(n):
         for o in range(k):
-            c, nx, ny, pax, pay, _, _ = rounded_clearance(body[r], body_radius, verts[o], radius[o])
+            c, nx, ny, pax, pay, _, _ = clearance_row(body[r], body_radius, verts[o], radius[o])
             clear[r, o] = c
             normal[r, o, 0] = nx
             normal[r, o, 1] = ny
@@ -156,9 +140,7 @@ def body_pairs(
         if not keep[q]:
             continue
         a, b = i[q], j[q]
-        c, nx, ny, pax, pay, pbx, pby = rounded_clearance(
-            body[a], body_radius, body[b], body_radius
-        )
+        c, nx, ny, pax, pay, pbx, pby = clearance_row(body[a], body_radius, body[b], body_radius)
         ci[r] = a
         cj[r] = b
         clear[r] = c

@@ -9,11 +9,11 @@ each obstacle towards each robot and centroids (K, 2).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from formation_control.laws.attraction import unit
 
 Array = NDArray[np.float64]
 Side = NDArray[np.int8]
@@ -22,19 +22,6 @@ Bool = NDArray[np.bool_]
 SIDE_TIE = 0.02
 """m: a robot closer than this to the line through the obstacle's centroid along its way
 to the slot is dead centre and takes side +1 (``conflict.choose_side``'s default)."""
-
-UNIT_EPS = 1e-12
-"""Vectors shorter than this have no direction (``forces.unit``)."""
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def unit_or(x: float, y: float, fx: float, fy: float) -> tuple[float, float]:
-    """Unit vector of (x, y), or the fallback (fx, fy) where its norm is not above
-    UNIT_EPS (also for NaN), as :func:`formation_control.forces.unit` with a fallback."""
-    norm = math.sqrt(x * x + y * y)
-    if norm > UNIT_EPS:
-        return x / norm, y / norm
-    return fx, fy
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -262,7 +249,7 @@ def escape(
         return out, new
     for r in range(n):
         k = _argmin(oc[r])
-        gx, gy = unit_or(
+        gx, gy, _ = unit(
             slot_xy[r, 0] - xy[r, 0], slot_xy[r, 1] - xy[r, 1], heading[r, 0], heading[r, 1]
         )
         s = side_of(

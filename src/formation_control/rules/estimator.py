@@ -1,7 +1,7 @@
 """The controller's pose estimator (default controller), compiled.
 
 Mirrors :func:`formation_control.estimate.blend_pose`: odometry over one tick from the
-previous estimate (exact arcs, :func:`formation_control.kinematics.integrate_body`),
+previous estimate (exact arcs, :func:`formation_control.kinematics.arc_motion`),
 blended with the measurement by a constant gain; a measurement farther than RESET from
 the prediction resets the estimate to it. Lengths in m, angles in rad, speeds in m/s
 and rad/s, times in s.
@@ -15,54 +15,13 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.kinematics import arc_motion, wrap_angle
+
 Array = NDArray[np.float64]
 
 RESET = 0.20
 """m: a measurement farther than this from the prediction resets the estimate to it
 (``estimate.RESET``)."""
-
-STRAIGHT = 1e-9
-"""rad/s: below this turn rate the tick is a straight line (``kinematics``)."""
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def wrap(angle: float) -> float:
-    """Angle wrapped to (-pi, pi] as arctan2(sin a, cos a), rad."""
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def unicycle_arc(
-    x: float, y: float, theta: float, v: float, omega: float, dt: float
-) -> tuple[float, float, float]:
-    """Exact unicycle pose after dt (``kinematics.integrate_unicycle``, one robot).
-
-    x' = x + v/omega (sin(theta + omega dt) - sin theta),
-    y' = y - v/omega (cos(theta + omega dt) - cos theta); straight (x + v dt cos theta,
-    y + v dt sin theta) where |omega| < STRAIGHT. Position m, heading rad, v m/s,
-    omega rad/s, dt s. Returns (x', y', theta' wrapped to (-pi, pi]).
-    """
-    th1 = theta + omega * dt
-    if abs(omega) < STRAIGHT:
-        dx = v * dt * math.cos(theta)
-        dy = v * dt * math.sin(theta)
-    else:
-        dx = v / omega * (math.sin(th1) - math.sin(theta))
-        dy = -v / omega * (math.cos(th1) - math.cos(theta))
-    return x + dx, y + dy, wrap(th1)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def body_arc(
-    x: float, y: float, theta: float, v: float, omega: float, dt: float, axle_offset: float
-) -> tuple[float, float, float]:
-    """Exact motion of the body centre ``axle_offset`` m ahead of the axle centre
-    (``kinematics.integrate_body``, one robot): the axle follows :func:`unicycle_arc`
-    and the body rides rigidly with it. Returns (x', y', theta')."""
-    ax, ay, th1 = unicycle_arc(
-        x - axle_offset * math.cos(theta), y - axle_offset * math.sin(theta), theta, v, omega, dt
-    )
-    return ax + axle_offset * math.cos(th1), ay + axle_offset * math.sin(th1), th1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -81,18 +40,21 @@ def blend_one(
 ) -> tuple[float, float, float]:
     """New pose estimate of one robot (default's estimator rule).
 
-    prediction = the previous estimate (ex, ey, eth) moved by :func:`body_arc` with the
-    last tick's encoder speeds v (m/s), omega (rad/s) over dt (s); estimate =
-    prediction + g (measurement (mx, my, mth) - prediction), heading difference wrapped,
+    prediction = the previous estimate (ex, ey, eth) moved along the exact arc
+    (:func:`formation_control.kinematics.arc_motion`) by the last tick's encoder speeds
+    v (m/s), omega (rad/s) over dt (s); estimate = prediction + g (measurement
+    (mx, my, mth) - prediction), heading difference wrapped,
     g = ``gain`` or 1 where the measurement lies farther than RESET (m) from the
     prediction. Returns (x, y, theta wrapped to (-pi, pi]).
     """
-    px, py, pth = body_arc(ex, ey, eth, v, omega, dt, axle_offset)
+    px, py, pth, _, _ = arc_motion(
+        ex, ey, math.cos(eth), math.sin(eth), eth, v, omega, dt, axle_offset
+    )
     dx = mx - px
     dy = my - py
-    dth = wrap(mth - pth)
+    dth = wrap_angle(mth - pth)
     g = 1.0 if math.sqrt(dx * dx + dy * dy) > RESET else gain
-    return px + g * dx, py + g * dy, wrap(pth + g * dth)
+    return px + g * dx, py + g * dy, wrap_angle(pth + g * dth)
 
 
 @njit(cache=True, error_model="numpy")

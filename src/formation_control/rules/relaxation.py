@@ -5,7 +5,7 @@ Mirrors :mod:`formation_control.relax` (``relax_slots``, ``space_out``,
 ``approach_offset`` and the private ``_point_clear``, ``_exit_shift``, ``_push_out``) and
 the composition ``FleetController._relax``; see :mod:`formation_control.relax` for the
 rule. Point-to-obstacle clearances run the compiled distance of
-:mod:`formation_control.geometry_kernels` through :func:`contacts.rounded_clearance`, as
+:mod:`formation_control.geometry_kernels` (its row kernel ``clearance_row``), as
 ``geometry.clearance`` does for numpy, so both agree to the last bit. Obstacles arrive as
 ``verts (K, V, 2)``, ``radius (K,)`` and ``centroid (K, 2)`` (``geometry.Shapes``
 fields); lengths m, speeds m/s, angles rad.
@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.contacts import rounded_clearance
+from formation_control.geometry_kernels import clearance_row
 
 Array = NDArray[np.float64]
 Int8 = NDArray[np.int8]
@@ -49,7 +49,7 @@ def point_clear(
     one entry of relax._point_clear. ``pt`` (1, 2) is scratch space (overwritten)."""
     pt[0, 0] = x
     pt[0, 1] = y
-    c, nx, ny, _, _, _, _ = rounded_clearance(pt, 0.0, verts, radius + grow)
+    c, nx, ny, _, _, _, _ = clearance_row(pt, 0.0, verts, radius + grow)
     return c, nx, ny
 
 

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from formation_control.laws.attraction import attraction_paper_robot, attraction_pd_robot
 from formation_control.laws.conflict import deadlocked, repulsion_feedback_robot
 from formation_control.laws.dynamics import force_to_velocity_robot, wheel_command_robot
-from formation_control.laws.neighbours import neighbour_magnitude
+from formation_control.laws.neighbours import formation_rest_length, neighbour_magnitude
 from formation_control.laws.resultant import finite_or_zero
 from formation_control.swarm.cells import cell_sort, scene_grids
 from formation_control.swarm.plant import arc_motion, drive
@@ -225,14 +225,14 @@ def _pair_forces(
                     if rest_by_slot:
                         for q in range(m):
                             b = hitu[q]
-                            rest = L
-                            if sgrp[a] == sgrp[b]:
-                                ex, ey = sox[a] - sox[b], soy[a] - soy[b]
-                                gx, gy = sslx[a] - sslx[b], ssly[a] - ssly[b]
-                                rest = min(
-                                    math.sqrt(ex * ex + ey * ey), math.sqrt(gx * gx + gy * gy)
-                                )
-                            brest[q] = rest
+                            brest[q] = formation_rest_length(
+                                sgrp[a] == sgrp[b],
+                                sox[a] - sox[b],
+                                soy[a] - soy[b],
+                                sslx[a] - sslx[b],
+                                ssly[a] - ssly[b],
+                                L,
+                            )
                     else:
                         brest[:m] = L
                     # (2) magnitudes, over contiguous rows (vectorised)
