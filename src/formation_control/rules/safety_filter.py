@@ -10,8 +10,10 @@ corners) among those that meet
   |omega| <= SOFT_TURN_MAX (2 rows) and its MAX_ROWS tightest safety rows;
 - soft: its MAX_SOFT tightest soft rows,
 
-the exact 2-D QP of ``safety_kernels.closest_feasible_rows`` (imported, not copied), the
-rows laid out and ordered as ``safety._solve`` and ``safety.pad_rows`` lay them out. While
+the exact 2-D QP, solved incrementally (RVO2's linearProgram2, :mod:`.safety_qp`: O(R)
+expected in a robot's R rows) where numpy's ``safety.closest_feasible`` tries every
+candidate point (O(R^3)); the closest point is unique, so both give the same command up
+to round-off. The rows are those ``safety._solve`` and ``safety.pad_rows`` keep. While
 that QP has a solution everything here is ``safety.filter_command``'s arithmetic.
 
 Where it has none, numpy relaxed the soft rows by the first slack of
@@ -26,8 +28,9 @@ are the MAX_SOFT tightest by b, as in the unrelaxed QP (numpy re-ranked them by 
 loosened b at each slack). The turning cap keeps numpy's rule: it is a hard row
 whenever the soft rows are (for a robot with no soft rows too, as numpy's first QP), and
 goes with them only when the hard rows alone (box, cap, safety rows) have no common
-point; then, as numpy does past its last slack, the QP over the wheel box and the safety
-rows alone picks the command with the least worst safety violation.
+point; then, as numpy does past its last slack, numpy's candidate QP
+(``safety_kernels.closest_feasible_rows``, imported, not copied) over the wheel box and
+the safety rows alone picks the command with the least worst safety violation.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.rules.safety_lp import min_max_violation
+from formation_control.rules.safety_qp import by_robot, closest_point, set_line, tightest
 from formation_control.safety_kernels import closest_feasible_rows
 
 Array = NDArray[np.float64]
@@ -77,26 +81,15 @@ def pad_rows(who: Index, a: Array, b: Array, n: int, keep: int) -> tuple[Array, 
     rows in increasing b (ties in input order, as ``np.lexsort((b, who))``), at most
     ``keep`` of them (its tightest); K = min(keep, most rows of one robot), 0 if R = 0."""
     r = who.shape[0]
-    count = np.zeros(n, np.intp)
-    for i in range(r):
-        count[who[i]] += 1
-    start = np.zeros(n + 1, np.intp)
-    for g in range(n):
-        start[g + 1] = start[g] + count[g]
-    fill = start[:n].copy()
-    order = np.empty(r, np.intp)  # stable counting sort by robot
-    for i in range(r):
-        order[fill[who[i]]] = i
-        fill[who[i]] += 1
-    k = min(keep, count.max()) if r > 0 else 0
+    start, order = by_robot(who, n)
+    k = min(keep, np.max(start[1:] - start[:-1])) if r > 0 else 0
     aa = np.zeros((n, k, 2))
     bb = np.zeros((n, k))
     valid = np.zeros((n, k), np.bool_)
+    sel = np.empty(k, np.intp)
     for g in range(n):
-        idx = order[start[g] : start[g + 1]]
-        tight = np.argsort(b[idx], kind="mergesort")  # stable: ties keep the input order
-        for c in range(min(k, idx.shape[0])):
-            i = idx[tight[c]]
+        for c in range(tightest(order, start[g], start[g + 1], b, k, sel)):
+            i = sel[c]
             aa[g, c, 0], aa[g, c, 1] = a[i, 0], a[i, 1]
             bb[g, c] = b[i]
             valid[g, c] = True
@@ -212,21 +205,18 @@ def _loosened(
     unit row (b + slack |a|, |a|^2 floored at 1e-24 as the QP normalises). Returns
     (found, x, y) in u."""
     k = rows_b.shape[0]
-    a1 = np.empty((1, k, 2))
-    b1 = np.empty((1, k))
-    v1 = np.empty((1, k), np.bool_)
-    hard = np.zeros(k, np.bool_)
-    hard[:N_CAPPED] = True
+    lines = np.empty((k, 3))
+    c = 0
     for q in range(k):
-        a1[0, q, 0], a1[0, q, 1], v1[0, q] = rows_a[q, 0], rows_a[q, 1], valid[q]
-        b1[0, q] = rows_b[q]
+        if not valid[q]:
+            continue
+        bq = rows_b[q]
         if q >= n_front:
             sq = rows_a[q, 0] * rows_a[q, 0] + rows_a[q, 1] * rows_a[q, 1]
-            b1[0, q] += slack * math.sqrt(max(sq, 1e-24))
-    u = np.empty((1, 2))
-    u[0, 0], u[0, 1] = u0, u1
-    x, ok = closest_feasible_rows(u, a1, b1, v1, hard, False)
-    return ok[0], x[0, 0], x[0, 1]
+            bq += slack * math.sqrt(max(sq, 1e-24))
+        set_line(lines, c, rows_a[q, 0], rows_a[q, 1], bq)
+        c += 1
+    return closest_point(lines, c, u0, u1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -311,24 +301,40 @@ def filter_command(
             governed[i] = True
     v_out, w_out = v_lim.copy(), omega_lim.copy()
     bad = np.flatnonzero(governed)
-    m = bad.shape[0]
-    if m == 0:
+    if bad.shape[0] == 0:
         return v_out, w_out, governed
-    rows_a, rows_b, valid, n_front = row_blocks(
-        bad, who, a, b, soft_who, soft_a, soft_b, box_a, box_b, half_diagonal
-    )
-    u = np.empty((m, 2))
-    for r in range(m):
-        u[r, 0], u[r, 1] = v_req[bad[r]], half_diagonal * omega_req[bad[r]]
-    hard = np.zeros(rows_b.shape[1], np.bool_)
-    hard[:N_CAPPED] = True
-    x, feasible = closest_feasible_rows(u, rows_a, rows_b, valid, hard, False)
-    for r in range(m):
-        if not feasible[r]:
-            x[r, 0], x[r, 1] = infeasible_command(
-                u[r, 0], u[r, 1], rows_a[r], rows_b[r], valid[r], n_front
-            )
-        v_out[bad[r]], w_out[bad[r]] = x[r, 0], x[r, 1] / half_diagonal
+    inv = 1.0 / half_diagonal
+    h_start, h_order = by_robot(who, n)
+    s_start, s_order = by_robot(soft_who, n)
+    raw = np.empty((N_CAPPED + MAX_ROWS + MAX_SOFT, 3))  # one robot's rows (a0, a1, b) in u
+    lines = np.empty_like(raw)
+    h_sel = np.empty(MAX_ROWS, np.intp)
+    s_sel = np.empty(MAX_SOFT, np.intp)
+    for g in bad:
+        for q in range(N_BOX):
+            raw[q, 0], raw[q, 1], raw[q, 2] = box_a[g, q, 0], box_a[g, q, 1] * inv, box_b[g, q]
+        raw[N_BOX, 0], raw[N_BOX, 1], raw[N_BOX, 2] = 0.0, inv, SOFT_TURN_MAX
+        raw[N_BOX + 1, 0], raw[N_BOX + 1, 1], raw[N_BOX + 1, 2] = 0.0, -inv, SOFT_TURN_MAX
+        nh = tightest(h_order, h_start[g], h_start[g + 1], b, MAX_ROWS, h_sel)
+        for c in range(nh):
+            q = h_sel[c]
+            raw[N_CAPPED + c, 0], raw[N_CAPPED + c, 1] = a[q, 0], a[q, 1] * inv
+            raw[N_CAPPED + c, 2] = b[q]
+        n_front = N_CAPPED + nh
+        ns = tightest(s_order, s_start[g], s_start[g + 1], soft_b, MAX_SOFT, s_sel)
+        for c in range(ns):
+            q = s_sel[c]
+            raw[n_front + c, 0], raw[n_front + c, 1] = soft_a[q, 0], soft_a[q, 1] * inv
+            raw[n_front + c, 2] = soft_b[q]
+        rows = n_front + ns
+        for q in range(rows):
+            set_line(lines, q, raw[q, 0], raw[q, 1], raw[q, 2])
+        u0, u1 = v_req[g], half_diagonal * omega_req[g]
+        found, x, y = closest_point(lines, rows, u0, u1)
+        if not found:
+            ra, rb, rv = raw[:rows, :2].copy(), raw[:rows, 2].copy(), np.ones(rows, np.bool_)
+            x, y = infeasible_command(u0, u1, ra, rb, rv, n_front)
+        v_out[g], w_out[g] = x, y / half_diagonal
     return v_out, w_out, governed
 
 

@@ -1,0 +1,130 @@
+"""The safety filter's incremental QP (rules.safety_qp) against hand values and numpy's
+candidate QP ``safety.closest_feasible_numpy``, and its row selection against numpy's sort."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from formation_control import safety
+from formation_control.rules import safety_qp as qp
+
+PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def lines_of(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rows a (K, 2), b (K,) as the unit lines (K, 3) the QP reads."""
+    out = np.empty((len(b), 3))
+    for k in range(len(b)):
+        qp.set_line(out, k, a[k, 0], a[k, 1], b[k])
+    return out
+
+
+def reference(u: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, bool]:
+    """numpy's candidate QP for one robot, every row a safety row."""
+    k = len(b)
+    x, ok = safety.closest_feasible_numpy(
+        u[None], a[None], b[None], np.ones((1, k), np.bool_), np.zeros(k, np.bool_)
+    )
+    return x[0], bool(ok[0])
+
+
+def test_by_robot_hand() -> None:
+    # rows of robots 1, 0, 1, 2: robot 0 has row 1, robot 1 rows 0 and 2, robot 2 row 3
+    start, order = qp.by_robot(np.array([1, 0, 1, 2], np.intp), 4)
+    assert start.tolist() == [0, 1, 3, 4, 4]
+    assert order.tolist() == [1, 0, 2, 3]
+    start, order = qp.by_robot(np.zeros(0, np.intp), 2)
+    assert start.tolist() == [0, 0, 0] and order.shape == (0,)
+
+
+def test_tightest_hand() -> None:
+    # b = 0.3, 0.1, 0.2, 0.1: the two tightest are rows 1 and 3 (tie at 0.1: input order)
+    b = np.array([0.3, 0.1, 0.2, 0.1])
+    out = np.empty(2, np.intp)
+    assert qp.tightest(np.arange(4), 0, 4, b, 2, out) == 2
+    assert out.tolist() == [1, 3]
+    assert qp.tightest(np.arange(4), 0, 0, b, 2, out) == 0
+    assert qp.tightest(np.arange(4), 0, 4, b, 0, out) == 0
+
+
+@PROP
+@given(seed=st.integers(0, 2**32 - 1), r=st.integers(0, 60), keep=st.integers(1, 40))
+def test_tightest_is_a_stable_sort_s_head(seed: int, r: int, keep: int) -> None:
+    rng = np.random.default_rng(seed)
+    b = rng.integers(0, 5, r).astype(np.float64)  # many ties
+    order = rng.permutation(r).astype(np.intp)
+    lo = int(rng.integers(0, r + 1))
+    out = np.empty(keep, np.intp)
+    count = qp.tightest(order, lo, r, b, keep, out)
+    idx = order[lo:]
+    ref = idx[np.argsort(b[idx], kind="mergesort")][:keep]
+    assert out[:count].tolist() == ref.tolist()
+
+
+def test_closest_point_hand_corner_and_edge() -> None:
+    # x <= 1 and y <= 1 from u = (2, 3): the corner (1, 1); from u = (0.5, 3): (0.5, 1)
+    a = np.array([[1.0, 0.0], [0.0, 2.0]])  # 2 y <= 2 is y <= 1 (normalised)
+    b = np.array([1.0, 2.0])
+    found, x, y = qp.closest_point(lines_of(a, b), 2, 2.0, 3.0)
+    assert found and (x, y) == (1.0, 1.0)
+    found, x, y = qp.closest_point(lines_of(a, b), 2, 0.5, 3.0)
+    assert found and (x, y) == (0.5, 1.0)
+    # u already feasible: u itself; no lines: u
+    assert qp.closest_point(lines_of(a, b), 2, 0.25, -4.0) == (True, 0.25, -4.0)
+    assert qp.closest_point(np.zeros((0, 3)), 0, 0.25, -4.0) == (True, 0.25, -4.0)
+    # x <= -1 and -x <= -1 (x >= 1): empty
+    a2, b2 = np.array([[1.0, 0.0], [-1.0, 0.0]]), np.array([-1.0, -1.0])
+    assert not qp.closest_point(lines_of(a2, b2), 2, 0.0, 0.0)[0]
+
+
+@PROP
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    k=st.integers(1, 24),
+    tight=st.floats(0.0, 1.0),
+    parallel=st.booleans(),
+)
+def test_closest_point_is_numpy_s(seed: int, k: int, tight: float, parallel: bool) -> None:
+    """Random rows met at a point z (a fraction ``tight`` of them just: many lines through
+    one point), optionally with parallel pairs and a zero row; the same point as numpy's
+    candidates, whatever the row order."""
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(-0.5, 0.5, 2)
+    a = rng.normal(size=(k, 2))
+    if parallel and k > 1:
+        a[1::2] = a[0::2][: len(a[1::2])] * rng.choice([-1.0, 2.0])
+    if k > 2 and seed % 3 == 0:
+        a[2] = 0.0
+    slack = rng.uniform(0.0, 0.3, k) * (rng.random(k) >= tight)
+    b = a @ z + slack
+    u = rng.uniform(-2.0, 2.0, 2)
+    x_ref, ok = reference(u, a, b)
+    assert ok
+    for perm in (np.arange(k), rng.permutation(k)):
+        found, x, y = qp.closest_point(lines_of(a[perm], b[perm]), k, u[0], u[1])
+        assert found
+        assert_allclose([x, y], x_ref, rtol=0, atol=1e-9)
+
+
+@PROP
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(2, 16))
+def test_closest_point_finds_no_point_where_numpy_finds_none(seed: int, k: int) -> None:
+    """Random bounds: some sets of rows are empty. Both agree on whether a point exists
+    (they differ only in a 1e-10..1e-9 m/s round-off band), and on the point when it
+    does; a point found breaks no row by more than 1e-9."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(k, 2))
+    b = rng.uniform(-1.0, 0.3, k)
+    u = rng.uniform(-1.0, 1.0, 2)
+    x_ref, ok = reference(u, a, b)
+    found, x, y = qp.closest_point(lines_of(a, b), k, u[0], u[1])
+    an = a / np.linalg.norm(a, axis=1)[:, None]
+    bn = b / np.linalg.norm(a, axis=1)
+    if found:
+        assert np.max(an @ [x, y] - bn) <= 1e-9
+    assert found == ok
+    if ok:
+        assert_allclose([x, y], x_ref, rtol=0, atol=1e-9)
