@@ -18,6 +18,7 @@ from formation_control.kinematics import (
     integrate_unicycle,
     wrap_angle,
 )
+from formation_control.laws.dynamics import body_velocity_robot
 from formation_control.params import RobotParams
 from formation_control.reference import (
     LeaderSet,
@@ -32,7 +33,6 @@ from formation_control.reference import (
 from formation_control.sim.noise import PLATFORM
 from formation_control.sim.plant import (
     DiffDrivePlant,
-    body_velocity,
     drive,
     plant_step,
     step_plant,
@@ -206,7 +206,7 @@ def test_wheel_limit_body_velocity_drive_hand_values() -> None:
     assert wheel_limit(-1.0, -0.29, 0.05, 0.3) == -0.3
     assert wheel_limit(0.12, 0.1, 0.05, 0.3) == 0.12
     # v = (0.1 + 0.3)/2 = 0.2, w = (0.3 - 0.1)/0.25 = 0.8
-    assert_allclose(body_velocity(0.1, 0.3, 0.25), (0.2, 0.8), atol=1e-15)
+    assert_allclose(body_velocity_robot(0.1, 0.3, 0.25), (0.2, 0.8), atol=1e-15)
     # left 0.5 -> 0.15, right -0.5 -> 0.05; v = 0.1, w = (0.05 - 0.15)/0.25 = -0.4
     assert_allclose(
         drive(0.5, -0.5, 0.1, 0.1, 0.05, 0.3, 0.25), (0.15, 0.05, 0.1, -0.4), atol=1e-15

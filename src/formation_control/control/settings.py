@@ -15,8 +15,12 @@ from typing import NamedTuple, get_type_hints
 
 import numpy as np
 
-from formation_control import conflict, estimate, navigate, relax, safety
+from formation_control import navigate
 from formation_control.params import ControllerParams, RobotParams
+from formation_control.rules.estimator import RESET
+from formation_control.rules.knot import KNOT_TOUCH
+from formation_control.rules.relaxation import STILL_SPEED
+from formation_control.rules.safety_filter import MAX_ROWS, MAX_SOFT, SOFT_TURN_MAX
 
 BODY_REACH = 0.5
 """Footprint clearances (contact barrier, safety filter) are computed for robot pairs
@@ -189,13 +193,13 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         governor_margin=p.governor_margin,
         governor_margin_obstacle=p.governor_margin_obstacle,
         estimate_gain=p.estimate_gain,
-        estimate_reset=estimate.RESET,
+        estimate_reset=RESET,
         relax_slots=p.relax_slots,
         relax_margin=p.relax_margin,
         relax_spacing=p.relax_spacing,
         relax_rate=p.relax_rate,
         relax_lookahead=p.relax_lookahead,
-        relax_still=relax.STILL_SPEED,
+        relax_still=STILL_SPEED,
         length=rb.length,
         width=rb.width,
         radius=rb.radius,
@@ -213,14 +217,14 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         crowd_turn=CROWD_TURN,
         pinned_speed=PINNED_SPEED,
         pinned_turn=PINNED_TURN,
-        knot_touch=conflict.KNOT_TOUCH,
+        knot_touch=KNOT_TOUCH,
         reassign_gain=REASSIGN_GAIN,
         reciprocal_neighbours=RECIPROCAL_NEIGHBOURS,
         reciprocal_astray=RECIPROCAL_ASTRAY,
         reciprocal_margin=RECIPROCAL_MARGIN,
-        max_rows=safety.MAX_ROWS,
-        max_soft=safety.MAX_SOFT,
-        soft_turn_max=safety.SOFT_TURN_MAX,
+        max_rows=MAX_ROWS,
+        max_soft=MAX_SOFT,
+        soft_turn_max=SOFT_TURN_MAX,
         cell=navigate.CELL,
         detour_tol=navigate.TOL,
     )

@@ -15,6 +15,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.kinematics import arc_motion, integrate_body, integrate_unicycle
+from formation_control.laws.dynamics import body_velocity_robot
 from formation_control.params import RobotParams
 from formation_control.sim.noise import NoiseModel
 from formation_control.state import FleetState
@@ -41,12 +42,6 @@ def wheel_limit(cmd: float, prev: float, room: float, wheel_max: float) -> float
     return min(max(min(max(cmd, prev - room), prev + room), -wheel_max), wheel_max)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def body_velocity(left: float, right: float, wheel_base: float) -> tuple[float, float]:
-    """Eqs. 7-8 for one robot: v = (v_R + v_L)/2 (m/s), omega = (v_R - v_L)/D (rad/s)."""
-    return 0.5 * (left + right), (right - left) / wheel_base
-
-
 @njit(cache=True, error_model="numpy")
 def drive(
     left_cmd: float,
@@ -58,10 +53,11 @@ def drive(
     wheel_base: float,
 ) -> tuple[float, float, float, float]:
     """The motor drivers of one robot: each wheel through :func:`wheel_limit`, then
-    eqs. 7-8 (:func:`body_velocity`). Returns (left, right, v, w)."""
+    eqs. 7-8 (:func:`formation_control.laws.dynamics.body_velocity_robot`). Returns
+    (left, right, v, w)."""
     left = wheel_limit(left_cmd, prev_left, room, wheel_max)
     right = wheel_limit(right_cmd, prev_right, room, wheel_max)
-    v, w = body_velocity(left, right, wheel_base)
+    v, w = body_velocity_robot(left, right, wheel_base)
     return left, right, v, w
 
 
@@ -115,7 +111,7 @@ def step_plant(
         if noisy:
             el = left * (1.0 + wheel_sigma * noise_left[i])
             er = right * (1.0 + wheel_sigma * noise_right[i])
-        v, w = body_velocity(el, er, wheel_base)
+        v, w = body_velocity_robot(el, er, wheel_base)
         th = theta[i]
         x1, y1, th1, _, _ = arc_motion(
             xy[i, 0], xy[i, 1], math.cos(th), math.sin(th), th, v, w, dt, axle_offset

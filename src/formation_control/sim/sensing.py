@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.dynamics import body_velocity, wheel_speeds
 from formation_control.geometry import Shapes
 from formation_control.kinematics import integrate_body
+from formation_control.laws.dynamics import body_velocity, wheel_speeds
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.sim.sensors import points_to_shapes, sonar_points, sonar_ranges
 from formation_control.sim.setup import Setup
