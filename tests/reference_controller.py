@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+import reference_safety
 from formation_control import assign as swap_assign
 from formation_control import (
     conflict,
@@ -237,7 +238,7 @@ class ReferenceController:
                 rb.wheel_base,
                 p.dt,
             )
-            v_safe, w_safe, governed = safety.filter_command(
+            v_safe, w_safe, governed = reference_safety.filter_command(
                 v_new,
                 w_new,
                 cmd.v,

@@ -1,0 +1,296 @@
+"""One compiled fleet step against one numpy reference step, from states of recorded runs.
+
+Each scenario (the entity and simulation experiments on the DEFAULT preset, trial 0 of
+the smallest scenario of every trap family, and head_on_5 up to its knot back-off) is
+run once with the compiled :class:`formation_control.control.fleet.FleetController`
+driving the robots. The controller's input is kept at every SAMPLE_EVERY-th tick, at
+every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance is
+drawn, and wherever a knot back-off starts. From each kept input (measured state, slots,
+obstacles, memory and the state of the controller's Generator) one compiled step and one
+reference step (``reference_controller.ReferenceController``, numpy, with the exact
+least-violation safety filter of ``reference_safety``) must agree: commands, forces and
+memory to ATOL, flags and slot indices exactly. :func:`test_situations_covered` checks
+that the kept ticks include governed robots, deadlocks, fresh disturbances, soft rows
+that cannot all be met (t* by linprog), hard rows that cannot (the last resort), slot
+exchanges and a back-off, so the comparison cannot pass on idle ticks alone.
+:func:`test_filter_agrees_on_random_rows` compares the two safety filters alone.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections import Counter
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+import pytest
+
+import reference_safety
+from formation_control import experiments, safety, traps
+from formation_control.control.fleet import FleetController
+from formation_control.control.memory import ControllerMemory
+from formation_control.geometry import Shapes
+from formation_control.params import DEFAULT, ControllerParams, RobotParams
+from formation_control.rules import safety_filter
+from formation_control.sim.setup import Setup
+from formation_control.sim.simulator import simulate
+from formation_control.state import FleetState, SlotTargets
+from reference_controller import ReferenceController
+
+ATOL = 1e-9
+SAMPLE_EVERY = 50
+"""Every this many ticks an input is kept, whatever happens in it."""
+GOVERNED_EVERY = 3
+"""Of the ticks where the filter governs or a disturbance is drawn, every this many."""
+SCENARIOS = (
+    "entity",
+    "simulation",
+    *(names[0] for names in traps.FAMILIES.values()),
+    "head_on_5",  # the first knot back-off of the smaller scenarios, at t = 29 s
+)
+DURATION = {"entity": 45.0, "antipodal_8": 40.0, "head_on_5": 31.0}
+"""s: runs cut short (the rest of the run adds time, not situations)."""
+
+
+def scenario(name: str) -> tuple[Setup, ControllerParams]:
+    """Set-up and parameters of one scenario (trap trials: trial 0)."""
+    if name in ("entity", "simulation"):
+        setup, params = getattr(experiments, name)(), DEFAULT
+    else:
+        setup, params = traps.trial_setup(name, 0)
+    if name in DURATION:
+        setup = replace(setup, duration=min(setup.duration, DURATION[name]))
+    return setup, params
+
+
+@dataclass(frozen=True)
+class Tick:
+    """A controller input kept from a run."""
+
+    k: int
+    state: FleetState
+    slots: SlotTargets
+    obstacles: Shapes
+    memory: ControllerMemory
+    rng_state: dict[str, Any]
+
+
+def _copy(obj: Any) -> Any:
+    """A dataclass with its array fields copied (other fields shared, e.g. the roadmap)."""
+    return replace(
+        obj,
+        **{
+            f.name: getattr(obj, f.name).copy()
+            for f in fields(obj)
+            if isinstance(getattr(obj, f.name), np.ndarray)
+        },
+    )
+
+
+class Recorder:
+    """The compiled controller driving a run, keeping some of its inputs (module doc)."""
+
+    def __init__(self, ctrl: FleetController, params: ControllerParams) -> None:
+        self.ctrl = ctrl
+        self.hold, self.backoff_hold = params.disturbance_hold, params.backoff_hold
+        self.kept: list[Tick] = []
+        self.k = 0
+        self.busy = 0  # ticks so far where the filter governed or a disturbance was drawn
+
+    def initial_memory(self, state: FleetState) -> ControllerMemory:
+        return self.ctrl.initial_memory(state)
+
+    def step(
+        self,
+        state: FleetState,
+        slots: SlotTargets,
+        obstacles: Shapes,
+        memory: ControllerMemory,
+        rng: np.random.Generator,
+    ) -> Any:
+        tick = Tick(
+            self.k, _copy(state), _copy(slots), obstacles, _copy(memory), rng.bit_generator.state
+        )
+        out = self.ctrl.step(state, slots, obstacles, memory, rng)
+        busy = bool(out[2].governed.any() or np.any(out[1].hold == self.hold))
+        backoff = out[1].backoff
+        started = backoff is not None and bool(np.any(backoff == self.backoff_hold))
+        if busy:
+            self.busy += 1
+        if self.k % SAMPLE_EVERY == 0 or started or (busy and self.busy % GOVERNED_EVERY == 1):
+            self.kept.append(tick)
+        self.k += 1
+        return out
+
+
+def _generator(state: dict[str, Any]) -> np.random.Generator:
+    """A Generator in the recorded state."""
+    bits = getattr(np.random, state["bit_generator"])()
+    bits.state = state
+    return np.random.Generator(bits)
+
+
+def _differences(
+    name: str, a: Any, b: Any, k: int, out: list[str], worst: dict[str, float]
+) -> None:
+    """Appends to ``out`` every field of the dataclasses a (reference) and b (compiled)
+    that disagrees (floats beyond ATOL, anything else not exactly); the largest float
+    difference of each field goes to ``worst``."""
+    for f in fields(a):
+        key = f"{name}.{f.name}"
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "roadmap_of":
+            if x is not y:
+                out.append(f"tick {k}: {key} differs")
+            continue
+        if f.name == "roadmap":
+            if (x is None) != (y is None) or (
+                x is not None
+                and not (np.array_equal(x.nodes, y.nodes) and np.array_equal(x.dist, y.dist))
+            ):
+                out.append(f"tick {k}: {key} differs")
+            continue
+        if x is None or y is None:
+            if (x is None) != (y is None):
+                out.append(f"tick {k}: {key} is None in one step only")
+            continue
+        x, y = np.asarray(x), np.asarray(y)
+        if x.shape != y.shape or x.dtype.kind != y.dtype.kind:
+            out.append(f"tick {k}: {key} {x.dtype}{x.shape} vs {y.dtype}{y.shape}")
+        elif x.dtype.kind == "f":
+            d = float(np.max(np.abs(x - y), initial=0.0))
+            worst[key] = max(worst.get(key, 0.0), d)
+            if not d <= ATOL:
+                out.append(f"tick {k}: {key} differs by {d:.3g}")
+        elif not np.array_equal(x, y):
+            out.append(f"tick {k}: {key} differs at {np.flatnonzero(x != y)[:5]}")
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """What :func:`compare` found in one scenario: the ticks compared, the disagreements,
+    the largest float difference of each field and the situations met (ticks with)."""
+
+    ticks: int
+    mismatches: list[str]
+    worst: dict[str, float]
+    seen: Counter[str]
+
+
+@functools.cache
+def compare(name: str) -> Agreement:
+    """Runs scenario ``name`` (compiled controller) and compares one step of each
+    controller on every kept input (module docstring)."""
+    setup, params = scenario(name)
+    args = (params, setup.robot, setup.offsets, setup.group)
+    rec = Recorder(FleetController(*args), params)
+    simulate(setup, params, 0, controller=rec)
+    ref, cc = ReferenceController(*args), FleetController(*args)
+    lp: list[float] = []  # t* of every soft block the reference could not meet
+    original = reference_safety.min_max_violation
+
+    def counted(*rows: Any) -> tuple[float, Any]:
+        t, x = original(*rows)
+        lp.append(t)
+        return t, x
+
+    mismatches: list[str] = []
+    worst: dict[str, float] = {}
+    seen: Counter[str] = Counter()
+    reference_safety.min_max_violation = counted
+    try:
+        for t in rec.kept:
+            solved = len(lp)
+            a = ref.step(
+                _copy(t.state),
+                _copy(t.slots),
+                t.obstacles,
+                _copy(t.memory),
+                _generator(t.rng_state),
+            )
+            b = cc.step(
+                _copy(t.state),
+                _copy(t.slots),
+                t.obstacles,
+                _copy(t.memory),
+                _generator(t.rng_state),
+            )
+            for part, x, y in zip(("command", "memory", "diagnostics"), a, b, strict=True):
+                _differences(part, x, y, t.k, mismatches, worst)
+            cmd, mem, diag = a
+            n = len(cmd.v)
+            seen["ticks"] += 1
+            seen["governed"] += bool(diag.governed.any())
+            seen["deadlocked"] += bool(diag.deadlocked.any())
+            seen["disturbance drawn"] += bool(np.any(mem.hold == params.disturbance_hold))
+            seen["feedback"] += bool(diag.feedback_active.any())
+            seen["soft rows infeasible"] += any(np.isfinite(lp[solved:]))
+            seen["hard rows infeasible"] += any(np.isinf(lp[solved:]))
+            seen["slots exchanged"] += bool(
+                diag.slot_index is not None and np.any(diag.slot_index != np.arange(n))
+            )
+            seen["backing off"] += bool(mem.backoff is not None and np.any(mem.backoff > 0))
+    finally:
+        reference_safety.min_max_violation = original
+    return Agreement(len(rec.kept), mismatches, worst, seen)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_one_step_agrees(name: str) -> None:
+    got = compare(name)
+    assert got.ticks >= 20
+    assert not got.mismatches, "\n".join(got.mismatches[:20])
+    assert got.worst["command.v"] <= ATOL  # floats were compared at all
+
+
+def test_situations_covered() -> None:
+    seen: Counter[str] = sum((compare(name).seen for name in SCENARIOS), Counter())
+    for what in ("governed", "deadlocked", "disturbance drawn", "soft rows infeasible"):
+        assert seen[what] >= 10, (what, dict(seen))
+    for what in ("hard rows infeasible", "slots exchanged", "backing off"):
+        assert seen[what] >= 1, (what, dict(seen))
+
+
+def test_filter_agrees_on_random_rows() -> None:
+    """reference_safety.filter_command against the compiled rules.safety_filter on seeded
+    random fleets whose soft rows (and some whose safety rows) cannot all be met."""
+    rb = RobotParams()
+    hd, rng = rb.half_diagonal, np.random.default_rng(7)
+    paths: Counter[str] = Counter()
+    original = reference_safety.min_max_violation
+
+    def counted(*rows: Any) -> tuple[float, Any]:
+        t, x = original(*rows)
+        paths["finite t*" if np.isfinite(t) else "hard infeasible"] += 1
+        return t, x
+
+    reference_safety.min_max_violation = counted
+    try:
+        for _ in range(30):
+            n = 6
+            left, right = rng.uniform(-0.3, 0.3, (2, n))
+            box_a, box_b = safety.wheel_box(
+                left, right, rb.speed_max, rb.wheel_speed_max, rb.accel_max, rb.wheel_base, 0.05
+            )
+            v_req, w_req = rng.uniform(-0.5, 0.5, n), rng.uniform(-3.0, 3.0, n)
+            v_lim, w_lim = 0.5 * (left + right), (right - left) / rb.wheel_base
+            r, q = rng.integers(0, 40), rng.integers(0, 40)
+            who, a, b = rng.integers(0, n, r), rng.normal(size=(r, 2)), rng.uniform(-0.05, 0.3, r)
+            s_who, s_a, s_b = (
+                rng.integers(0, n, q),
+                rng.normal(size=(q, 2)),
+                rng.uniform(-0.3, 0.1, q),
+            )
+            got = safety_filter.filter_command(
+                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, s_who, s_a, s_b
+            )
+            want = reference_safety.filter_command(
+                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, (s_who, s_a, s_b)
+            )
+            np.testing.assert_allclose(got[0], want[0], rtol=0, atol=ATOL)
+            np.testing.assert_allclose(got[1], want[1], rtol=0, atol=ATOL)
+            np.testing.assert_array_equal(got[2], want[2])
+    finally:
+        reference_safety.min_max_violation = original
+    assert paths["finite t*"] >= 10 and paths["hard infeasible"] >= 1, dict(paths)
