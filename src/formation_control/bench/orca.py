@@ -31,7 +31,7 @@ fleet controller. One tick:
    comparison: with the axle 0.10 m behind the centre, turning in place swings the
    centre round the axle, and near the slot the robot orbits it 0.13-0.19 m away
    instead of arriving (two robots swapping places, turn gain 1-3 1/s);
-6. eqs. 7-8 (:func:`dynamics.wheel_speeds`) and :func:`dynamics.limit_wheels` with the
+6. eqs. 7-8 (:func:`laws.dynamics.wheel_speeds`) and :func:`laws.dynamics.limit_wheels` with the
    robot's speed, wheel-speed and acceleration limits, exactly like the fleet
    controller's last stage.
 
@@ -47,9 +47,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import dynamics
 from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
+from formation_control.laws.dynamics import wheel_command
 from formation_control.params import RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand
 
@@ -304,7 +304,8 @@ class OrcaController:
         u = np.array([sim.get_agent_velocity(i).to_tuple() for i in range(n)], dtype=float)
         u = u.reshape(n, 2)
         v_new, w_new, reverse = self._unicycle(u, state.theta, heading, jh, memory.reverse)
-        cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, self.dt)
+        limits = (rb.speed_max, rb.wheel_speed_max, rb.accel_max, rb.wheel_base, self.dt)
+        cmd = WheelCommand(*wheel_command(v_new, w_new, memory.left, memory.right, *limits))
         new_memory = replace(
             memory, left=cmd.left, right=cmd.right, reverse=reverse, sim=sim, obstacle_key=key
         )

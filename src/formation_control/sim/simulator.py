@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control.control.fleet import FleetController
 from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
 from formation_control.params import ControllerParams
@@ -24,7 +25,6 @@ from formation_control.sim.sensing import Sensing
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
 from formation_control.state import FleetState, SlotTargets, WheelCommand
-from formation_control.swarm.factory import make_controller
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -95,15 +95,13 @@ def simulate(
 ) -> SimResult:
     """Run ``setup`` with controller ``params`` (its dt is the tick); deterministic for a
     given seed. ``controller`` replaces the fleet controller built from ``params``
-    (by default :func:`formation_control.swarm.make_controller`: the compiled controller
-    from a few dozen robots when ``params`` allow it, else the numpy one)."""
+    (by default the compiled :class:`formation_control.control.FleetController`)."""
     dt = params.dt
     steps = int(round(setup.duration / dt))
     n = setup.n
     ss = np.random.SeedSequence(seed)
     rng_ctrl, rng_sense, rng_act = (np.random.default_rng(s) for s in ss.spawn(3))
-    # numpy FleetController, or the compiled one for large fleets (same results)
-    ctrl: Controller = controller or make_controller(
+    ctrl: Controller = controller or FleetController(
         params, setup.robot, setup.offsets, setup.group
     )
     plant = DiffDrivePlant(setup.robot, setup.noise)

@@ -34,9 +34,10 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import forces, geometry
+from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory, Diagnostics
+from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.rules.contacts import obstacle_clearance
 from formation_control.state import FleetState, SlotTargets, WheelCommand
@@ -406,7 +407,7 @@ class SwarmController:
         oc, on, _ = obstacle_clearance(
             body, np.ascontiguousarray(obstacles.vertices), obstacles.radius, rb.radius
         )
-        f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
-        f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
+        f_obs = obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
+        f_bar = obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
         f = _c(f_obs + f_bar)
         return f, _frozen(f)

@@ -36,8 +36,8 @@ from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
 from formation_control import formation
+from formation_control.control.pairs import neighbour_pairs
 from formation_control.geometry import rect_vertices
-from formation_control.neighbours import neighbour_pairs
 from formation_control.sim.sensors import SonarRing
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
