@@ -1,8 +1,10 @@
 """Neighbour pairs (the paper's d_ij < P) for the compiled step: a cell list in numba.
 
-The robots are binned into square cells of side P (a counting sort); each robot scans
-its own and the eight surrounding cells for partners of higher index. Pairs come out in
-lexicographic order (i ascending, then j), the order of
+The robots are binned into square cells of side P/2 (a counting sort; cells grow when the
+field would need more than CELLS_PER_ROBOT cells a robot); each robot scans the 5 x 5
+cells around its own for partners of higher index, their coordinates copied in cell
+order so the scan reads memory in sequence. Pairs come out in lexicographic order
+(i ascending, then j), the order of
 :func:`formation_control.neighbours.neighbour_pairs`, so sums over pairs and the
 tie-breaking of the rules that rank pairs match it.
 """
@@ -17,6 +19,11 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
+
+
+CELLS_PER_ROBOT = 4
+"""At most this many cells a robot (at least 1,024 in all): a sparse field gets larger
+cells, not a grid of empty ones."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -37,27 +44,32 @@ def neighbour_pairs(xy: Array, radius: float) -> tuple[Index, Index]:
             x0, y0, x1, y1 = min(x0, x), min(y0, y), max(x1, x), max(y1, y)
     if not x0 <= x1:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    side = max(radius, 1e-9)
-    w = min(int((x1 - x0) / side) + 1, 4096)
-    h = min(int((y1 - y0) / side) + 1, 4096)
-    side_x = max((x1 - x0) / w, side) if w == 4096 else side
-    side_y = max((y1 - y0) / h, side) if h == 4096 else side
+    # cells of side >= radius / 2: a pair closer than radius is at most 2 cells apart
+    side = max(0.5 * radius, 1e-9)
+    most = max(CELLS_PER_ROBOT * n, 1024)
+    while (min((x1 - x0) / side, 1e9) + 1.0) * (min((y1 - y0) / side, 1e9) + 1.0) > most:
+        side *= 2.0
+    w = int((x1 - x0) / side) + 1
+    h = int((y1 - y0) / side) + 1
     cell = np.full(n, -1, np.intp)
     start = np.zeros(w * h + 1, np.intp)
     for a in range(n):
         x, y = xy[a, 0], xy[a, 1]
         if math.isfinite(x) and math.isfinite(y):
-            cx = min(int((x - x0) / side_x), w - 1)
-            cy = min(int((y - y0) / side_y), h - 1)
+            cx = min(int((x - x0) / side), w - 1)
+            cy = min(int((y - y0) / side), h - 1)
             cell[a] = cy * w + cx
             start[cell[a] + 1] += 1
     for c in range(w * h):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
     order = np.empty(n, np.intp)
+    sx = np.empty(n)
+    sy = np.empty(n)
     for a in range(n):  # ascending index inside every cell
         if cell[a] >= 0:
-            order[fill[cell[a]]] = a
+            q = fill[cell[a]]
+            order[q], sx[q], sy[q] = a, xy[a, 0], xy[a, 1]
             fill[cell[a]] += 1
     cap = 16 * n
     pi = np.empty(cap, np.intp)
@@ -67,22 +79,27 @@ def neighbour_pairs(xy: Array, radius: float) -> tuple[Index, Index]:
     for a in range(n):
         if cell[a] < 0:
             continue
+        xa, ya = xy[a, 0], xy[a, 1]
         cx, cy = cell[a] % w, cell[a] // w
         m = 0
-        for gy in range(max(cy - 1, 0), min(cy + 2, h)):
-            for gx in range(max(cx - 1, 0), min(cx + 2, w)):
-                c = gy * w + gx
-                for q in range(start[c], start[c + 1]):
-                    b = order[q]
-                    if b > a:
-                        dx = xy[b, 0] - xy[a, 0]
-                        dy = xy[b, 1] - xy[a, 1]
-                        if dx * dx + dy * dy < r2:
-                            found[m] = b
-                            m += 1
-        found[:m].sort()
-        if k + m > cap:
-            cap = 2 * (k + m)
+        for gy in range(max(cy - 2, 0), min(cy + 3, h)):
+            row = gy * w
+            lo = start[row + max(cx - 2, 0)]  # cells of a row are contiguous in order
+            hi = start[row + min(cx + 3, w)]
+            for q in range(lo, hi):
+                dx = sx[q] - xa
+                dy = sy[q] - ya
+                found[m] = order[q]
+                m += 1 if (order[q] > a) & (dx * dx + dy * dy < r2) else 0
+        for q in range(1, m):  # insertion sort: a few tens, each cell's run ascending
+            b = found[q]
+            t = q
+            while t > 0 and found[t - 1] > b:
+                found[t] = found[t - 1]
+                t -= 1
+            found[t] = b
+        if k + m > cap:  # room for the rest at the rate so far, and a tenth more
+            cap = k + m + int(1.1 * (k + m) / (a + 1) * (n - a)) + 16
             pi2 = np.empty(cap, np.intp)
             pj2 = np.empty(cap, np.intp)
             pi2[:k] = pi[:k]
@@ -92,4 +109,4 @@ def neighbour_pairs(xy: Array, radius: float) -> tuple[Index, Index]:
             pi[k] = a
             pj[k] = found[q]
             k += 1
-    return pi[:k].copy(), pj[:k].copy()
+    return pi[:k], pj[:k]
