@@ -31,11 +31,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control.rules.safety_filter import MAX_ROWS, MAX_SOFT, SOFT_TURN_MAX
+
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
-
-MAX_ROWS = 32
-"""Safety rows a robot keeps (its tightest); more bodies than this nearby is a pile-up."""
 
 
 def approach_cap(clearance: Array, margin: float, accel: float, reach: Array) -> Array:
@@ -319,14 +318,6 @@ def filter_command(
     return v_out, w_out, governed
 
 
-MAX_SOFT = 10
-"""Soft rows a robot keeps (its tightest)."""
-SOFT_TURN_MAX = 1.0
-"""rad/s: a command that meets soft rows turns no faster than this. The body centre sits
-0.10 m ahead of the axle, so a sideways ORCA velocity asks for 10 rad/s per m/s; spinning
-that fast beside another body swings corners in faster than the safety rows see (with
-discs 0.05 m over the half diagonal, 2 of 54 antipodal trials collided by 2 cm without
-this cap, 0 of 20 with it)."""
 SOFT_SLACK = (0.02, 0.05, 0.1, 0.2, 0.4)
 """m/s by which infeasible soft rows are relaxed in turn, all of a robot's at once."""
 

@@ -17,6 +17,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.rules.safety_qp import by_robot, tightest
+
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
@@ -85,41 +87,20 @@ def velocity_row(
     return a0, a1, -(nx * ptx + ny * pty)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _insert_by_distance(slots: Index, start: int, count: int, d: Array) -> None:
-    """Stable insertion sort of slots[start:start + count] (pair indices, in increasing
-    order on entry) by d: ties keep increasing pair index, as np.lexsort does."""
-    for s in range(start + 1, start + count):
-        k = slots[s]
-        t = s
-        while t > start and d[slots[t - 1]] > d[k]:
-            slots[t] = slots[t - 1]
-            t -= 1
-        slots[t] = k
-
-
 @njit(cache=True, error_model="numpy")
 def _rank_keep(end: Index, d: Array, n: int, nearest: int, keep: NDArray[np.bool_]) -> None:
     """Marks in ``keep`` (K,) each pair among the ``nearest`` of its ``end`` robot (K,
     values in [0, n)) by distance d (K,): its rank in np.lexsort((d, end)) within its
-    end's group is below ``nearest``. A counting sort by end (stable) and an insertion
-    sort by d inside each group give exactly lexsort's order."""
-    k_pairs = end.shape[0]
-    start = np.zeros(n + 1, np.intp)
-    for k in range(k_pairs):
-        start[end[k] + 1] += 1
+    end's group is below ``nearest``. The pairs grouped by robot (a stable counting sort,
+    :func:`formation_control.rules.safety_qp.by_robot`) and each group's first
+    ``nearest`` by d, ties in pair order (:func:`~formation_control.rules.safety_qp.tightest`,
+    the rows the safety filter keeps), give exactly lexsort's ranks."""
+    start, order = by_robot(end, n)
+    sel = np.empty(max(nearest, 0), np.intp)
     for r in range(n):
-        start[r + 1] += start[r]
-    fill = start[:n].copy()
-    slots = np.empty(k_pairs, np.intp)
-    for k in range(k_pairs):
-        slots[fill[end[k]]] = k
-        fill[end[k]] += 1
-    for r in range(n):
-        count = start[r + 1] - start[r]
-        _insert_by_distance(slots, start[r], count, d)
-        for s in range(min(count, nearest)):
-            keep[slots[start[r] + s]] = True
+        count = tightest(order, start[r], start[r + 1], d, nearest, sel)
+        for s in range(count):
+            keep[sel[s]] = True
 
 
 # ------------------------------------------------------------------ fleet level
