@@ -35,7 +35,10 @@ Index = NDArray[np.intp]
 
 __all__ = [
     "body_pairs",
+    "corner_contact",
     "corner_contacts",
+    "enclosing_disc",
+    "near_corner_contacts",
     "obstacle_clearance",
     "pair_corner_contacts",
     "point_polygon",
@@ -45,6 +48,9 @@ __all__ = [
 
 EPS = 1e-12
 """corners.EPS: squared edge lengths and distances below this are degenerate."""
+BOUND_TOL = 1e-9
+"""Relative margin (m per m of coordinate) added to an enclosing disc's radius: a corner is
+skipped only when it is farther than its reach by more than any round-off."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -245,31 +251,78 @@ def point_polygon_rows(points: Array, poly: Array, radius: Array) -> tuple[Array
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def corner_contact(
+    cx: float, cy: float, other: Array, radius: float, of_i: bool, out: Array, row: int
+) -> None:
+    """One corner contact (``corners.pair_corner_contacts``): the corner (cx, cy) of one
+    body of a pair against the other's rounded core ``other`` (4, 2), written to
+    out[row] (7,): the clearance (m), the normal from j's body towards i's (2), the point
+    on i (2) and the point on j (2); ``of_i``: the corner is i's (else j's)."""
+    d, nx, ny, qx, qy = point_polygon(cx, cy, other, radius)
+    out[row, 0] = d
+    if of_i:  # normal from j towards the corner
+        out[row, 1], out[row, 2] = nx, ny
+        out[row, 3], out[row, 4] = cx - radius * nx, cy - radius * ny
+        out[row, 5], out[row, 6] = qx, qy
+    else:  # normal from i towards j's corner, reversed
+        out[row, 1], out[row, 2] = -nx, -ny
+        out[row, 3], out[row, 4] = qx, qy
+        out[row, 5], out[row, 6] = cx - radius * nx, cy - radius * ny
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def pair_corner_contacts(body_i: Array, body_j: Array, radius: float, out: Array) -> None:
     """The 8 corner contacts of one robot pair (``corners.pair_corner_contacts``): the
-    corners of i (4, 2) against j's rounded body, then j's corners against i's.
+    corners of i (4, 2) against j's rounded body, then j's corners against i's
+    (:func:`corner_contact`).
 
     Writes ``out`` (8, 7): per contact the clearance (m), the normal from j's body
     towards i's (2), the point on i (2) and the point on j (2).
     """
-    for q in range(4):  # i's corners against j: normal from j towards the corner
-        d, nx, ny, qx, qy = point_polygon(body_i[q, 0], body_i[q, 1], body_j, radius)
-        out[q, 0] = d
-        out[q, 1] = nx
-        out[q, 2] = ny
-        out[q, 3] = body_i[q, 0] - radius * nx
-        out[q, 4] = body_i[q, 1] - radius * ny
-        out[q, 5] = qx
-        out[q, 6] = qy
-    for q in range(4):  # j's corners against i: normal from i towards j, reversed
-        d, nx, ny, qx, qy = point_polygon(body_j[q, 0], body_j[q, 1], body_i, radius)
-        out[4 + q, 0] = d
-        out[4 + q, 1] = -nx
-        out[4 + q, 2] = -ny
-        out[4 + q, 3] = qx
-        out[4 + q, 4] = qy
-        out[4 + q, 5] = body_j[q, 0] - radius * nx
-        out[4 + q, 6] = body_j[q, 1] - radius * ny
+    for q in range(4):
+        corner_contact(body_i[q, 0], body_i[q, 1], body_j, radius, True, out, q)
+    for q in range(4):
+        corner_contact(body_j[q, 0], body_j[q, 1], body_i, radius, False, out, 4 + q)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def enclosing_disc(poly: Array) -> tuple[float, float, float]:
+    """A disc holding the polygon ``poly`` (V, 2): (cx, cy) its vertex mean, radius the
+    distance to the farthest vertex plus BOUND_TOL (1 + |cx| + |cy|) (m), so that round-off
+    never makes it smaller than the polygon."""
+    nv = poly.shape[0]
+    cx, cy = 0.0, 0.0
+    for v in range(nv):
+        cx += poly[v, 0]
+        cy += poly[v, 1]
+    cx, cy = cx / nv, cy / nv
+    r2 = 0.0
+    for v in range(nv):
+        r2 = max(r2, (poly[v, 0] - cx) ** 2 + (poly[v, 1] - cy) ** 2)
+    return cx, cy, math.sqrt(r2) + BOUND_TOL * (1.0 + abs(cx) + abs(cy))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def near_corner_contacts(
+    body_i: Array, body_j: Array, radius: float, reach: float, out: Array
+) -> int:
+    """The corner contacts of one pair closer than ``reach`` (m), in the order of
+    :func:`pair_corner_contacts`, written to out[:count] (out (8, 7)); returns count. A
+    corner farther than reach from the other's enclosing disc (:func:`enclosing_disc`)
+    grown by ``radius`` is farther than reach from its body and is not measured."""
+    count = 0
+    for side in range(2):
+        mine, other = (body_i, body_j) if side == 0 else (body_j, body_i)
+        ox, oy, orad = enclosing_disc(other)
+        far = reach + orad + radius
+        for q in range(4):
+            cx, cy = mine[q, 0], mine[q, 1]
+            if (cx - ox) ** 2 + (cy - oy) ** 2 > far * far:
+                continue
+            corner_contact(cx, cy, other, radius, side == 0, out, count)
+            if out[count, 0] < reach:
+                count += 1
+    return count
 
 
 @njit(cache=True, error_model="numpy")
@@ -304,15 +357,27 @@ def corner_contacts(
     kept where closer than corner_reach.
     """
     m = bi.shape[0]
-    close = np.flatnonzero(bclear < corner_reach)
-    buf = np.empty((close.shape[0], 8, 7))
+    cap = 8
+    for r in range(m):  # room for 4 contacts a close pair (3.5 in a dense crowd)
+        cap += 4 if bclear[r] < corner_reach else 0
+    buf = np.empty((cap, 7))  # the corner contacts kept, in order, and their pair
+    pair = np.empty(cap, np.intp)
+    one = np.empty((8, 7))
     extra = 0
-    for c in range(close.shape[0]):
-        r = close[c]
-        pair_corner_contacts(body[bi[r]], body[bj[r]], body_radius, buf[c])
-        for q in range(8):
-            if buf[c, q, 0] < corner_reach:
-                extra += 1
+    for r in range(m):
+        if not bclear[r] < corner_reach:
+            continue
+        got = near_corner_contacts(body[bi[r]], body[bj[r]], body_radius, corner_reach, one)
+        if extra + got > cap:
+            cap = 2 * (extra + got)
+            buf2 = np.empty((cap, 7))
+            pair2 = np.empty(cap, np.intp)
+            buf2[:extra] = buf[:extra]
+            pair2[:extra] = pair[:extra]
+            buf, pair = buf2, pair2
+        buf[extra : extra + got] = one[:got]
+        pair[extra : extra + got] = r
+        extra += got
     tot = m + extra
     ci = np.empty(tot, dtype=np.intp)
     cj = np.empty(tot, dtype=np.intp)
@@ -326,21 +391,17 @@ def corner_contacts(
     normal[:m] = bnormal
     pi[:m] = bpoint_i
     pj[:m] = bpoint_j
-    w = m
-    for c in range(close.shape[0]):
-        r = close[c]
-        for q in range(8):
-            if buf[c, q, 0] < corner_reach:
-                ci[w] = bi[r]
-                cj[w] = bj[r]
-                clear[w] = buf[c, q, 0]
-                normal[w, 0] = buf[c, q, 1]
-                normal[w, 1] = buf[c, q, 2]
-                pi[w, 0] = buf[c, q, 3]
-                pi[w, 1] = buf[c, q, 4]
-                pj[w, 0] = buf[c, q, 5]
-                pj[w, 1] = buf[c, q, 6]
-                w += 1
+    for c in range(extra):
+        w, r = m + c, pair[c]
+        ci[w] = bi[r]
+        cj[w] = bj[r]
+        clear[w] = buf[c, 0]
+        normal[w, 0] = buf[c, 1]
+        normal[w, 1] = buf[c, 2]
+        pi[w, 0] = buf[c, 3]
+        pi[w, 1] = buf[c, 4]
+        pj[w, 0] = buf[c, 5]
+        pj[w, 1] = buf[c, 6]
 
     n, k = oc.shape[0], oc.shape[1]
     cnt = 0
