@@ -28,17 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 import reference_safety
-from formation_control import assign as swap_assign
 from formation_control import (
-    conflict,
-    corners,
-    dynamics,
-    estimate,
-    forces,
     geometry,
     navigate,
-    reciprocal,
-    safety,
 )
 from formation_control.control.memory import ControllerMemory, Diagnostics
 from formation_control.control.settings import (
@@ -54,10 +46,12 @@ from formation_control.control.settings import (
     RECIPROCAL_MARGIN,
     RECIPROCAL_NEIGHBOURS,
 )
-from formation_control.neighbours import neighbour_pairs
 from formation_control.params import ControllerParams, RobotParams
-from formation_control.relax import approach_offset, relax_slots
 from formation_control.state import FleetState, SlotTargets, WheelCommand
+from numpy_ref import assign as swap_assign
+from numpy_ref import conflict, corners, dynamics, estimate, forces, reciprocal, safety
+from numpy_ref.neighbours import neighbour_pairs
+from numpy_ref.relax import approach_offset, relax_slots
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linprog
 
-from formation_control import safety
+from numpy_ref import safety
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]

@@ -12,10 +12,11 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import ConvexHull
 
-from formation_control import corners, geometry, traps
-from formation_control.neighbours import neighbour_pairs
+from formation_control import geometry, traps
 from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams
 from formation_control.rules import contacts
+from numpy_ref import corners
+from numpy_ref.neighbours import neighbour_pairs
 from reference_controller import (
     BODY_REACH,
     CORNER_REACH,

@@ -12,7 +12,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from formation_control import conflict, dynamics, forces
 from formation_control.laws import attraction as A
 from formation_control.laws import conflict as C
 from formation_control.laws import dynamics as D
@@ -20,6 +19,7 @@ from formation_control.laws import neighbours as NB
 from formation_control.laws import obstacles as O
 from formation_control.laws import resultant as R
 from formation_control.params import RobotParams
+from numpy_ref import conflict, dynamics, forces
 from reference_controller import ReferenceController
 
 PROP = settings(max_examples=40, deadline=None)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control.control.pairs import neighbour_pairs
-from formation_control.neighbours import all_pairs, tree_pairs
+from numpy_ref.neighbours import all_pairs, tree_pairs
 
 
 def test_hand_example():

@@ -11,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from formation_control import assign, conflict, estimate, forces
 from formation_control.geometry import Shapes
 from formation_control.params import RobotParams, preset
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import assign, conflict, estimate, forces
 from reference_controller import (
     PINNED_SPEED,
     PINNED_TURN,

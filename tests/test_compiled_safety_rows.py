@@ -12,10 +12,10 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import reference_controller as ctl
-from formation_control import reciprocal, safety
-from formation_control.neighbours import neighbour_pairs
 from formation_control.params import RobotParams, preset
 from formation_control.rules import orca, safety_rows
+from numpy_ref import reciprocal, safety
+from numpy_ref.neighbours import neighbour_pairs
 from reference_controller import BodyPairs, ReferenceController
 
 ATOL = 1e-9

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_control.control.pairs import CELLS_PER_ROBOT, neighbour_pairs
-from formation_control.neighbours import all_pairs
+from numpy_ref.neighbours import all_pairs
 
 
 def test_pairs_in_a_sparse_field_use_larger_cells() -> None:
@@ -31,3 +31,35 @@ def test_pairs_of_a_dense_crowd_outgrow_the_first_buffer() -> None:
     b = all_pairs(xy, 2.1)
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_enclosing_disc_hand() -> None:
+    from formation_control.rules.contacts import BOUND_TOL, enclosing_disc
+
+    # square of side 2 centred at (1, 1): centre (1, 1), radius sqrt(2) + tol (1 + 2)
+    sq = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    cx, cy, r = enclosing_disc(sq)
+    assert (cx, cy) == (1.0, 1.0)
+    assert abs(r - (np.sqrt(2.0) + 3.0 * BOUND_TOL)) < 1e-15
+
+
+def test_near_corner_contacts_are_the_close_ones_of_all_eight() -> None:
+    from formation_control.rules.contacts import near_corner_contacts, pair_corner_contacts
+
+    rng = np.random.default_rng(8)
+    sq = np.array([[-0.15, -0.15], [0.15, -0.15], [0.15, 0.15], [-0.15, 0.15]])
+    kept = 0
+    for _ in range(400):
+        th_i, th_j = rng.uniform(-np.pi, np.pi, 2)
+        rot = lambda t: np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])  # noqa: E731
+        bi = sq @ rot(th_i).T
+        bj = sq @ rot(th_j).T + rng.uniform(-0.7, 0.7, 2)
+        radius, reach = float(rng.choice([0.0, 0.02])), 0.3
+        all8, near = np.empty((8, 7)), np.empty((8, 7))
+        pair_corner_contacts(bi, bj, radius, all8)
+        got = near_corner_contacts(bi, bj, radius, reach, near)
+        want = all8[all8[:, 0] < reach]
+        assert got == len(want)
+        assert np.array_equal(near[:got], want)
+        kept += got
+    assert 0 < kept < 8 * 400

@@ -10,12 +10,12 @@ from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from formation_control import conflict
 from formation_control.control.fleet import FleetController
 from formation_control.control.settings import CROWD_REACH, CROWD_TURN
 from formation_control.geometry import empty_shapes
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import conflict
 
 
 def test_knot_yield_hand_example() -> None:

@@ -7,11 +7,11 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import assign, reciprocal, safety
 from formation_control.control.fleet import FleetController
 from formation_control.geometry import empty_shapes
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import assign, reciprocal, safety
 
 PROP = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

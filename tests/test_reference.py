@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import formation, neighbours
+from formation_control import formation
 from formation_control.reference import PolylineLeader, slot_targets
+from numpy_ref import neighbours
 
 PROP = settings(max_examples=60, deadline=None)
 

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 
 from formation_control import geometry
-from formation_control.relax import relax_slots
+from numpy_ref.relax import relax_slots
 
 # a wall along y at x = 1 (0.10 m thick, surface at x = 0.95), 4 m long
 WALL = geometry.wall([1.0, -2.0], [1.0, 2.0], 0.10)

@@ -8,11 +8,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import corners, dynamics, geometry, safety
+from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.kinematics import integrate_body
 from formation_control.params import RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import corners, dynamics, safety
 
 PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -172,7 +173,7 @@ def test_filtered_steps_never_overlap_footprints(data: st.DataObject) -> None:
 
 
 def test_passing_force_hand_values() -> None:
-    from formation_control import forces
+    from numpy_ref import forces
 
     # i at the origin pulled along +x at 0.03 N, j 0.5 m ahead pulled along -x: with
     # gain 1 and distance 1, each gets 0.03 * (1 - 0.5) = 0.015 N to its own right
@@ -187,7 +188,7 @@ def test_passing_force_hand_values() -> None:
 
 
 def test_blend_pose_gain_and_reset() -> None:
-    from formation_control import estimate
+    from numpy_ref import estimate
 
     est_xy, est_th = np.array([[0.0, 0.0], [0.0, 0.0]]), np.zeros(2)
     meas_xy = np.array([[0.1, 0.0], [1.0, 0.0]])  # 1.0 m off: reset to the measurement
@@ -212,7 +213,7 @@ def test_blend_pose_gain_and_reset() -> None:
 
 
 def test_estimator_reduces_the_measurement_noise_by_the_stated_factor() -> None:
-    from formation_control import estimate
+    from numpy_ref import estimate
 
     rng = np.random.default_rng(0)
     n = 20000

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import reference_safety
-from formation_control import experiments, safety, traps
+from formation_control import experiments, traps
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory
 from formation_control.geometry import Shapes
@@ -36,6 +36,7 @@ from formation_control.rules import safety_filter
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import safety
 from reference_controller import ReferenceController
 
 ATOL = 1e-9

@@ -9,7 +9,6 @@ import pytest
 from formation_control import geometry
 from formation_control.bench.scale import field
 from formation_control.control.fleet import FleetController
-from formation_control.neighbours import all_pairs, tree_pairs
 from formation_control.params import ControllerParams, RobotParams, preset
 from formation_control.reference import LeaderSet, slot_targets
 from formation_control.sim.noise import IDEAL
@@ -19,6 +18,7 @@ from formation_control.swarm import make_controller
 from formation_control.swarm.batch import batch_controller, split, stack_slots, stack_states
 from formation_control.swarm.cells import cell_pairs
 from formation_control.swarm.controller import SwarmController
+from numpy_ref.neighbours import all_pairs, tree_pairs
 
 ROBOT = RobotParams()
 DEFAULT_LIKE = preset("default").replace(

@@ -5,7 +5,7 @@ field would need more than CELLS_PER_ROBOT cells a robot); each robot scans the 
 cells around its own for partners of higher index, their coordinates copied in cell
 order so the scan reads memory in sequence. Pairs come out in lexicographic order
 (i ascending, then j), the order of
-:func:`formation_control.neighbours.neighbour_pairs`, so sums over pairs and the
+``numpy_ref.neighbours.neighbour_pairs``, so sums over pairs and the
 tie-breaking of the rules that rank pairs match it.
 """
 

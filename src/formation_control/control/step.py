@@ -8,7 +8,7 @@ One tick for N robots, in the order of the rules' dependencies:
    eq. 10 and eq. 4 (the force before eq. 9), then eq. 9's detection: who is stuck and
    who draws a fresh disturbance.
 2. The caller draws eq. 9's disturbance from its ``numpy.random.Generator`` (one angle
-   per robot, as :func:`formation_control.conflict.random_disturbance`) when anyone
+   per robot, as ``numpy_ref.conflict.random_disturbance``) when anyone
    draws, so a seed gives the same run whatever the fleet's size.
 3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, eqs. 7-8
    with the wheel limits, then the safety filter (contact and corner rows, crowd and

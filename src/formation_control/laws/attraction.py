@@ -1,10 +1,10 @@
 """Eq. 1 compiled: the attraction of each robot to its virtual robot (formation slot).
 
-Per element: :func:`unit` (the fallback rule of :func:`formation_control.forces.unit`),
+Per element: :func:`unit` (the fallback rule of ``numpy_ref.forces.unit``),
 :func:`attraction_paper_robot` and :func:`attraction_pd_robot` (one robot, scalars in,
 the force (fx, fy) out). Fleet level: :func:`attraction_paper` and :func:`attraction_pd`,
-which mirror :func:`formation_control.forces.attraction_paper` and
-:func:`formation_control.forces.attraction_pd` argument for argument and operation for
+which mirror ``numpy_ref.forces.attraction_paper`` and
+``numpy_ref.forces.attraction_pd`` argument for argument and operation for
 operation (no fused multiply-add, the same order of operations), so they agree with numpy
 to the last bit up to the rounding of numpy's own dot products.
 
@@ -28,7 +28,7 @@ EPS = 1e-12
 
 @njit(cache=True, error_model="numpy", inline="always")
 def unit(x: float, y: float, fallback_x: float, fallback_y: float) -> tuple[float, float, float]:
-    """The unit vector and norm of one 2-vector, :func:`formation_control.forces.unit`.
+    """The unit vector and norm of one 2-vector, ``numpy_ref.forces.unit``.
 
     Returns ``(ux, uy, norm)`` with norm = sqrt(x^2 + y^2). Where the norm is not above
     1e-12 (including NaN) the unit vector is ``(fallback_x, fallback_y)``: pass (0, 0)
@@ -93,7 +93,7 @@ def attraction_pd_robot(
 def attraction_paper(
     xy: Array, vel: Array, slot_xy: Array, slot_vel: Array, I1: float, mu: float
 ) -> Array:
-    """Eq. 1 as printed for the fleet, :func:`formation_control.forces.attraction_paper`.
+    """Eq. 1 as printed for the fleet, ``numpy_ref.forces.attraction_paper``.
 
     xy, vel (N, 2): robot positions (m) and velocities (m/s); slot_xy, slot_vel (N, 2):
     the virtual robots'. I1 N/m, mu N s/m. Returns (N, 2) forces, N (zero rows for
@@ -127,7 +127,7 @@ def attraction_pd(
     mass: float,
     limit: float = 0.0,
 ) -> Array:
-    """Eq. 1, default variant for the fleet, :func:`formation_control.forces.attraction_pd`.
+    """Eq. 1, default variant for the fleet, ``numpy_ref.forces.attraction_pd``.
 
     F = sat(I1 (p* - p)) + mu (v* - v) + M a*: xy, vel, slot_xy, slot_vel, slot_acc
     (N, 2) in m, m/s, m/s^2 (pass zeros for no feed-forward); I1 N/m, mu N s/m, mass kg,

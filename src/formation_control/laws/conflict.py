@@ -3,10 +3,10 @@
 Per element: :func:`deadlocked` (eq. 9's detection for one robot) and
 :func:`repulsion_feedback_robot` (eq. 10's term for one robot). Fleet level:
 :func:`deadlock_mask` and :func:`repulsion_feedback`, mirroring the functions of the same
-names in :mod:`formation_control.conflict` (whose module docstring states both rules).
+names in ``numpy_ref.conflict`` (whose module docstring states both rules).
 
 Eq. 9's random draw itself, F^y_i = tau g(i) with g(i) uniform on the unit circle
-(:func:`formation_control.conflict.random_disturbance`), is deliberately not compiled: the
+(``numpy_ref.conflict.random_disturbance``), is deliberately not compiled: the
 angles come from the controller's ``numpy.random.Generator`` in Python, so that a compiled
 run draws exactly the numbers, in exactly the order, that the numpy controller draws. The
 compiled step flags the robots that draw; the caller draws their angles and passes them in.
@@ -69,7 +69,7 @@ def deadlock_mask(
     force_eps: float,
     progress_eps: float,
 ) -> Bool:
-    """Eq. 9 detection for the fleet (:func:`formation_control.conflict.deadlock_mask`).
+    """Eq. 9 detection for the fleet (``numpy_ref.conflict.deadlock_mask``).
 
     force_norm (N,) N, error (N,) m, progress (N,) m (ignored until ``window_full``);
     away m, force_eps N, progress_eps m. Returns (N,) bool (:func:`deadlocked`).
@@ -85,7 +85,7 @@ def deadlock_mask(
 
 @njit(cache=True, error_model="numpy")
 def repulsion_feedback(rep_now: Array, rep_prev: Array, kp: float) -> tuple[Array, Bool]:
-    """Eq. 10 for the fleet (:func:`formation_control.conflict.repulsion_feedback`).
+    """Eq. 10 for the fleet (``numpy_ref.conflict.repulsion_feedback``).
 
     rep_now, rep_prev (N, 2): F^ip now and at the previous tick, N. Returns the (N, 2)
     term kp (F^ip_now - F^ip_prev) (zero where inactive) and the (N,) bool mask of robots

@@ -7,7 +7,7 @@ torque comes from the force's lateral component), :func:`wheel_speeds_robot` and
 (speed, wheel-speed and acceleration limits) and :func:`wheel_command_robot` (the last
 three composed). Fleet level: :func:`force_to_velocity`, :func:`wheel_speeds`,
 :func:`body_velocity`, :func:`limit_wheels` and :func:`wheel_command`, mirroring the
-functions of the same names in :mod:`formation_control.dynamics`.
+functions of the same names in ``numpy_ref.dynamics``.
 
 Differences of form from numpy: no ``RobotParams`` object (its fields are passed as
 scalars) and :func:`wheel_command` returns the tuple (left, right, v, omega), the field
@@ -56,7 +56,7 @@ def force_to_velocity_robot(
     F_lat = h x F = F sin(beta - theta) drives eq. 6 (the paper prints cos here: the
     one correction). ``damping`` b (N s/m, 0: none) subtracts b v and b l omega;
     ``exact`` adds the body-centre terms l omega^2 and -v omega / l (see
-    :func:`formation_control.dynamics.force_to_velocity`). No limits here.
+    ``numpy_ref.dynamics.force_to_velocity``). No limits here.
     """
     f_long = fx * c + fy * s
     f_lat = -fx * s + fy * c
@@ -96,7 +96,7 @@ def limit_wheels_robot(
     wheel_base: float,
     dt: float,
 ) -> tuple[float, float]:
-    """The wheel limits for one robot (:func:`formation_control.dynamics.limit_wheels`).
+    """The wheel limits for one robot (``numpy_ref.dynamics.limit_wheels``).
 
     A non-finite request becomes the previous command (both wheels); then each wheel is
     clipped to +-1e3 wheel_speed_max, (1) |v| <= speed_max (omega kept), (2) both wheels
@@ -135,7 +135,7 @@ def wheel_command_robot(
     wheel_base: float,
     dt: float,
 ) -> tuple[float, float, float, float]:
-    """The last stage for one robot (:func:`formation_control.dynamics.wheel_command`):
+    """The last stage for one robot (``numpy_ref.dynamics.wheel_command``):
     eqs. 7-8 to wheel speeds, :func:`limit_wheels_robot` from the previous command, and
     the body velocity the limited wheels give. Returns (left, right, v, omega), m/s and
     rad/s."""
@@ -160,7 +160,7 @@ def force_to_velocity(
     exact: bool = False,
     damping: float = 0.0,
 ) -> tuple[Array, Array]:
-    """Eqs. 5-6 for the fleet (:func:`formation_control.dynamics.force_to_velocity`).
+    """Eqs. 5-6 for the fleet (``numpy_ref.dynamics.force_to_velocity``).
 
     force (N, 2) N; theta, v, omega (N,) rad, m/s, rad/s; mass kg, inertia kg m^2,
     lever_arm m, dt s, damping N s/m. Returns (v, omega) at t + dt, (N,) each.
@@ -190,7 +190,7 @@ def force_to_velocity(
 @njit(cache=True, error_model="numpy")
 def wheel_speeds(v: Array, omega: Array, wheel_base: float) -> tuple[Array, Array]:
     """Eqs. 7-8 inverted for the fleet: (left, right) (N,) each, m/s
-    (:func:`formation_control.dynamics.wheel_speeds`)."""
+    (``numpy_ref.dynamics.wheel_speeds``)."""
     n = v.shape[0]
     left = np.empty(n)
     right = np.empty(n)
@@ -202,7 +202,7 @@ def wheel_speeds(v: Array, omega: Array, wheel_base: float) -> tuple[Array, Arra
 @njit(cache=True, error_model="numpy")
 def body_velocity(left: Array, right: Array, wheel_base: float) -> tuple[Array, Array]:
     """Eqs. 7-8 for the fleet: (v, omega) (N,) each, m/s and rad/s
-    (:func:`formation_control.dynamics.body_velocity`)."""
+    (``numpy_ref.dynamics.body_velocity``)."""
     n = left.shape[0]
     v = np.empty(n)
     w = np.empty(n)
@@ -223,7 +223,7 @@ def limit_wheels(
     wheel_base: float,
     dt: float,
 ) -> tuple[Array, Array]:
-    """The wheel limits for the fleet (:func:`formation_control.dynamics.limit_wheels`):
+    """The wheel limits for the fleet (``numpy_ref.dynamics.limit_wheels``):
     all arrays (N,) m/s; speed_max and wheel_speed_max m/s, accel_max m/s^2, wheel_base
     m, dt s. Returns the limited (left, right), (N,) each."""
     n = left.shape[0]
@@ -257,7 +257,7 @@ def wheel_command(
     dt: float,
 ) -> tuple[Array, Array, Array, Array]:
     """The last stage of every controller for the fleet
-    (:func:`formation_control.dynamics.wheel_command` with ``robot``'s fields passed as
+    (``numpy_ref.dynamics.wheel_command`` with ``robot``'s fields passed as
     scalars): v, omega, prev_left, prev_right (N,). Returns (left, right, v, omega),
     (N,) each, in the field order of :class:`formation_control.state.WheelCommand`."""
     n = v.shape[0]

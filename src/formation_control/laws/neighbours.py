@@ -4,13 +4,13 @@ lengths of those springs.
 Per element: :func:`neighbour_magnitude` (eq. 2's signed magnitude for one pair),
 :func:`pair_force` (the force on robot i of one pair, along u_ij) and
 :func:`formation_rest_length` (one pair's rest length). Fleet level:
-:func:`neighbour_force` mirrors :func:`formation_control.forces.neighbour_force`
+:func:`neighbour_force` mirrors ``numpy_ref.forces.neighbour_force``
 (including its scatter of each pair force onto both robots, +f on i and -f on j, summed
 in pair order into two accumulators and subtracted, as ``np.bincount`` does), and
 :func:`rest_lengths` mirrors ``FleetController._rest_lengths``.
 
 Units: positions m, velocities m/s, I2 N/m, rho N s/m; forces N. Pairs (i, j) (K,) int
-index arrays, each pair once (:mod:`formation_control.neighbours`).
+index arrays, each pair once (``numpy_ref.neighbours``).
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def pair_force(
 
     (dx, dy) = xy_j - xy_i (m); (dvx, dvy) = v_i - v_j (m/s); rest (m). The direction is
     u_ij = d / |d|, or (1, 0) when |d| <= 1e-12 (coincident robots still separate, as in
-    :func:`formation_control.forces.pair_directions`); closing = (v_i - v_j) . u_ij. With
+    ``numpy_ref.forces.pair_directions``); closing = (v_i - v_j) . u_ij. With
     ``repulsive_part`` only a pushing magnitude is kept (numpy's ``part="repulsive"``,
     the F^ip of eq. 10): min(mag, 0), a NaN magnitude staying NaN as in ``np.minimum``.
     """
@@ -89,7 +89,7 @@ def neighbour_force(
     repulsive_only: bool = False,
     repulsive_part: bool = False,
 ) -> Array:
-    """Eq. 2 for the fleet, :func:`formation_control.forces.neighbour_force`.
+    """Eq. 2 for the fleet, ``numpy_ref.forces.neighbour_force``.
 
     xy, vel (N, 2) m and m/s; i, j (K,) the neighbour pairs; rest (K,) each pair's rest
     length (m); I2 N/m, rho N s/m. ``repulsive_only`` as in numpy; ``repulsive_part``

@@ -4,8 +4,8 @@ default controller's near-contact barrier from obstacles.
 Per element: :func:`obstacle_magnitude` (eq. 3 for one robot and one obstacle) and
 :func:`barrier_magnitude` (the 1/c barrier for one clearance; the robot-robot contact
 barrier of the rules uses the same formula). Fleet level: :func:`obstacle_force` and
-:func:`obstacle_barrier` mirror :func:`formation_control.forces.obstacle_force` and
-:func:`formation_control.forces.obstacle_barrier`.
+:func:`obstacle_barrier` mirror ``numpy_ref.forces.obstacle_force`` and
+``numpy_ref.forces.obstacle_barrier``.
 
 The clearances and normals are computed elsewhere (robot bodies against obstacle
 polygons, :mod:`formation_control.geometry_kernels`): clearance (N, K) m from robot i's
@@ -55,7 +55,7 @@ def barrier_magnitude(clearance: float, gain: float, distance: float) -> float:
 def obstacle_force(
     clearance: Array, normal: Array, vel: Array, I3: float, sigma: float, influence: float
 ) -> Array:
-    """Eq. 3 for the fleet, :func:`formation_control.forces.obstacle_force`.
+    """Eq. 3 for the fleet, ``numpy_ref.forces.obstacle_force``.
 
     clearance (N, K) m, normal (N, K, 2), vel (N, 2) m/s; I3 N/m, sigma N s/m,
     influence d0 m. v_ik = -vel_i . normal_ik; each robot's force is the sum over
@@ -79,7 +79,7 @@ def obstacle_force(
 @njit(cache=True, error_model="numpy")
 def obstacle_barrier(clearance: Array, normal: Array, gain: float, distance: float) -> Array:
     """The default's near-contact barrier from obstacles for the fleet,
-    :func:`formation_control.forces.obstacle_barrier`.
+    ``numpy_ref.forces.obstacle_barrier``.
 
     clearance (N, K) m, normal (N, K, 2); gain N m, distance m. Each robot's force is the
     sum over obstacles of :func:`barrier_magnitude` times the normal. Returns (N, 2), N;

@@ -2,7 +2,7 @@
 
 Per element: :func:`finite_or_zero` (the guard that keeps NaN and infinities away from the
 wheel commands). Fleet level: :func:`resultant`, which mirrors
-:func:`formation_control.forces.resultant`. numpy's ``resultant(*parts)`` takes the parts
+``numpy_ref.forces.resultant``. numpy's ``resultant(*parts)`` takes the parts
 as separate arguments; here they arrive stacked as one (P, N, 2) array, summed in the
 order given, starting from 0.0 as numpy does.
 """

@@ -1,6 +1,6 @@
 """The contact barrier between robot bodies (default controller), compiled.
 
-Mirrors :func:`formation_control.forces.contact_force`: for a body pair (i, j) at
+Mirrors ``numpy_ref.forces.contact_force``: for a body pair (i, j) at
 clearance c below ``distance`` (m), robot i is pushed along the footprint normal (from
 j's body towards i's) with magnitude gain * (1/max(c, 1 mm) - 1/distance), N, and robot
 j receives the opposite force: the barrier of the obstacles,
@@ -32,7 +32,7 @@ def contact_force(
 ) -> Array:
     """Contact barrier summed per robot (default's contact rule), (n, 2) N.
 
-    Mirrors :func:`formation_control.forces.contact_force`. clearance (K,) m body
+    Mirrors ``numpy_ref.forces.contact_force``. clearance (K,) m body
     clearances of the pairs (i, j) (K,) int; normal (K, 2) unit vectors from j's body
     towards i's; gain N m; distance m; n robots. Robot i gets +mag * normal, robot j
     -mag * normal (mag: :func:`~formation_control.laws.obstacles.barrier_magnitude`);

@@ -1,7 +1,7 @@
 """The tangential escape around obstacles (default controller), compiled.
 
-Mirrors :func:`formation_control.conflict.choose_side` (the side each robot circulates
-around its nearest obstacle), :func:`formation_control.forces.vortex_force` (the
+Mirrors ``numpy_ref.conflict.choose_side`` (the side each robot circulates
+around its nearest obstacle), ``numpy_ref.forces.vortex_force`` (the
 tangential force) and their composition in ``FleetController._escape``. Lengths in m,
 forces in N; obstacles arrive as clearances ``oc`` (N, K), normals ``on`` (N, K, 2) from
 each obstacle towards each robot and centroids (K, 2).
@@ -117,7 +117,7 @@ def choose_side(
 ) -> Side:
     """Sides (N,) int8 around each robot's nearest obstacle (default's escape rule).
 
-    Mirrors :func:`formation_control.conflict.choose_side` (:func:`side_of` per robot).
+    Mirrors ``numpy_ref.conflict.choose_side`` (:func:`side_of` per robot).
     xy (N, 2) m; goal_dir (N, 2) unit; centroid (N, 2) m of each robot's nearest
     obstacle; normal (N, 2) from it towards the robot; near (N,) bool; prev (N,) int8;
     tie m (numpy's default SIDE_TIE).
@@ -183,7 +183,7 @@ def vortex_force(
 ) -> Array:
     """Tangential escape summed over obstacles (default's escape rule), (N, 2) N.
 
-    Mirrors :func:`formation_control.forces.vortex_force` (:func:`vortex_term` per robot
+    Mirrors ``numpy_ref.forces.vortex_force`` (:func:`vortex_term` per robot
     and obstacle). clearance (N, K) m; normal (N, K, 2) unit, from each obstacle towards
     each robot; attraction (N, 2) N; side (N,) float +-1; gain (dimensionless);
     influence m. Zeros with no obstacles or gain 0.

@@ -1,6 +1,6 @@
 """The controller's pose estimator (default controller), compiled.
 
-Mirrors :func:`formation_control.estimate.blend_pose`: odometry over one tick from the
+Mirrors ``numpy_ref.estimate.blend_pose``: odometry over one tick from the
 previous estimate (exact arcs, :func:`formation_control.kinematics.arc_motion`),
 blended with the measurement by a constant gain; a measurement farther than RESET from
 the prediction resets the estimate to it. Lengths in m, angles in rad, speeds in m/s
@@ -71,7 +71,7 @@ def blend_pose(
 ) -> tuple[Array, Array]:
     """New pose estimates (default's estimator rule): (xy (N, 2) m, theta (N,) rad).
 
-    Mirrors :func:`formation_control.estimate.blend_pose` (:func:`blend_one` per
+    Mirrors ``numpy_ref.estimate.blend_pose`` (:func:`blend_one` per
     robot). est_xy (N, 2), est_theta (N,) the previous estimate; meas_xy (N, 2),
     meas_theta (N,) the measurement; v (N,) m/s, omega (N,) rad/s the last tick's
     encoder speeds; dt s; axle_offset m; gain in [0, 1] (1 returns the measurement, up

@@ -1,6 +1,6 @@
 """Slot exchange within a formation (default controller), compiled.
 
-Mirrors :func:`formation_control.assign.swap_gain`, :func:`formation_control.assign.greedy_swaps`
+Mirrors ``numpy_ref.assign.swap_gain``, ``numpy_ref.assign.greedy_swaps``
 and ``FleetController._reassign`` (only pairs of one formation exchange). The greedy
 rule is one pass, not a sorted sweep: a pair whose gain exceeds the threshold swaps when
 its gain is the largest (>=) of every qualifying pair either robot is in, and no other
@@ -56,7 +56,7 @@ def pair_swap_gain(
 def swap_gain(xy: Array, target: Array, i: Index, j: Index) -> Array:
     """Gains (K,) m^2 of exchanging the slots of the pairs (i, j) (K,) int.
 
-    Mirrors :func:`formation_control.assign.swap_gain` (:func:`pair_swap_gain` per
+    Mirrors ``numpy_ref.assign.swap_gain`` (:func:`pair_swap_gain` per
     pair). xy (N, 2) robot positions m; target (N, 2) their current slots m.
     """
     k = i.shape[0]
@@ -115,7 +115,7 @@ def _greedy(assign: Index, i: Index, j: Index, gain: Array, threshold: float, ke
 def greedy_swaps(assign: Index, i: Index, j: Index, gain: Array, threshold: float) -> Index:
     """Slot indices (N,) int after the greedy exchanges (default's exchange rule).
 
-    Mirrors :func:`formation_control.assign.greedy_swaps` (see the module docstring for
+    Mirrors ``numpy_ref.assign.greedy_swaps`` (see the module docstring for
     the rule). assign (N,) int the slot each robot tracks; pairs i, j (K,) int; gain
     (K,) m^2 (:func:`swap_gain`); threshold m^2. Returns a new array (a permutation when
     ``assign`` is one); unchanged values when no gain exceeds the threshold.

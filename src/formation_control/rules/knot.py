@@ -1,6 +1,6 @@
 """The knot back-off (default controller), compiled.
 
-Mirrors :func:`formation_control.conflict.knot_yield` (who yields in a knot of pinned
+Mirrors ``numpy_ref.conflict.knot_yield`` (who yields in a knot of pinned
 robots) and ``FleetController._backoff`` (the seconds each robot has left backing out).
 
 A robot yields when it is pinned, touches at least one pinned partner (body clearance
@@ -77,7 +77,7 @@ def _yields(pinned: Bool, i: Index, j: Index, clear: Array, keep: Bool) -> Bool:
 def knot_yield(pinned: Bool, i: Index, j: Index, clear: Array) -> Bool:
     """Who backs off in a knot (default's knot rule), (N,) bool.
 
-    Mirrors :func:`formation_control.conflict.knot_yield`. pinned (N,) bool; body pairs
+    Mirrors ``numpy_ref.conflict.knot_yield``. pinned (N,) bool; body pairs
     i, j (K,) int at clearance ``clear`` (K,) m. Pairs with both ends pinned and
     clearance below KNOT_TOUCH touch; a robot yields when it has a touching partner and
     its index is below those of all of them (a pair (r, r) never makes r yield). No pairs:

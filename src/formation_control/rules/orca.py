@@ -2,7 +2,7 @@
 
 The fleet-level functions mirror, operation for operation and row for row,
 ``reciprocal.orca_half_planes``, ``reciprocal.velocity_rows`` and
-``reciprocal.reciprocal_rows`` (:mod:`formation_control.reciprocal`; RVO2's conventions:
+``reciprocal.reciprocal_rows`` (``numpy_ref.reciprocal``; RVO2's conventions:
 relative position x_j - x_i, relative velocity v_i - v_j, combined disc radius R, the
 permitted side of a line (point, normal) is normal . (v - point) >= 0), and
 :func:`reciprocal` mirrors the pair selection of ``FleetController._reciprocal``

@@ -1,6 +1,6 @@
 """Keep-right between robots on a collision course (default controller), compiled.
 
-Mirrors :func:`formation_control.forces.passing_force` and the filter of
+Mirrors ``numpy_ref.forces.passing_force`` and the filter of
 ``FleetController._passing`` (only pairs of different formations). Lengths in m,
 forces in N.
 """
@@ -118,7 +118,7 @@ def passing_force(
 ) -> Array:
     """Keep-right between all listed pairs (default's passing rule), (N, 2) N.
 
-    Mirrors :func:`formation_control.forces.passing_force` (:func:`keep_right_pair`
+    Mirrors ``numpy_ref.forces.passing_force`` (:func:`keep_right_pair`
     per pair). xy (N, 2) m; attraction (N, 2) N; pairs i, j (K,) int; gain
     dimensionless; distance m. Zeros with no pairs or gain 0.
     """

@@ -1,9 +1,9 @@
 """Slot relaxation, compiled: slots inside an obstacle move aside (in motion) or out (at
 rest), relaxed slots keep apart, and the offsets approach their targets at a bounded rate.
 
-Mirrors :mod:`formation_control.relax` (``relax_slots``, ``space_out``,
+Mirrors ``numpy_ref.relax`` (``relax_slots``, ``space_out``,
 ``approach_offset`` and the private ``_point_clear``, ``_exit_shift``, ``_push_out``) and
-the composition ``FleetController._relax``; see :mod:`formation_control.relax` for the
+the composition ``FleetController._relax``; see ``numpy_ref.relax`` for the
 rule. Point-to-obstacle clearances run the compiled distance of
 :mod:`formation_control.geometry_kernels` (its row kernel ``clearance_row``), as
 ``geometry.clearance`` does for numpy, so both agree to the last bit. Obstacles arrive as

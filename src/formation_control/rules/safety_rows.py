@@ -3,7 +3,7 @@ box and the crowd and turning caps.
 
 Each row is a half-plane ``a . (v, omega) <= b`` on one robot's command. The fleet-level
 functions mirror, operation for operation and row for row, ``safety.approach_cap``,
-``safety.constraints``, ``safety.wheel_box`` (:mod:`formation_control.safety`) and
+``safety.constraints``, ``safety.wheel_box`` (``numpy_ref.safety``) and
 the crowd rows of the numpy reference (tests/reference_controller.py): the filter keeps
 each robot's tightest rows, so the order of equal rows must match the numpy reference
 as well as their values. Inputs are float64 / intp arrays, lengths in m, speeds in m/s,

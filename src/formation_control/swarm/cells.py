@@ -212,7 +212,7 @@ def cell_pairs(
     divisions: int = CELL_DIVISIONS,
 ) -> tuple[Index, Index]:
     """Every pair (i < j) of robots of the same scene closer than ``radius`` (m), through
-    the cell list; same result as :func:`formation_control.neighbours.neighbour_pairs`
+    the cell list; same result as ``numpy_ref.neighbours.neighbour_pairs``
     (two (K,) arrays in lexicographic order). xy (N, 2); scene (N,) or None (one scene)."""
     xy = np.ascontiguousarray(xy, dtype=np.float64)
     n = xy.shape[0]

@@ -6,7 +6,7 @@ floating-point round-off) for the parameters it supports: the ``paper`` preset a
 switch of the default that needs no robot footprint (vector_pd, accel_feedforward,
 attraction_limit, exact_linearisation, damping, formation_rest_lengths,
 neighbour_repulsive_only, the gains). Eq. 3 (obstacles) is computed by the numpy
-functions of :mod:`formation_control.forces` and passed into the kernel. The safety
+functions of ``numpy_ref.forces`` and passed into the kernel. The safety
 filter (governor), slot relaxation, the tangential escape (vortex) and the contact
 barrier need footprints and are refused with a one-line error.
 

@@ -7,8 +7,8 @@ detection, eqs. 5-6 and eqs. 7-8 with the wheel limits, and writes the deadlock 
 flagged; the caller draws their angles from its numpy Generator exactly as
 :class:`formation_control.control.fleet.FleetController` does, and ``redo_drawn`` recomputes
 those robots' total force and commands. Every formula is the one of
-:mod:`formation_control.forces`, :mod:`~formation_control.conflict` and
-:mod:`~formation_control.dynamics`, written per robot (one function per equation) in
+``numpy_ref.forces``, ``numpy_ref.conflict`` and
+``numpy_ref.dynamics``, written per robot (one function per equation) in
 :mod:`formation_control.laws` and imported from there.
 
 Parameters travel as one float64 vector (indices below) and one int64 flag vector.

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry
-from formation_control.neighbours import neighbour_pairs
+from numpy_ref.neighbours import neighbour_pairs
 
 Array = NDArray[np.float64]
 
