@@ -8,8 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import safety
 from formation_control.rules import safety_qp as qp
+from numpy_ref import safety
 
 PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -128,3 +128,23 @@ def test_closest_point_finds_no_point_where_numpy_finds_none(seed: int, k: int) 
     assert found == ok
     if ok:
         assert_allclose([x, y], x_ref, rtol=0, atol=1e-9)
+
+
+@PROP
+@given(seed=st.integers(0, 2**32 - 1), r=st.integers(0, 60), n=st.integers(1, 8))
+def test_by_robot_and_by_robot_of_are_a_stable_sort(seed: int, r: int, n: int) -> None:
+    """Sorted input (the fast path) or not, the groups of a stable argsort by robot; with
+    a mask, the masked robots' groups only."""
+    rng = np.random.default_rng(seed)
+    who = rng.integers(0, n, r).astype(np.intp)
+    mask = rng.random(n) < 0.5
+    for w in (who, np.sort(who)):
+        ref = np.argsort(w, kind="stable")
+        start, order = qp.by_robot(w, n)
+        assert start.tolist() == [0, *np.cumsum(np.bincount(w, minlength=n)).tolist()]
+        assert order.tolist() == ref.tolist()
+        start, order = qp.by_robot_of(w, n, mask)
+        sel = ref[mask[w[ref]]]
+        assert order.tolist() == sel.tolist()
+        counts = np.bincount(w, minlength=n) * mask
+        assert start.tolist() == [0, *np.cumsum(counts).tolist()]

@@ -42,7 +42,13 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.rules.safety_lp import min_max_violation
-from formation_control.rules.safety_qp import by_robot, closest_point, set_line, tightest
+from formation_control.rules.safety_qp import (
+    by_robot,
+    by_robot_of,
+    closest_point,
+    set_line,
+    tightest,
+)
 from formation_control.safety_kernels import closest_feasible_rows
 
 Array = NDArray[np.float64]
@@ -263,6 +269,10 @@ def infeasible_command(
     if has_soft:
         t, px, py = block_slack(rows_a, rows_b, valid, n_front)
         if t < np.inf:
+            for step in (0.02, 0.05, 0.1, 0.2, 0.4):
+                if step >= t:
+                    t = step
+                    break
             found, x, y = _loosened(u0, u1, rows_a, rows_b, valid, n_front, t + SOFT_TOL)
             if found:
                 return x, y
@@ -310,8 +320,8 @@ def filter_command(
     if bad.shape[0] == 0:
         return v_out, w_out, governed
     inv = 1.0 / half_diagonal
-    h_start, h_order = by_robot(who, n)
-    s_start, s_order = by_robot(soft_who, n)
+    h_start, h_order = by_robot_of(who, n, governed)
+    s_start, s_order = by_robot_of(soft_who, n, governed)
     raw = np.empty((N_CAPPED + MAX_ROWS + MAX_SOFT, 3))  # one robot's rows (a0, a1, b) in u
     lines = np.empty_like(raw)
     h_sel = np.empty(MAX_ROWS, np.intp)

@@ -39,15 +39,52 @@ def by_robot(who: Index, n: int) -> tuple[Index, Index]:
     order[start[g]:start[g + 1]], in input order."""
     r = who.shape[0]
     start = np.zeros(n + 1, np.intp)
-    for i in range(r):
-        start[who[i] + 1] += 1
+    ascending = True
+    for i in range(1, r):
+        if who[i] < who[i - 1]:
+            ascending = False
+            break
+    if ascending:  # runs counted at once: one increment a row would wait on the last
+        i = 0
+        while i < r:
+            e = i + 1
+            while e < r and who[e] == who[i]:
+                e += 1
+            start[who[i] + 1] = e - i
+            i = e
+    else:
+        for i in range(r):
+            start[who[i] + 1] += 1
     for g in range(n):
         start[g + 1] += start[g]
+    if ascending:  # already in robot order
+        return start, np.arange(r)
     fill = start[:n].copy()
     order = np.empty(r, np.intp)
     for i in range(r):
         order[fill[who[i]]] = i
         fill[who[i]] += 1
+    return start, order
+
+
+@njit(cache=True, error_model="numpy")
+def by_robot_of(who: Index, n: int, mask: NDArray[np.bool_]) -> tuple[Index, Index]:
+    """:func:`by_robot` for the rows of the robots in ``mask`` (n,) only (the governed
+    robots of the safety filter): the others' rows are skipped and their groups empty.
+    Returns (start (n + 1,), order (R',)), R' the rows of masked robots."""
+    r = who.shape[0]
+    start = np.zeros(n + 1, np.intp)
+    for i in range(r):
+        if mask[who[i]]:
+            start[who[i] + 1] += 1
+    for g in range(n):
+        start[g + 1] += start[g]
+    fill = start[:n].copy()
+    order = np.empty(start[n], np.intp)
+    for i in range(r):
+        if mask[who[i]]:
+            order[fill[who[i]]] = i
+            fill[who[i]] += 1
     return start, order
 
 
