@@ -11,10 +11,11 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
-from formation_control import safety, safety_kernels
+from formation_control import safety_kernels
 from formation_control.params import RobotParams
 from formation_control.rules import safety_filter as sf
 from formation_control.rules import safety_lp
+from numpy_ref import safety
 
 PROP = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 RB = RobotParams()
