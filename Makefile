@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -44,6 +44,18 @@ lint: $(TEST_STAMP)
 
 test: lint
 	$(BIN)/pytest
+
+# Benchmark tables committed under docs/benchmarks/ (each names its target).
+bench-traps: $(STAMP)  ## the default on trap trials 0-49 (the trials rules were tuned on)
+	$(BIN)/formation bench traps --controllers default --trials 50 --jobs 2 --quiet \
+		--out docs/benchmarks/traps_default
+
+bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: chooses nothing)
+	$(BIN)/formation bench traps --controllers default --trials 100:150 --jobs 2 --quiet \
+		--out docs/benchmarks/traps_default_test
+
+bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
+	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -48,6 +48,13 @@ def main() -> None:
     ap.add_argument("--entity", type=int, default=60, help="entity seeds (0..N-1)")
     ap.add_argument("--simulation", type=int, default=10, help="simulation seeds")
     args = ap.parse_args()
+    from formation_control.bench.machine import describe_machine
+
+    print("# The paper's experiments over seeds, default controller\n")
+    print(
+        f"`make bench-paper` (`python benchmarks/paper_quality.py --entity {args.entity} "
+        f"--simulation {args.simulation}`); {describe_machine()}.\n"
+    )
     print(
         "| experiment | seeds | collision steps | min clearance robot-robot m | "
         "robot-obstacle m | worst steady error mm | worst recovery s | median wall |"

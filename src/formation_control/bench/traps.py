@@ -414,6 +414,9 @@ def write_summary(
             else ""
         )
     )
+    from formation_control.bench.machine import describe_machine
+
+    lines.append(f"\nMachine: {describe_machine()}.")
     for name, reason in skipped.items():
         lines.append(f"\n{name}: {reason}; skipped.")
     lines += [
