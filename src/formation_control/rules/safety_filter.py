@@ -269,10 +269,6 @@ def infeasible_command(
     if has_soft:
         t, px, py = block_slack(rows_a, rows_b, valid, n_front)
         if t < np.inf:
-            for step in (0.02, 0.05, 0.1, 0.2, 0.4):
-                if step >= t:
-                    t = step
-                    break
             found, x, y = _loosened(u0, u1, rows_a, rows_b, valid, n_front, t + SOFT_TOL)
             if found:
                 return x, y
