@@ -63,3 +63,36 @@ def test_near_corner_contacts_are_the_close_ones_of_all_eight() -> None:
         assert np.array_equal(near[:got], want)
         kept += got
     assert 0 < kept < 8 * 400
+
+
+def test_neighbour_forces_hand_value() -> None:
+    # two robots 1 m apart on x, rest 0.4, I2 = 2, rho = 0: spring 2 (1 - 0.4) = 1.2 N
+    # attracts (robot 0 pulled +x, robot 1 -x); its pushing part is zero
+    from formation_control.laws.neighbours import neighbour_forces
+
+    xy = np.array([[0.0, 0.0], [1.0, 0.0]])
+    i, j = np.array([0], np.intp), np.array([1], np.intp)
+    f, push = neighbour_forces(xy, np.zeros((2, 2)), i, j, np.array([0.4]), 2.0, 0.0)
+    np.testing.assert_allclose(f, [[1.2, 0.0], [-1.2, 0.0]], rtol=0, atol=1e-15)
+    assert not push.any()
+
+
+def test_neighbour_forces_are_the_two_calls_to_the_last_bit() -> None:
+    from formation_control.laws.neighbours import neighbour_force, neighbour_forces
+
+    rng = np.random.default_rng(9)
+    xy = rng.uniform(0.0, 4.0, (120, 2))
+    xy[7] = xy[3]  # coincident robots: direction (1, 0)
+    vel = rng.normal(size=(120, 2))
+    i, j = neighbour_pairs(xy, 2.1)
+    rest = rng.uniform(0.2, 0.6, len(i))
+    rest[::5] = np.nan  # NaN magnitudes stay NaN in both parts
+    for only in (False, True):
+        f, push = neighbour_forces(xy, vel, i, j, rest, 2.0, 0.7, only)
+        want_f = neighbour_force(xy, vel, i, j, rest, 2.0, 0.7, only, False)
+        want_push = neighbour_force(xy, vel, i, j, rest, 2.0, 0.7, only, True)
+        assert np.array_equal(f, want_f, equal_nan=True)
+        assert np.array_equal(push, want_push, equal_nan=True)
+    e = np.zeros(0, np.intp)
+    f, push = neighbour_forces(xy, vel, e, e, np.zeros(0), 2.0, 0.7)
+    assert not f.any() and not push.any()

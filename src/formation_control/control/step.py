@@ -29,7 +29,7 @@ from formation_control.control.pairs import neighbour_pairs
 from formation_control.laws.attraction import attraction_paper, attraction_pd
 from formation_control.laws.conflict import deadlock_mask, repulsion_feedback
 from formation_control.laws.dynamics import force_to_velocity, wheel_command
-from formation_control.laws.neighbours import neighbour_force, rest_lengths
+from formation_control.laws.neighbours import neighbour_forces, rest_lengths
 from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.laws.resultant import resultant
 from formation_control.rules.contact import contact_force
@@ -185,7 +185,7 @@ def plan(
     )
     # --- eq. 2 and the bodies --------------------------------------------------------
     rest = rest_lengths(i, j, group, offsets[assign], slot_xy, s.L, s.formation_rest_lengths)
-    f_nb = neighbour_force(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only, False)
+    f_nb, f_nb_rep = neighbour_forces(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only)
     bi, bj, bclear, bnormal, bpi, bpj = body_pairs(
         xy, body, i, j, s.radius, s.half_diagonal, s.body_reach, s.contact_gain > 0 or s.governor
     )
@@ -207,7 +207,6 @@ def plan(
     )
     f_pass = passing(xy, f_att, i, j, group, s.pass_gain, s.pass_distance)
     # --- eq. 10 ----------------------------------------------------------------------
-    f_nb_rep = neighbour_force(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only, True)
     f_rep = f_obs + f_bar + f_contact + f_nb_rep
     f_fb, fb_active = repulsion_feedback(f_rep, rep_prev, s.kp)
     # --- eq. 4 before eq. 9, and eq. 9's detection ----------------------------------

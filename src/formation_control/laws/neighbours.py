@@ -2,11 +2,13 @@
 lengths of those springs.
 
 Per element: :func:`neighbour_magnitude` (eq. 2's signed magnitude for one pair),
-:func:`pair_force` (the force on robot i of one pair, along u_ij) and
+:func:`pair_magnitude` (its direction and magnitude), :func:`repulsive` (the pushing
+part), :func:`pair_force` (the force on robot i of one pair, along u_ij) and
 :func:`formation_rest_length` (one pair's rest length). Fleet level:
 :func:`neighbour_force` mirrors ``numpy_ref.forces.neighbour_force``
 (including its scatter of each pair force onto both robots, +f on i and -f on j, summed
-in pair order into two accumulators and subtracted, as ``np.bincount`` does), and
+in pair order into two accumulators and subtracted, as ``np.bincount`` does),
+:func:`neighbour_forces` gives it and its pushing part (eq. 10's F^ip) in one pass, and
 :func:`rest_lengths` mirrors ``FleetController._rest_lengths``.
 
 Units: positions m, velocities m/s, I2 N/m, rho N s/m; forces N. Pairs (i, j) (K,) int
@@ -50,6 +52,37 @@ def neighbour_magnitude(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def pair_magnitude(
+    dx: float,
+    dy: float,
+    dvx: float,
+    dvy: float,
+    rest: float,
+    I2: float,
+    rho: float,
+    repulsive_only: bool,
+) -> tuple[float, float, float]:
+    """Eq. 2 for one pair as (u_x, u_y, magnitude): the force on robot i is magnitude
+    times u_ij, N (robot j receives its opposite).
+
+    (dx, dy) = xy_j - xy_i (m); (dvx, dvy) = v_i - v_j (m/s); rest (m). The direction is
+    u_ij = d / |d|, or (1, 0) when |d| <= 1e-12 (coincident robots still separate, as in
+    ``numpy_ref.forces.pair_directions``); closing = (v_i - v_j) . u_ij
+    (:func:`neighbour_magnitude`).
+    """
+    ux, uy, d = unit(dx, dy, 1.0, 0.0)
+    closing = dvx * ux + dvy * uy
+    return ux, uy, neighbour_magnitude(d, closing, rest, I2, rho, repulsive_only)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def repulsive(mag: float) -> float:
+    """The pushing part of a pair's magnitude (numpy's ``part="repulsive"``, the F^ip of
+    eq. 10): min(mag, 0), a NaN magnitude staying NaN as in ``np.minimum``."""
+    return 0.0 if mag > 0.0 else mag
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def pair_force(
     dx: float,
     dy: float,
@@ -61,19 +94,12 @@ def pair_force(
     repulsive_only: bool,
     repulsive_part: bool,
 ) -> tuple[float, float]:
-    """Eq. 2 for one pair: the force on robot i, N (robot j receives its opposite).
-
-    (dx, dy) = xy_j - xy_i (m); (dvx, dvy) = v_i - v_j (m/s); rest (m). The direction is
-    u_ij = d / |d|, or (1, 0) when |d| <= 1e-12 (coincident robots still separate, as in
-    ``numpy_ref.forces.pair_directions``); closing = (v_i - v_j) . u_ij. With
-    ``repulsive_part`` only a pushing magnitude is kept (numpy's ``part="repulsive"``,
-    the F^ip of eq. 10): min(mag, 0), a NaN magnitude staying NaN as in ``np.minimum``.
-    """
-    ux, uy, d = unit(dx, dy, 1.0, 0.0)
-    closing = dvx * ux + dvy * uy
-    mag = neighbour_magnitude(d, closing, rest, I2, rho, repulsive_only)
-    if repulsive_part and mag > 0.0:
-        mag = 0.0
+    """Eq. 2 for one pair: the force on robot i, N (robot j receives its opposite), from
+    :func:`pair_magnitude`; with ``repulsive_part`` only its pushing part
+    (:func:`repulsive`)."""
+    ux, uy, mag = pair_magnitude(dx, dy, dvx, dvy, rest, I2, rho, repulsive_only)
+    if repulsive_part:
+        mag = repulsive(mag)
     return mag * ux, mag * uy
 
 
@@ -119,6 +145,51 @@ def neighbour_force(
         minus[b, 0] += fx
         minus[b, 1] += fy
     return plus - minus
+
+
+@njit(cache=True, error_model="numpy")
+def neighbour_forces(
+    xy: Array,
+    vel: Array,
+    i: Index,
+    j: Index,
+    rest: Array,
+    I2: float,
+    rho: float,
+    repulsive_only: bool = False,
+) -> tuple[Array, Array]:
+    """Eq. 2 and its pushing part in one pass over the pairs: (:func:`neighbour_force`
+    with ``repulsive_part`` False, the same with True), each (N, 2) N and equal to those
+    two calls to the last bit (the same terms summed in the same order)."""
+    n = xy.shape[0]
+    plus = np.zeros((n, 2))
+    minus = np.zeros((n, 2))
+    r_plus = np.zeros((n, 2))
+    r_minus = np.zeros((n, 2))
+    for k in range(i.shape[0]):
+        a, b = i[k], j[k]
+        ux, uy, mag = pair_magnitude(
+            xy[b, 0] - xy[a, 0],
+            xy[b, 1] - xy[a, 1],
+            vel[a, 0] - vel[b, 0],
+            vel[a, 1] - vel[b, 1],
+            rest[k],
+            I2,
+            rho,
+            repulsive_only,
+        )
+        fx, fy = mag * ux, mag * uy
+        plus[a, 0] += fx
+        plus[a, 1] += fy
+        minus[b, 0] += fx
+        minus[b, 1] += fy
+        push = repulsive(mag)
+        fx, fy = push * ux, push * uy
+        r_plus[a, 0] += fx
+        r_plus[a, 1] += fy
+        r_minus[b, 0] += fx
+        r_minus[b, 1] += fy
+    return plus - minus, r_plus - r_minus
 
 
 @njit(cache=True, error_model="numpy", inline="always")
