@@ -247,23 +247,20 @@ def reciprocal(
         dx = xy[r, 0] - slot_xy[r, 0]
         dy = xy[r, 1] - slot_xy[r, 1]
         away[r] = math.sqrt(dx * dx + dy * dy) > astray
+    mi = np.empty(i.shape[0], np.intp)  # the pairs met, in pair order
+    mj = np.empty(i.shape[0], np.intp)
+    d = np.empty(i.shape[0])
     n_met = 0
     for k in range(i.shape[0]):
         if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
+            mi[n_met], mj[n_met] = i[k], j[k]
+            dx = xy[j[k], 0] - xy[i[k], 0]
+            dy = xy[j[k], 1] - xy[i[k], 1]
+            d[n_met] = math.sqrt(dx * dx + dy * dy)
             n_met += 1
     if n_met == 0:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    mi = np.empty(n_met, np.intp)
-    mj = np.empty(n_met, np.intp)
-    d = np.empty(n_met)
-    c = 0
-    for k in range(i.shape[0]):
-        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
-            mi[c], mj[c] = i[k], j[k]
-            dx = xy[j[k], 0] - xy[i[k], 0]
-            dy = xy[j[k], 1] - xy[i[k], 1]
-            d[c] = math.sqrt(dx * dx + dy * dy)
-            c += 1
+    mi, mj, d = mi[:n_met], mj[:n_met], d[:n_met]
     keep = np.zeros(n_met, np.bool_)
     _rank_keep(mi, d, n, nearest, keep)
     _rank_keep(mj, d, n, nearest, keep)

@@ -78,7 +78,7 @@ def _passing_pairs(
     k = i.shape[0]
     out = np.zeros((n, 2))
     acts = np.zeros(k, np.bool_)
-    fj = np.zeros((k, 2))
+    fj = np.empty((k, 2))  # read only where acts
     for p in range(k):
         if not keep[p]:
             continue
