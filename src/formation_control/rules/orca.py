@@ -148,6 +148,72 @@ def velocity_rows(point: Array, normal: Array, heading: Array, lever: float) -> 
     return a, b
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _side_row(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    me: int,
+    other: int,
+    radius: float,
+    horizon: float,
+    lever: float,
+) -> tuple[float, float, float]:
+    """The soft row (a0, a1, b) of robot ``me`` against ``other`` (:func:`orca_half_plane`
+    on the relative position x_other - x_me, then :func:`velocity_row`)."""
+    ptx, pty, nx, ny = orca_half_plane(
+        xy[other, 0] - xy[me, 0],
+        xy[other, 1] - xy[me, 1],
+        vel[me, 0] - vel[other, 0],
+        vel[me, 1] - vel[other, 1],
+        vel[me, 0],
+        vel[me, 1],
+        radius,
+        horizon,
+    )
+    return velocity_row(ptx, pty, nx, ny, heading[me, 0], heading[me, 1], lever)
+
+
+@njit(cache=True, error_model="numpy")
+def _pair_rows(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    i: Index,
+    j: Index,
+    keep: NDArray[np.bool_],
+    radius: float,
+    horizon: float,
+    lever: float,
+) -> tuple[Index, Array, Array]:
+    """:func:`reciprocal_rows` of the pairs with keep[k] (K,), in one pass that writes
+    pair k's row for i at its place among the rows for i and its row for j at the same
+    place among the rows for j."""
+    k_pairs = i.shape[0]
+    r_sq = radius * radius
+    apart = np.empty(k_pairs, np.bool_)
+    n_apart = 0
+    for k in range(k_pairs):
+        rx = xy[j[k], 0] - xy[i[k], 0]
+        ry = xy[j[k], 1] - xy[i[k], 1]
+        apart[k] = keep[k] and rx * rx + ry * ry > r_sq
+        n_apart += 1 if apart[k] else 0
+    who = np.empty(2 * n_apart, np.intp)
+    a = np.empty((2 * n_apart, 2))
+    b = np.empty(2 * n_apart)
+    row = 0
+    for k in range(k_pairs):
+        if not apart[k]:
+            continue
+        for me, other, at in ((i[k], j[k], row), (j[k], i[k], n_apart + row)):
+            who[at] = me
+            a[at, 0], a[at, 1], b[at] = _side_row(
+                xy, vel, heading, me, other, radius, horizon, lever
+            )
+        row += 1
+    return who, a, b
+
+
 @njit(cache=True, error_model="numpy")
 def reciprocal_rows(
     xy: Array,
@@ -166,45 +232,8 @@ def reciprocal_rows(
 
     Rows in numpy's order: the apart pairs for i (relative position x_j - x_i), then for
     j (its negation). Returns (who (R,) intp, a (R, 2), b (R,) m/s), R = 2 x apart pairs."""
-    k_pairs = i.shape[0]
-    r_sq = radius * radius
-    n_apart = 0
-    for k in range(k_pairs):
-        rx = xy[j[k], 0] - xy[i[k], 0]
-        ry = xy[j[k], 1] - xy[i[k], 1]
-        if rx * rx + ry * ry > r_sq:
-            n_apart += 1
-    who = np.empty(2 * n_apart, np.intp)
-    a = np.empty((2 * n_apart, 2))
-    b = np.empty(2 * n_apart)
-    row = 0
-    for side in range(2):
-        for k in range(k_pairs):
-            rx = xy[j[k], 0] - xy[i[k], 0]
-            ry = xy[j[k], 1] - xy[i[k], 1]
-            if not rx * rx + ry * ry > r_sq:
-                continue
-            if side == 0:
-                me, other = i[k], j[k]
-            else:
-                me, other = j[k], i[k]
-                rx, ry = -rx, -ry
-            ptx, pty, nx, ny = orca_half_plane(
-                rx,
-                ry,
-                vel[me, 0] - vel[other, 0],
-                vel[me, 1] - vel[other, 1],
-                vel[me, 0],
-                vel[me, 1],
-                radius,
-                horizon,
-            )
-            who[row] = me
-            a[row, 0], a[row, 1], b[row] = velocity_row(
-                ptx, pty, nx, ny, heading[me, 0], heading[me, 1], lever
-            )
-            row += 1
-    return who, a, b
+    keep = np.ones(i.shape[0], np.bool_)
+    return _pair_rows(xy, vel, heading, i, j, keep, radius, horizon, lever)
 
 
 @njit(cache=True, error_model="numpy")
@@ -265,4 +294,4 @@ def reciprocal(
     _rank_keep(mi, d, n, nearest, keep)
     _rank_keep(mj, d, n, nearest, keep)
     radius = 2.0 * (half_diagonal + margin)
-    return reciprocal_rows(xy, vel, heading, mi[keep], mj[keep], radius, horizon, lever)
+    return _pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
