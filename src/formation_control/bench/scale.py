@@ -171,6 +171,9 @@ def measure(
     :mod:`formation_control.swarm.batch`) or ``auto`` (compiled when the preset allows).
     Peak memory is the process's maximum resident set size so far (run each size in a
     fresh process, as :func:`run_scale` does, for a per-size figure)."""
+    from formation_control.control.heap import keep_freed_memory
+
+    keep_freed_memory()  # as the formation command does (control.heap)
     step, dt, used = _stepper(n, controller, density, batch, backend)
     times = []
     for k in range(warmup + steps):

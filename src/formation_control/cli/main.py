@@ -71,6 +71,9 @@ def build_parser() -> Parser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``formation`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    from formation_control.control.heap import keep_freed_memory
+
+    keep_freed_memory()  # an application's choice: a tick's arrays reuse the last's pages
     parser = build_parser()
     try:
         args = parser.parse_args(list(argv) if argv is not None else None)

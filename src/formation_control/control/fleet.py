@@ -7,9 +7,10 @@ replayed and tested; the same object drives simulated or networked robots. The w
 done by the two compiled stages of :mod:`formation_control.control.step`; this class
 holds the fleet's fixed data (slot offsets, formations, settings), draws eq. 9's
 disturbance from the caller's Generator between the stages and keeps the detour
-roadmap of the obstacle set it last saw. Building one sets the process heap to keep
-freed memory (:mod:`formation_control.control.heap`): a tick's arrays then reuse the
-pages of the last tick's instead of faulting in fresh ones.
+roadmap of the obstacle set it last saw.
+For large fleets, :func:`formation_control.control.heap.keep_freed_memory` (a
+process-wide malloc setting, made by the ``formation`` command and the benchmarks, not
+by this class) lets a tick's arrays reuse the pages of the last tick's.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry, navigate
-from formation_control.control.heap import keep_freed_memory
 from formation_control.control.memory import ControllerMemory, Diagnostics
 from formation_control.control.settings import as_record, settings
 from formation_control.params import ControllerParams, RobotParams
@@ -70,7 +70,6 @@ class FleetController:
         object.__setattr__(self, "_settings", as_record(settings(self.params, self.robot)))
         object.__setattr__(self, "_group", grp)
         object.__setattr__(self, "offsets", np.ascontiguousarray(self.offsets, dtype=np.float64))
-        keep_freed_memory()  # each tick's arrays reuse the last tick's pages (control.heap)
 
     def initial_memory(self, state: FleetState) -> ControllerMemory:
         n = state.n
