@@ -129,10 +129,9 @@ def test_registry_rejects_unknown_names():
 def test_registry_presets_keep_the_scenario_dt():
     scen = preset("default").replace(dt=0.04)
     p, ctrl = registry.make("paper-no-escape", None, scen)  # type: ignore[arg-type]
-    assert ctrl is None and p.tau == 0 and p.kp == 0 and p.dt == 0.04
-    assert p.replace(tau=preset("paper").tau, kp=preset("paper").kp) == preset("paper").replace(
-        dt=0.04
-    )
+    assert ctrl is None and p.conflict.tau == 0 and p.conflict.kp == 0 and p.dt == 0.04
+    paper = preset("paper")
+    assert p.replace(conflict=paper.conflict) == paper.replace(dt=0.04)
     p, _ = registry.make("paper", None, scen)  # type: ignore[arg-type]
     assert p == preset("paper").replace(dt=0.04)
     p, _ = registry.make("default", None, scen)  # type: ignore[arg-type]

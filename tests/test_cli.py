@@ -89,19 +89,42 @@ def test_reproduce_simulation(tmp_path, capsys):
     assert summary["controller"] == "paper" and summary["seed"] == 1
 
 
-def test_params_prints_every_field(capsys):
-    from dataclasses import fields
-
-    from formation_control.params import ControllerParams
+def test_params_prints_every_parameter_grouped_with_units(capsys):
+    from formation_control.params import GROUPS, ControllerParams, describe, summary
 
     assert main(["params"]) == 0
     out = capsys.readouterr().out
-    assert "name" in out and "unit" in out and "description" in out
-    for f in fields(ControllerParams):
-        assert f"\n{f.name} " in out
+    lines = out.splitlines()
+    assert lines[0] == f"controller preset 'default' (63 parameters in {len(GROUPS)} groups)"
+    assert lines[2].split() == ["name", "value", "unit", "description"]
+    # one section per group, in order, headed by its name and what it is
+    heads = [i for i, line in enumerate(lines) if " -- " in line and not line.startswith(" ")]
+    assert [lines[i].split(" -- ")[0] for i in heads] == list(GROUPS)
+    for i, group in zip(heads, GROUPS, strict=True):
+        assert lines[i] == f"{group} -- {summary(GROUPS[group])}"
+    # every parameter on its own line under its group: name, value, unit, description
+    rows = describe(ControllerParams)
+    assert len(rows) == 63
+    for row in rows:
+        group, name = row["group"], row["name"].removeprefix(row["group"] + ".")
+        start = heads[list(GROUPS).index(group)] if group else 0
+        mine = [line for line in lines[start:] if line.split()[:1] == [name]]
+        assert mine, row["name"]
+        assert mine[0].startswith("  ") if group else mine[0].startswith(name), row["name"]
+        assert mine[0].endswith(row["description"]), row["name"]
+        assert f"  {row['unit'] or '-'}  " in mine[0], row["name"]
+    safety = lines[heads[list(GROUPS).index("safety")] :]
+    reserve = next(line for line in safety if line.split()[:1] == ["obstacle_reserve"])
+    assert reserve.split()[:3] == ["obstacle_reserve", "0.06", "m"]
+    # the default's detour clearance and relaxation margin follow the reserve: '^'
+    assert "^ follows safety.obstacle_reserve (null in the preset)" in lines
+    detours = lines[heads[list(GROUPS).index("detours")] :]
+    clearance = next(line for line in detours if line.split()[:1] == ["clearance"])
+    assert clearance.split()[:4] == ["clearance", "0.06", "^", "*"]
+    assert "* differs from the paper preset (24 parameters)" in lines
     assert main(["params", "--controller", "paper"]) == 0
     paper = capsys.readouterr().out
-    assert "differs from the paper" not in paper
+    assert "differs from the paper" not in paper and "follows" not in paper
 
 
 @pytest.mark.parametrize(

@@ -186,7 +186,9 @@ def test_eq2_newtons_third_law(seed: int, n: int, k: int, repulsive_only: bool) 
 def _numpy_rest(i, j, group, offsets, assign, slot_xy, L, by_slot):
     """FleetController._rest_lengths on a stand-in with just the attributes it reads."""
     ctrl = SimpleNamespace(
-        params=SimpleNamespace(L=L, formation_rest_lengths=by_slot), group=group, offsets=offsets
+        params=SimpleNamespace(neighbours=SimpleNamespace(L=L, rest_lengths=by_slot)),
+        group=group,
+        offsets=offsets,
     )
     return FleetController._rest_lengths(ctrl, i, j, slot_xy, assign)  # type: ignore[arg-type]
 

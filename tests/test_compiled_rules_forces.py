@@ -12,15 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control import assign, conflict, estimate, forces
-from formation_control.controller import (
-    PINNED_SPEED,
-    PINNED_TURN,
-    REASSIGN_GAIN,
-    BodyPairs,
-    FleetController,
-)
+from formation_control.controller import BodyPairs, FleetController
 from formation_control.geometry import Shapes
-from formation_control.params import RobotParams, preset
+from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
 from formation_control.state import FleetState, SlotTargets
 
@@ -42,6 +36,7 @@ def unit_rows(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def controller(group: np.ndarray, **changes: float) -> FleetController:
+    """The default preset with ``changes`` (dotted paths) for robots of formations ``group``."""
     n = group.shape[0]
     params = preset("default").replace(**changes)
     return FleetController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
@@ -138,7 +133,7 @@ def test_escape_matches_numpy(seed: int) -> None:
     state = FleetState(xy, theta, np.zeros(n), np.zeros(n))
     slots = SlotTargets(slot, np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n))
     for gain in (1.5, 0.0):
-        ctrl = controller(np.zeros(n), vortex_gain=gain, influence=0.1)
+        ctrl = controller(np.zeros(n), **{"escape.gain": gain, "obstacles.influence": 0.1})
         ref_f, ref_s = ctrl._escape(state, slots, obstacles, oc, on, f_att, prev)
         f, s = escape.escape(xy, state.heading, slot, centroid, oc, on, f_att, prev, gain, 0.1)
         close(f, ref_f)
@@ -193,7 +188,7 @@ def test_passing_matches_numpy(seed: int) -> None:
             passing.passing_force(xy, att, i, j, gain, 2.5),
             forces.passing_force(xy, att, i, j, gain, 2.5),
         )
-        ctrl = controller(group, pass_gain=gain, pass_distance=2.5)
+        ctrl = controller(group, **{"passing.gain": gain, "passing.distance": 2.5})
         close(passing.passing(xy, att, i, j, group, gain, 2.5), ctrl._passing(xy, att, i, j))
     e = np.zeros(0, np.intp)
     assert not passing.passing(xy, att, e, e, group, 1.0, 2.5).any()
@@ -208,7 +203,8 @@ def test_knot_yield_hand_values() -> None:
     clear = np.array([0.02, 0.03, 0.10, 0.01, 0.05])
     assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear)).tolist() == [0, 4]
     assert not knot.knot_yield(pinned, i, j, np.full(5, knot.KNOT_TOUCH)).any()
-    assert knot.KNOT_TOUCH == conflict.KNOT_TOUCH
+    # the compiled rule's constant is the declared parameter's value (both presets)
+    assert knot.KNOT_TOUCH == DEFAULT.knot.touch == preset("paper").knot.touch
     # a chain 0-2-1: both 0 and 1 are below their only partner 2, both yield
     chain = knot.knot_yield(np.ones(3, bool), np.array([0, 2]), np.array([2, 1]), np.zeros(2))
     assert chain.tolist() == [True, True, False]
@@ -234,10 +230,11 @@ def test_knot_matches_numpy(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n, k = 10, int(rng.integers(0, 30))
     i, j = random_pairs(rng, n, k)
-    clear = rng.choice([0.0, 0.03, conflict.KNOT_TOUCH, 0.1], k)
+    touch = DEFAULT.knot.touch
+    clear = rng.choice([0.0, 0.03, touch, 0.1], k)
     pinned = rng.uniform(size=n) < 0.7
     np.testing.assert_array_equal(
-        knot.knot_yield(pinned, i, j, clear), conflict.knot_yield(pinned, i, j, clear)
+        knot.knot_yield(pinned, i, j, clear), conflict.knot_yield(pinned, i, j, clear, touch)
     )
     # the back-off timers through FleetController._backoff
     group = rng.integers(0, 3, n).astype(np.intp)
@@ -264,9 +261,9 @@ def test_knot_matches_numpy(seed: int) -> None:
             clear,
             group,
             p.dt,
-            p.backoff_hold,
-            PINNED_SPEED,
-            PINNED_TURN,
+            p.knot.hold,
+            p.knot.pinned_speed,
+            p.knot.pinned_turn,
         )
         close(got, ref)
 
@@ -282,7 +279,7 @@ def test_every_knot_opens_at_its_lowest_robot(n: int, seed: int) -> None:
     i, j = (a.astype(np.intp) for a in np.triu_indices(n, 1))
     clear = rng.uniform(0.0, 0.12, len(i))
     yields = knot.knot_yield(pinned, i, j, clear)
-    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear))
+    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear, knot.KNOT_TOUCH))
     touch = pinned[i] & pinned[j] & (clear < knot.KNOT_TOUCH)
     graph = coo_matrix((np.ones(touch.sum()), (i[touch], j[touch])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
@@ -335,7 +332,7 @@ def test_exchange_matches_numpy(seed: int) -> None:
     for memory in (None, cur):
         ref = ctrl._reassign(xy, slots, i, j, memory)
         current = np.arange(n) if memory is None else memory
-        got = exchange.reassign(xy, slot, i, j, current, group, REASSIGN_GAIN)
+        got = exchange.reassign(xy, slot, i, j, current, group, ctrl.params.exchange.min_gain)
         np.testing.assert_array_equal(got, ref)
 
 

@@ -11,7 +11,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from formation_control import controller as ctl
 from formation_control import reciprocal, safety
 from formation_control.controller import BodyPairs, FleetController
 from formation_control.neighbours import neighbour_pairs
@@ -204,16 +203,17 @@ def _controller(n: int, group: np.ndarray | None) -> FleetController:
 
 def _crowd(fc: FleetController, bp: BodyPairs, n: int, rows: tuple) -> tuple:
     group = fc.group if len(fc.group) else np.zeros(n, np.intp)
+    crowd = fc.params.crowd
     return safety_rows.crowd_rows(
-        bp.i, bp.j, bp.clear, group, n, *rows, ctl.CROWD_REACH, ctl.CROWD_COUNT,
-        ctl.CROWD_TURN, fc.params.crowd_speed, fc.robot.half_diagonal, fc.params.lever_arm,
+        bp.i, bp.j, bp.clear, group, n, *rows, crowd.reach, crowd.count,
+        crowd.turn, crowd.speed, fc.robot.half_diagonal, fc.params.dynamics.lever_arm,
     )  # fmt: skip
 
 
 def test_crowd_rows_hand_values() -> None:
     # groups 0, 1, 1, 2. Within 0.15 m and of other formations: (0, 1) and (0, 2); (1, 2)
     # share a formation, (2, 3) is 0.2 m apart. Counts 2, 1, 1, 0: robot 0 is in a crowd
-    # (4 rows at crowd_speed 0.08), robots 1 and 2 get the turning cap (2 rows at 0.30),
+    # (4 rows at crowd.speed 0.08), robots 1 and 2 get the turning cap (2 rows at 0.30),
     # r = 0.5 hypot(0.3, 0.3) + 0.1 = 0.31213 m; after the existing row of robot 3.
     n = 4
     fc = _controller(n, np.array([0, 1, 1, 2], np.intp))
@@ -355,15 +355,15 @@ def _select(
     vel: np.ndarray,
     heading: np.ndarray,
     slot_xy: np.ndarray,
-    nearest: int = ctl.RECIPROCAL_NEIGHBOURS,
 ) -> tuple:
     n = xy.shape[0]
-    i, j = neighbour_pairs(xy, fc.params.P)
+    i, j = neighbour_pairs(xy, fc.params.neighbours.P)
     group = fc.group if len(fc.group) else np.zeros(n, np.intp)
+    rp = fc.params.reciprocal
     got = orca.reciprocal(
-        xy, vel, heading, i, j, slot_xy, group, fc.params.reciprocal_horizon,
-        fc.params.lever_arm, fc.robot.half_diagonal, ctl.RECIPROCAL_ASTRAY, nearest,
-        ctl.RECIPROCAL_MARGIN,
+        xy, vel, heading, i, j, slot_xy, group, rp.horizon,
+        fc.params.dynamics.lever_arm, fc.robot.half_diagonal, rp.astray, rp.neighbours,
+        rp.margin,
     )  # fmt: skip
     want = fc._reciprocal(xy, vel, heading, i, j, slot_xy)
     if want is None:
@@ -383,25 +383,25 @@ def test_reciprocal_selection_hand_values() -> None:
     xy = np.array([[0.0, 0.0], [1.0, 0.0], [0.8, 0.0], [1.2, 0.0], [0.0, 1.4]])
     n = len(xy)
     fc = FleetController(
-        preset("default").replace(P=1.9),
+        preset("default").replace(**{"neighbours.P": 1.9, "reciprocal.neighbours": 2}),
         RobotParams(),
         np.zeros((n, 2)),
         np.array([0, 1, 1, 1, 0], np.intp),
     )
     vel, heading = np.zeros((n, 2)), np.tile([[1.0, 0.0]], (n, 1))
-    got, want = _select(fc, xy, vel, heading, xy.copy(), nearest=2)
+    got, want = _select(fc, xy, vel, heading, xy.copy())
     _same_rows(got, want)
     i, j = neighbour_pairs(xy, 1.9)
     kept = [(0, 1), (0, 2), (0, 3), (1, 4), (2, 4), (3, 4)]
     ki = np.array([p[0] for p in kept])
     kj = np.array([p[1] for p in kept])
     assert set(zip(i.tolist(), j.tolist(), strict=True)) >= set(kept)
-    radius = 2.0 * (fc.robot.half_diagonal + ctl.RECIPROCAL_MARGIN)
+    radius = 2.0 * (fc.robot.half_diagonal + fc.params.reciprocal.margin)
     _same_rows(got, reciprocal.reciprocal_rows(xy, vel, heading, ki, kj, radius, 2.0, 0.1))
     # robot 4 astray: (0, 4) is met too
     slots = xy.copy()
     slots[4] += (0.3, 0.0)
-    got, _ = _select(fc, xy, vel, heading, slots, nearest=2)
+    got, _ = _select(fc, xy, vel, heading, slots)
     assert 8 < len(got[0])
 
 
@@ -441,7 +441,7 @@ def test_reciprocal_selection_off_and_empty() -> None:
     _same_rows(got, want)
     # horizon 0 (off) and no pairs at all
     fc = FleetController(
-        preset("default").replace(reciprocal_horizon=0.0),
+        preset("default").replace(**{"reciprocal.horizon": 0.0}),
         RobotParams(),
         np.zeros((n, 2)),
         np.arange(n, dtype=np.intp),

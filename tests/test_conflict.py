@@ -239,7 +239,7 @@ def test_choose_side_vectorised() -> None:
 
 
 def trap(tau: float, kp: float):
-    p = params.PAPER.replace(influence=1.0, tau=tau, kp=kp)
+    p = params.PAPER.replace(obstacles={"influence": 1.0}, conflict={"tau": tau, "kp": kp})
     ctrl = FleetController(p, params.RobotParams(), np.zeros((1, 2)))
     obstacle = geometry.circle([0.45, 0.0], 0.1)
     slot = SlotTargets(
@@ -252,9 +252,10 @@ def trap(tau: float, kp: float):
 def run_trap(tau: float, kp: float, ticks: int, seed: int = 0):
     ctrl, obstacle, slot, state = trap(tau, kp)
     # the paper preset: eq. 1 as printed, no default-controller extras
-    assert not ctrl.params.vector_pd and not ctrl.params.relax_slots
-    assert ctrl.params.vortex_gain == 0 and ctrl.params.contact_gain == 0
-    assert not ctrl.params.governor
+    p = ctrl.params
+    assert not p.attraction.vector_pd and not p.relaxation.enabled
+    assert p.escape.gain == 0 and p.contact.gain == 0
+    assert not p.safety.enabled
     mem = ctrl.initial_memory(state)
     rng = np.random.default_rng(seed)
     states, diags = [], []
@@ -313,8 +314,8 @@ def test_trap_with_disturbance_applies_tau() -> None:
     assert_allclose(d0.disturbance, expected, atol=0)
     assert_allclose(np.linalg.norm(d0.disturbance), tau, rtol=1e-12)
     assert_allclose(d0.total, d0.disturbance, atol=1e-12)  # the rest balances to zero
-    # the draw is held for disturbance_hold = 1 s (20 ticks)
-    hold = round(ctrl.params.disturbance_hold / ctrl.params.dt)
+    # the draw is held for conflict.hold = 1 s (20 ticks)
+    hold = round(ctrl.params.conflict.hold / ctrl.params.dt)
     for d in diags[1 : hold - 1]:
         assert np.array_equal(d.disturbance, d0.disturbance)
     # every non-zero disturbance has magnitude tau, and a later draw differs from the first

@@ -415,20 +415,20 @@ PRESET_NAMES = ("paper", "default")
 # eq. 10's strict "is growing" test then flips on 1e-18 differences, switching a
 # kp (F^ip_t+1 - F^ip_t) term of ~0.01 N on or off (see test_conflict.py,
 # test_repulsion_feedback_not_triggered_by_round_off). Found here with seed=140042, n=4,
-# k=0, ("default", {"relax_slots": False}), phi=0, (dx, dy) = (0, 1).
+# k=0, ("default", {"relaxation.enabled": False}), phi=0, (dx, dy) = (0, 1).
 #
-# navigate = False: the detour's clearance field is sampled on an axis-aligned grid, so a
+# detours.enabled = False: the detour's clearance field is sampled on an axis-aligned grid, so a
 # detour rotates with the world only to the grid's resolution (test_navigate.py checks that).
 VARIANTS = (
     ("paper", {}, 1e-9),
-    ("default", {"relax_slots": False, "navigate": False, "kp": 0.0}, 1e-9),
-    ("default", {"navigate": False, "kp": 0.0}, 5e-4),
+    ("default", {"relaxation.enabled": False, "detours.enabled": False, "conflict.kp": 0.0}, 1e-9),
+    ("default", {"detours.enabled": False, "conflict.kp": 0.0}, 5e-4),
 )
 
 
 def controller(name: str, offsets: np.ndarray, **changes: object) -> FleetController:
     # tau = 0: the eq. 9 draw is a world-frame random vector and would break the symmetry
-    p = params.preset(name).replace(tau=0.0, **changes)
+    p = params.preset(name).replace(**{"conflict.tau": 0.0}, **changes)
     return FleetController(p, params.RobotParams(), offsets)
 
 
@@ -472,7 +472,7 @@ def test_default_controller_translation_exact_even_with_relaxation(
 ) -> None:
     rng = np.random.default_rng(seed)
     state, slots, obstacles, offsets = random_scene(rng, n, k)
-    ctrl = controller("default", offsets, kp=0.0)
+    ctrl = controller("default", offsets, **{"conflict.kp": 0.0})
     base = run_steps(ctrl, state, slots, obstacles, 2)
     moved = run_steps(ctrl, *move_world(state, slots, obstacles, 0.0, np.array([dx, -dx])), 2)
     for (cmd0, d0), (cmd1, d1) in zip(base, moved, strict=True):
@@ -485,8 +485,8 @@ def test_default_controller_translation_exact_even_with_relaxation(
 # filter picks among candidate points whose costs can tie to round-off. kp = 0 as above.
 PERMUTATION_VARIANTS = (
     ("paper", {}, 1e-9),
-    ("default", {"governor": False, "kp": 0.0}, 1e-9),
-    ("default", {"kp": 0.0}, 1e-6),
+    ("default", {"safety.enabled": False, "conflict.kp": 0.0}, 1e-9),
+    ("default", {"conflict.kp": 0.0}, 1e-6),
 )
 
 

@@ -11,10 +11,12 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from formation_control import conflict
-from formation_control.controller import CROWD_REACH, CROWD_TURN, FleetController
+from formation_control.controller import FleetController
 from formation_control.geometry import empty_shapes
-from formation_control.params import RobotParams, preset
+from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
+
+TOUCH = DEFAULT.knot.touch
 
 
 def test_knot_yield_hand_example() -> None:
@@ -24,11 +26,11 @@ def test_knot_yield_hand_example() -> None:
     i = np.array([0, 1, 0, 2, 5])
     j = np.array([1, 2, 2, 3, 4])
     clear = np.array([0.02, 0.03, 0.10, 0.01, 0.05])
-    yields = conflict.knot_yield(pinned, i, j, clear)
+    yields = conflict.knot_yield(pinned, i, j, clear, TOUCH)
     assert np.flatnonzero(yields).tolist() == [0, 4]
-    # beyond KNOT_TOUCH nobody is in a knot
-    far = np.full(5, conflict.KNOT_TOUCH)
-    assert not conflict.knot_yield(pinned, i, j, far).any()
+    # beyond knot.touch nobody is in a knot
+    far = np.full(5, TOUCH)
+    assert not conflict.knot_yield(pinned, i, j, far, TOUCH).any()
 
 
 @settings(max_examples=100, deadline=None)
@@ -41,8 +43,8 @@ def test_every_knot_opens_at_its_lowest_robot(n: int, seed: int) -> None:
     pinned = rng.uniform(size=n) < 0.7
     i, j = np.triu_indices(n, 1)
     clear = rng.uniform(0.0, 0.12, len(i))
-    yields = conflict.knot_yield(pinned, i, j, clear)
-    touch = pinned[i] & pinned[j] & (clear < conflict.KNOT_TOUCH)
+    yields = conflict.knot_yield(pinned, i, j, clear, TOUCH)
+    touch = pinned[i] & pinned[j] & (clear < TOUCH)
     graph = coo_matrix((np.ones(touch.sum()), (i[touch], j[touch])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
     for comp in np.unique(label):
@@ -76,7 +78,7 @@ def test_the_lower_robot_of_a_knot_backs_straight_off() -> None:
     cmd, mem, diag = ctrl.step(state, slots, empty_shapes(), mem, np.random.default_rng(0))
     assert diag.deadlocked.all()
     assert mem.backoff is not None
-    assert mem.backoff.tolist() == [ctrl.params.backoff_hold, 0.0]
+    assert mem.backoff.tolist() == [ctrl.params.knot.hold, 0.0]
     # robot 0 reverses (as fast as one tick's acceleration allows), without turning
     dv = ctrl.robot.accel_max * ctrl.params.dt
     assert -dv - 1e-12 <= cmd.v[0] < 0.0
@@ -84,7 +86,7 @@ def test_the_lower_robot_of_a_knot_backs_straight_off() -> None:
     # the next tick keeps backing off, one tick less to go
     _, mem2, _ = ctrl.step(state, slots, empty_shapes(), mem, np.random.default_rng(0))
     assert mem2.backoff is not None
-    assert abs(mem2.backoff[0] - (ctrl.params.backoff_hold - ctrl.params.dt)) < 1e-12
+    assert abs(mem2.backoff[0] - (ctrl.params.knot.hold - ctrl.params.dt)) < 1e-12
 
 
 def test_members_of_one_formation_do_not_back_off() -> None:
@@ -95,7 +97,7 @@ def test_members_of_one_formation_do_not_back_off() -> None:
 
 def test_back_off_switched_off_keeps_no_timer() -> None:
     ctrl, state, slots, mem = _nose_to_nose(np.array([0, 1]))
-    ctrl = dataclasses.replace(ctrl, params=ctrl.params.replace(backoff_speed=0.0))
+    ctrl = dataclasses.replace(ctrl, params=ctrl.params.replace(**{"knot.speed": 0.0}))
     _, mem, _ = ctrl.step(state, slots, empty_shapes(), mem, np.random.default_rng(0))
     assert mem.backoff is None
 
@@ -116,7 +118,7 @@ def _turn_beside_a_neighbour(group: np.ndarray) -> float:
     mem, rng = ctrl.initial_memory(state), np.random.default_rng(0)
     left, right, fastest = np.zeros(2), np.zeros(2), 0.0
     for _ in range(40):
-        near = np.linalg.norm(state.xy[1] - state.xy[0]) < robot.width + CROWD_REACH
+        near = np.linalg.norm(state.xy[1] - state.xy[0]) < robot.width + DEFAULT.crowd.reach
         cmd, mem, _ = ctrl.step(state, slots, empty_shapes(), mem, rng)
         if near:
             fastest = max(fastest, abs(float(cmd.omega[0])))
@@ -126,7 +128,7 @@ def _turn_beside_a_neighbour(group: np.ndarray) -> float:
 
 def test_one_neighbour_of_another_formation_caps_the_turn() -> None:
     robot = RobotParams()
-    cap = CROWD_TURN / (robot.half_diagonal + preset("default").lever_arm)
+    cap = DEFAULT.crowd.turn / (robot.half_diagonal + DEFAULT.dynamics.lever_arm)
     assert _turn_beside_a_neighbour(np.array([0, 1])) <= cap + 1e-9
     # the same request beside a member of its own formation turns faster: the cap binds
     assert _turn_beside_a_neighbour(np.array([0, 0])) > cap + 0.1

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from formation_control import assign, reciprocal, safety
 from formation_control.controller import FleetController
 from formation_control.geometry import empty_shapes
-from formation_control.params import RobotParams, preset
+from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
 
 PROP = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -114,6 +114,9 @@ def _filter_one(
         box_b,
         0.21,
         soft=soft,
+        max_rows=DEFAULT.safety.max_rows,
+        max_soft=DEFAULT.reciprocal.max_rows,
+        soft_turn_max=DEFAULT.reciprocal.turn_max,
     )
     return float(vv[0]), float(ww[0]), bool(gov[0])
 
@@ -155,7 +158,7 @@ def test_soft_rows_never_ask_for_fast_turning() -> None:
     box = safety.wheel_box(*prev, rb.speed_max, rb.wheel_speed_max, 1.2, 0.25, 0.05)
     v, w, gov = _filter_one(0.0, 1.28, EMPTY, row(1.0, 0.0, -0.005), box)  # v <= -0.005
     assert gov
-    assert_allclose([v, w], [-0.005, safety.SOFT_TURN_MAX], atol=1e-12)
+    assert_allclose([v, w], [-0.005, DEFAULT.reciprocal.turn_max], atol=1e-12)
 
 
 # ------------------------------------------------------------------ slot reassignment

@@ -152,7 +152,7 @@ def test_filtered_steps_never_overlap_footprints(data: st.DataObject) -> None:
     assert drawn is not None
     state, goal = drawn
     n = state.n
-    p = preset("default").replace(tau=0.0)
+    p = preset("default").replace(**{"conflict.tau": 0.0})
     ctrl = FleetController(p, rb, np.zeros((n, 2)), np.arange(n))
     mem = ctrl.initial_memory(state)
     slots = SlotTargets(goal, np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n))

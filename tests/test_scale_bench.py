@@ -61,7 +61,7 @@ def test_compiled_backend_rows_and_a_real_batch() -> None:
     row = measure(4, "paper", batch=50, steps=1, warmup=0, backend="compiled")
     assert (row.n, row.batch, row.backend) == (4, 50, "compiled")
     assert measure(10, "default", steps=1, warmup=0).backend == "numpy"
-    with pytest.raises(ValueError, match="ControllerParams.governor"):
+    with pytest.raises(ValueError, match=r"ControllerParams\.safety\.enabled="):
         measure(10, "default", steps=1, warmup=0, backend="compiled")
 
 
@@ -70,4 +70,4 @@ def test_cli_bench_scale_refuses_compiled_default(tmp_path, capsys) -> None:
 
     argv = ["bench", "scale", "--controllers", "default", "--backend", "compiled"]
     assert main([*argv, "--quiet", "--out", str(tmp_path)]) == 2
-    assert "needs governor" in capsys.readouterr().err
+    assert "needs safety.enabled" in capsys.readouterr().err

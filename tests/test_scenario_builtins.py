@@ -138,7 +138,7 @@ def test_hard_coded_values() -> None:
     assert ent.paper_table == experiments.PAPER_TABLE1 == PAPER_TABLE1
     sim = code_simulation()
     assert sim.duration == 75.0 and sim.table_times == (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0)
-    assert sim.sensors == GROUND_TRUTH and PAPER.mu == 0.05
+    assert sim.sensors == GROUND_TRUTH and PAPER.attraction.mu == 0.05
 
 
 def test_same_run_as_the_code_built_setup() -> None:

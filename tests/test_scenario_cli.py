@@ -14,7 +14,7 @@ import pytest
 
 from formation_control.cli.main import main
 from formation_control.cli.progress import Progress
-from formation_control.params import DEFAULT, PAPER, ControllerParams, describe
+from formation_control.params import DEFAULT, GROUPS, PAPER, ControllerParams, describe
 from formation_control.report import OUTPUT_FILES
 from formation_control.scenario import builtin_names, builtin_text, describe_builtins
 from formation_control.tidy import FORCES
@@ -134,17 +134,28 @@ def test_schema_is_json_with_the_controller_gains(capsys) -> None:
     assert schema["title"] == "formation-control scenario"
     assert {"robots", "formation", "leader"} <= set(schema["required"])
     defs = schema["$defs"]
-    default, paper = defs["DefaultController"]["properties"], defs["PaperController"]["properties"]
+
+    def props(preset: str, group: str) -> dict:
+        title = preset + "Controller" + (GROUPS[group].__name__ if group else "")
+        return defs[title]["properties"]
+
     for row in describe(ControllerParams):
-        name, unit = row["name"], row["unit"]
+        path, group, unit = row["name"], row["group"], row["unit"]
+        name = path.removeprefix(group + ".")
+        default, paper = props("Default", group)[name], props("Paper", group)[name]
         text = f"{row['description']} [{unit}]" if unit else row["description"]
-        assert default[name]["description"] == text
-        assert default[name]["default"] == getattr(DEFAULT, name)
-        assert paper[name]["default"] == getattr(PAPER, name)
+        assert default["description"] == text
+        assert default["default"] == DEFAULT.get(path)
+        assert paper["default"] == PAPER.get(path)
+        number = next((b for b in default.get("anyOf", []) if b.get("type") == "number"), default)
         for bound, key in (("ge", "minimum"), ("gt", "exclusiveMinimum"), ("le", "maximum")):
             if row[bound] is not None:
-                assert default[name][key] == row[bound], (name, bound)
-    assert default["I1"]["description"] == "eq. 1 gain on the distance to the virtual robot [N/m]"
+                assert number[key] == row[bound], (path, bound)
+    # a preset's groups default to its values, e.g. the default's safety filter
+    assert defs["DefaultController"]["properties"]["safety"]["default"]["enabled"] is True
+    assert defs["PaperController"]["properties"]["safety"]["default"]["enabled"] is False
+    i1 = props("Default", "attraction")["I1"]["description"]
+    assert i1 == "eq. 1 gain on the distance to the virtual robot [N/m]"
 
 
 def test_scenarios_lists_the_builtins(capsys) -> None:

@@ -95,8 +95,8 @@ def test_validate_reports_every_problem(capsys) -> None:
         ["obstacles.0.vertices",
          "expected a convex polygon, got one that is not convex at vertex 2"],
         ["noise", "expected 'ideal' or 'platform', got 'idael'; did you mean 'ideal'?"],
-        ["controller.mu", "expected a value >= 0 N s/m, got -1"],
-        ["controller.governor", "expected true or false, got 1"],
+        ["controller.attraction.mu", "expected a value >= 0 N s/m, got -1"],
+        ["controller.safety.enabled", "expected true or false, got 1"],
         ["metrics.steady_windows", "expected [start, end] with 0 <= start < end, got [5.0, 2.0]"],
     ]  # fmt: skip
     assert sorted(body) == sorted(expected)

@@ -18,13 +18,14 @@ from hypothesis import strategies as st
 
 from formation_control import geometry
 from formation_control.cli.main import main
-from formation_control.params import PRESETS, ControllerParams, RobotParams
+from formation_control.params import GROUPS, PRESETS, ControllerParams, RobotParams
 from formation_control.scenario import (
     Scenario,
     build,
     builtin_names,
     builtin_text,
     dump_scenario,
+    load,
     load_scenario,
 )
 from formation_control.scenario.base import Spec
@@ -55,6 +56,13 @@ def scenario(**kw: Any) -> Scenario:
 
 _NOT_LIMITS = ("radius", "wheel_base", "axle_offset", "speed_max", "accel_max", "wheel_speed_max")
 
+# every parameter group of each controller preset: (its model, its class, the preset's values)
+_GROUP_MODELS = [
+    (CONTROLLERS[name].model_fields[group].annotation, cls, getattr(PRESETS[name], group), ())
+    for name in PRESETS
+    for group, cls in GROUPS.items()
+]
+
 
 @pytest.mark.parametrize(
     ("model", "cls", "defaults", "skip"),
@@ -66,11 +74,12 @@ _NOT_LIMITS = ("radius", "wheel_base", "axle_offset", "speed_max", "accel_max", 
         (SonarSensors, SonarRing, None, ()),
         (OdometrySpec, Odometry, None, ()),
         (NoiseFields, NoiseModel, None, ()),
+        *_GROUP_MODELS,
     ],
 )
 def test_fields_follow_the_dataclass_declarations(model, cls, defaults, skip) -> None:
     for f in dataclasses.fields(cls):
-        if not f.metadata or f.name in skip:
+        if "unit" not in f.metadata or f.name in skip:
             continue
         info = model.model_fields[f.name]
         unit, desc = f.metadata["unit"], f.metadata["description"]
@@ -139,7 +148,7 @@ def test_everything_round_trips(tmp_path) -> None:
             {"type": "polygon", "vertices": [[5, 0], [6, 0], [5.5, 1]]},
             {"type": "wall", "a": [2, -2], "b": [6, -2], "thickness": 0.1},
         ],
-        controller={"type": "paper", "mu": 0.07},
+        controller={"type": "paper", "attraction": {"mu": 0.07}},
         sensors={"type": "sonar", "count": 6, "odometry": {"drift": 0.02}},
         noise={"name": "mine", "position_sigma": 0.002, "latency_ticks": 2},
         duration=12.5,
@@ -151,7 +160,7 @@ def test_everything_round_trips(tmp_path) -> None:
     path = tmp_path / "all.yaml"
     path.write_text(dump_scenario(sc))
     assert load_scenario(path) == sc
-    assert yaml.safe_load(path.read_text())["controller"]["mu"] == 0.07
+    assert yaml.safe_load(path.read_text())["controller"]["attraction"]["mu"] == 0.07
 
 
 # -------------------------------------------------------------------------------- build
@@ -168,7 +177,7 @@ def test_build_sections() -> None:
             {"type": "rectangle", "center": [4, 1], "length": 0.3, "width": 0.2, "angle_deg": 90},
             {"type": "wall", "a": [2, -2], "b": [6, -2], "thickness": 0.1},
         ],
-        controller={"type": "paper", "mu": 0.07},
+        controller={"type": "paper", "attraction": {"mu": 0.07}},
         sensors={"type": "sonar", "count": 6},
         noise={"position_sigma": 0.002},
         dt=0.04,
@@ -185,7 +194,7 @@ def test_build_sections() -> None:
         setup.obstacles[0].vertices[0],
         geometry.rectangle([4, 1], 0.3, 0.2, math.pi / 2).vertices[0],
     )
-    assert params == PRESETS["paper"].replace(mu=0.07, dt=0.04) and seed == 9
+    assert params == PRESETS["paper"].replace(**{"attraction.mu": 0.07}, dt=0.04) and seed == 9
     assert setup.sensors.kind == "sonar" and setup.sensors.sonar == SonarRing(count=6)
     assert setup.noise == NoiseModel("custom", position_sigma=0.002)
     # no duration: the leader's 51 s (5 m at 0.1 m/s with 1 s ramps) plus 10 s
@@ -215,6 +224,34 @@ def test_random_start_is_reproducible_and_clear() -> None:
 def test_controller_defaults_to_the_default_preset() -> None:
     _, params, _ = build(scenario())
     assert params == PRESETS["default"]
+
+
+def test_grouped_controller_keys_override_a_preset() -> None:
+    # the example: both values are the default preset's own
+    same = {"type": "default", "safety": {"obstacle_reserve": 0.06}, "reciprocal": {"horizon": 2.0}}
+    assert build(scenario(controller=same))[1] == PRESETS["default"]
+    # changed values replace those fields only; the rest of each group is the preset's
+    text = (
+        "robots: {count: 3}\nformation: {type: triangle}\n"
+        "leader: {type: waypoints, waypoints: [[0, 0], [5, 0]], speed: 0.1}\n"
+        "controller:\n  type: default\n  dt: 0.04\n  safety: {obstacle_reserve: 0.08}\n"
+        "  reciprocal: {horizon: 3.0}\n  conflict: {tau: 0.0}\n"
+    )
+    _, _, params, _ = load(text)
+    want = PRESETS["default"].replace(
+        **{"safety.obstacle_reserve": 0.08, "reciprocal.horizon": 3.0, "conflict.tau": 0.0},
+        dt=0.04,
+    )
+    assert params == want
+    assert params.safety.enabled and params.safety.robot_reserve == 0.03
+    assert params.detour_clearance == params.relaxation_margin == 0.08  # follow the reserve
+    # the paper preset's groups keep the paper's values
+    _, paper, _ = build(scenario(controller={"type": "paper", "safety": {"enabled": True}}))
+    assert paper == PRESETS["paper"].replace(**{"safety.enabled": True})
+    assert paper.safety.robot_reserve == 0.01 and paper.attraction.mu == 0.05
+    # a group value given as null follows the reserve in the paper preset too
+    ctl = {"type": "paper", "detours": {"clearance": None}}
+    assert build(scenario(controller=ctl))[1].detour_clearance == 0.06
 
 
 # ------------------------------------------------------------------------- property test

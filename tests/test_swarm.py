@@ -22,18 +22,20 @@ from formation_control.swarm.controller import SwarmController
 
 ROBOT = RobotParams()
 DEFAULT_LIKE = preset("default").replace(
-    governor=False,
-    relax_slots=False,
-    vortex_gain=0.0,
-    contact_gain=0.0,
-    navigate=False,
-    pass_gain=0.0,
-    estimate_gain=1.0,
-    reassign_slots=False,
-    reciprocal_horizon=0.0,
-    backoff_speed=0.0,
+    **{
+        "safety.enabled": False,
+        "relaxation.enabled": False,
+        "escape.gain": 0.0,
+        "contact.gain": 0.0,
+        "detours.enabled": False,
+        "passing.gain": 0.0,
+        "estimator.gain": 1.0,
+        "exchange.enabled": False,
+        "reciprocal.horizon": 0.0,
+        "knot.speed": 0.0,
+    }
 )
-EAGER = {"deadlock_force": 0.5, "deadlock_window": 0.25, "disturbance_hold": 0.2}
+EAGER = {"conflict.force": 0.5, "conflict.window": 0.25, "conflict.hold": 0.2}
 """Deadlock settings under which many robots are stuck and draw every few ticks."""
 
 FIELDS_CMD = ("left", "right", "v", "omega")
@@ -79,7 +81,7 @@ def _compare(params: ControllerParams, n: int, steps: int, obstacles=None) -> in
             np.testing.assert_array_equal(getattr(db, name), getattr(da, name))
         np.testing.assert_array_equal(mb.stuck, ma.stuck)
         assert (mb.filled, mb.head) == (ma.filled, ma.head)
-        draws += int(np.sum(ma.hold == params.disturbance_hold))
+        draws += int(np.sum(ma.hold == params.conflict.hold))
         state, left, right = plant.step(state, ca.left, ca.right, left, right, params.dt, ra)
     assert ra.bit_generator.state == rb.bit_generator.state  # the same draws were made
     return draws
@@ -97,7 +99,7 @@ def test_paper_preset_with_deadlock_draws_matches(n):
 
 @pytest.mark.parametrize("n", [10, 300, 2000])
 def test_default_like_preset_matches_fleet_controller(n):
-    _compare(DEFAULT_LIKE.replace(damping=0.01), n, 30)
+    _compare(DEFAULT_LIKE.replace(**{"dynamics.damping": 0.01}), n, 30)
 
 
 def test_default_like_with_deadlock_draws_matches():
@@ -113,7 +115,12 @@ def test_obstacles_match_fleet_controller():
 
 @pytest.mark.parametrize(
     "name, value",
-    [("governor", True), ("relax_slots", True), ("vortex_gain", 1.0), ("contact_gain", 1e-4)],
+    [
+        ("safety.enabled", True),
+        ("relaxation.enabled", True),
+        ("escape.gain", 1.0),
+        ("contact.gain", 1e-4),
+    ],
 )
 def test_unsupported_switches_are_refused(name, value):
     params = preset("paper").replace(**{name: value})
@@ -252,7 +259,7 @@ def test_batch_equals_scenes_one_by_one():
                 np.testing.assert_array_equal(got, getattr(ca, name))
                 np.testing.assert_allclose(got, getattr(cn, name), rtol=0, atol=1e-12)
             np.testing.assert_array_equal(split(mem_b.hold, sizes)[s], mem_a[s].hold)
-            draws += int(np.sum(mem_a[s].hold == params.disturbance_hold))
+            draws += int(np.sum(mem_a[s].hold == params.conflict.hold))
             states[s], *lr[s] = plant.step(
                 states[s], ca.left, ca.right, *lr[s], params.dt, rng_n[s]
             )

@@ -3,12 +3,13 @@ repulsive-force feedback for decision conflicts. Plus the side choice used by
 the default controller's tangential escape.
 
 Deadlock rule (eq. 9), stated: robot i is deadlocked at a tick when it is at
-least ``deadlock_away`` from its slot AND either its resultant is below
-``deadlock_force`` ("F_i stays at zero") or it moved less than
-``deadlock_progress`` over the last ``deadlock_window`` seconds. A deadlocked
-robot without an active disturbance draws one: F^y_i = tau * g(i) with g(i) a
-unit vector of uniformly random direction from the controller's explicit
-``numpy.random.Generator``; the draw is held for ``disturbance_hold`` seconds.
+least ``conflict.away`` from its slot AND either its resultant is below
+``conflict.force`` ("F_i stays at zero") or it moved less than
+``conflict.progress`` over the last ``conflict.window`` seconds (the
+``ControllerParams.conflict`` group). A deadlocked robot without an active
+disturbance draws one: F^y_i = tau * g(i) with g(i) a unit vector of uniformly random
+direction from the controller's explicit ``numpy.random.Generator``; the draw is held
+for ``conflict.hold`` seconds.
 
 Feedback rule (eq. 10), stated: let F^ip be the repulsive part of the resultant
 (obstacles, plus neighbour terms that push) and F^id the attractive part. If
@@ -99,24 +100,22 @@ def choose_side(
     return np.where(near, side, 0).astype(np.int8)
 
 
-def knot_yield(pinned: Bool, i: NDArray[np.intp], j: NDArray[np.intp], clear: Array) -> Bool:
+def knot_yield(
+    pinned: Bool, i: NDArray[np.intp], j: NDArray[np.intp], clear: Array, touch: float
+) -> Bool:
     """Who backs off in a knot (default): (N,) bool.
 
     A knot is a set of pinned robots (``pinned`` (N,): stuck, and commanded still by
-    the safety filter) whose bodies touch, pairs (i, j) (K,) at clearance ``clear`` (K,) m below
-    KNOT_TOUCH. Every pinned robot blocks, and is blocked by, the next, so nobody can
-    move towards its slot; the robot whose index is below those of all its touching
-    pinned partners yields. Every knot has at least one such robot (its lowest index),
-    and robots that wait keep their place, so the knot opens from one side instead of
-    all of its members backing into each other.
+    the safety filter) whose bodies touch, pairs (i, j) (K,) at clearance ``clear`` (K,) m
+    below ``touch`` m (``ControllerParams.knot.touch``). Every pinned robot blocks, and is
+    blocked by, the next, so nobody can move towards its slot; the robot whose index is
+    below those of all its touching pinned partners yields. Every knot has at least one
+    such robot (its lowest index), and robots that wait keep their place, so the knot
+    opens from one side instead of all of its members backing into each other.
     """
     n = pinned.shape[0]
-    touch = pinned[i] & pinned[j] & (clear < KNOT_TOUCH)
+    link = pinned[i] & pinned[j] & (clear < touch)
     lowest = np.full(n, n, dtype=np.intp)  # the lowest index among each robot's partners
-    np.minimum.at(lowest, i[touch], j[touch])
-    np.minimum.at(lowest, j[touch], i[touch])
+    np.minimum.at(lowest, i[link], j[link])
+    np.minimum.at(lowest, j[link], i[link])
     return np.asarray((lowest < n) & (np.arange(n) < lowest), dtype=np.bool_)
-
-
-KNOT_TOUCH = 0.06
-"""m: pinned robots whose bodies are closer than this form a knot."""

@@ -42,44 +42,6 @@ from formation_control.state import FleetState, SlotTargets, WheelCommand
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-BODY_REACH = 0.5
-"""Footprint clearances (contact barrier, safety filter) are computed for robot pairs
-whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
-stopping distance at 0.5 m/s is 0.17 m)."""
-
-CORNER_REACH = 0.30
-"""Corners closer than this to another body (m) give the safety filter a row of their own
-(a corner turning at the top rate sweeps 0.05 m a tick)."""
-
-CROWD_REACH = 0.15
-"""Bodies closer than this (m) count towards a crowd."""
-CROWD_COUNT = 2
-"""A robot with this many bodies that close is in a crowd."""
-CROWD_TURN = 0.30
-"""m/s: the corners' turning speed (|omega| x (half diagonal + lever arm)) of a robot
-with one body of another formation within CROWD_REACH: 0.96 rad/s, about the soft rows'
-SOFT_TURN_MAX. A robot spinning at 2-3.5 rad/s beside another swept a corner 1-13 mm
-into it in 2 of 100 antipodal_32 trials with the knot back-off (the filter's rows follow
-the nearest points to first order); at 0.15 m/s the two front robots of head_on_3 could
-not turn out of each other's way in 3 of 50 trials."""
-PINNED_SPEED = 0.01
-"""m/s: a stuck robot commanded slower than this (and PINNED_TURN) is pinned."""
-PINNED_TURN = 0.05
-"""rad/s: see PINNED_SPEED."""
-
-REASSIGN_GAIN = 0.05
-"""m^2: two members exchange slots when that shortens their summed squared distances to
-their slots by more than this (hysteresis: members in formation lose 2 spacing^2)."""
-
-RECIPROCAL_NEIGHBOURS = 10
-"""Robots of other formations (the nearest) whose ORCA rows a robot meets, as RVO2's
-maxNeighbors in the ORCA reference of the trap benchmark."""
-RECIPROCAL_ASTRAY = 0.25
-"""m: a robot this far from its slot is out of formation, and its own formation's members
-are met by ORCA too (two members swapping places)."""
-RECIPROCAL_MARGIN = 0.02
-"""m added to the half diagonal for ORCA's disc (as the trap benchmark's ORCA)."""
-
 
 @dataclass(frozen=True)
 class ControllerMemory:
@@ -183,14 +145,14 @@ class FleetController:
         the formation (default), shortened to their current slot distance while slot
         relaxation squeezes the formation, so the springs never push against it."""
         p = self.params
-        if not p.formation_rest_lengths:
-            return np.full(len(i), p.L)
+        if not p.neighbours.rest_lengths:
+            return np.full(len(i), p.neighbours.L)
         group = self.group if len(self.group) else np.zeros(self.offsets.shape[0], np.intp)
         same = group[i] == group[j]
         off = self.offsets[assign]
         d = np.linalg.norm(off[i] - off[j], axis=1)
         now = np.linalg.norm(slot_xy[i] - slot_xy[j], axis=1)
-        return np.where(same, np.minimum(d, now), p.L)
+        return np.where(same, np.minimum(d, now), p.neighbours.L)
 
     def step(
         self,
@@ -208,13 +170,13 @@ class FleetController:
         # the body centre (centre of mass) sits lever_arm ahead of the axle centre, so it
         # moves at v h + l omega J h (the paper's v_ir is this point's velocity)
         jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
-        vel = state.v[:, None] * heading + (p.lever_arm * state.omega)[:, None] * jh
+        vel = state.v[:, None] * heading + (p.dynamics.lever_arm * state.omega)[:, None] * jh
         body = geometry.rect_vertices(state.xy, state.theta, rb.length, rb.width)
 
         # --- members that swapped places swap slots (default) -------------------------
-        i, j = neighbour_pairs(state.xy, p.P)
+        i, j = neighbour_pairs(state.xy, p.neighbours.P)
         assign = self._reassign(state.xy, slots, i, j, memory.assign)
-        if p.reassign_slots:
+        if p.exchange.enabled:
             slots = _take(slots, assign)
         # --- slots relaxed around obstacles (default) ---------------------------------
         slots, relax_side, relax_offset = self._relax(slots, obstacles, memory)
@@ -223,36 +185,40 @@ class FleetController:
 
         # --- neighbours (eq. 2) and body clearances ---------------------------------
         rest = self._rest_lengths(i, j, slots.xy, assign)
+        nb = p.neighbours
         f_nb = forces.neighbour_force(
-            state.xy, vel, i, j, rest, p.I2, p.rho, repulsive_only=p.neighbour_repulsive_only
+            state.xy, vel, i, j, rest, nb.I2, nb.rho, repulsive_only=nb.repulsive_only
         )
         bodies = self._body_pairs(state.xy, body, i, j)
         f_contact = forces.contact_force(
-            bodies.clear, bodies.normal, bodies.i, bodies.j, p.contact_gain, p.contact_distance, n
+            bodies.clear, bodies.normal, bodies.i, bodies.j, p.contact.gain, p.contact.distance, n
         )
 
         # --- obstacles (eq. 3) -------------------------------------------------------
         oc, on, opa = obstacle_clearance(body, obstacles, rb.radius)
-        f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
-        f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
+        f_obs = forces.obstacle_force(
+            oc, on, vel, p.obstacles.I3, p.obstacles.sigma, p.obstacles.influence
+        )
+        f_bar = forces.obstacle_barrier(oc, on, p.contact.gain, p.contact.distance)
 
         # --- attraction (eq. 1) ------------------------------------------------------
-        if p.vector_pd:
-            acc = slots.acc if p.accel_feedforward else np.zeros_like(slots.acc)
+        a = p.attraction
+        if a.vector_pd:
+            acc = slots.acc if a.feedforward else np.zeros_like(slots.acc)
             f_att = forces.attraction_pd(
-                state.xy, vel, slots.xy, slots.vel, acc, p.I1, p.mu, p.mass, p.attraction_limit
+                state.xy, vel, slots.xy, slots.vel, acc, a.I1, a.mu, p.dynamics.mass, a.limit
             )
         else:
-            f_att = forces.attraction_paper(state.xy, vel, slots.xy, slots.vel, p.I1, p.mu)
+            f_att = forces.attraction_paper(state.xy, vel, slots.xy, slots.vel, a.I1, a.mu)
         f_vortex, side = self._escape(state, slots, obstacles, oc, on, f_att, memory.side)
         f_pass = self._passing(state.xy, f_att, i, j)
 
         # --- eq. 10: variable repulsive force feedback -----------------------------
         f_nb_rep = forces.neighbour_force(
-            state.xy, vel, i, j, rest, p.I2, p.rho, p.neighbour_repulsive_only, part="repulsive"
+            state.xy, vel, i, j, rest, nb.I2, nb.rho, nb.repulsive_only, part="repulsive"
         )
         f_rep = f_obs + f_bar + f_contact + f_nb_rep
-        f_fb, fb_active = conflict.repulsion_feedback(f_rep, memory.rep_prev, p.kp)
+        f_fb, fb_active = conflict.repulsion_feedback(f_rep, memory.rep_prev, p.conflict.kp)
 
         # --- eq. 9: deadlock detection and random disturbance ----------------------
         base = forces.resultant(f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass)
@@ -265,21 +231,21 @@ class FleetController:
             state.theta,
             memory.v,
             memory.omega,
-            p.mass,
-            p.inertia,
-            p.lever_arm,
+            p.dynamics.mass,
+            p.dynamics.inertia,
+            p.dynamics.lever_arm,
             p.dt,
-            exact=p.exact_linearisation,
-            damping=p.damping,
+            exact=p.dynamics.exact_linearisation,
+            damping=p.dynamics.damping,
         )
         backoff = self._backoff(stuck, draw, bodies, memory)
         if backoff is not None:  # out of a knot: straight back
-            v_new = np.where(backoff > 0.0, -p.backoff_speed, v_new)
+            v_new = np.where(backoff > 0.0, -p.knot.speed, v_new)
             w_new = np.where(backoff > 0.0, 0.0, w_new)
         # --- eqs. 7-8 and limits; the safety filter over what the wheels can reach ----
         cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
         governed = np.zeros(n, dtype=np.bool_)
-        if p.governor:
+        if p.safety.enabled:
             near, obs_corners = self._corner_contacts(body, bodies, obstacles, oc)
             who, c_rows, c_bounds = safety.constraints(
                 state.xy,
@@ -296,13 +262,13 @@ class FleetController:
                 on,
                 opa,
                 0.5 * rb.accel_max,
-                p.governor_margin,
-                p.governor_margin_obstacle,
+                p.safety.robot_reserve,
+                p.safety.obstacle_reserve,
                 p.dt,
-                lever=p.lever_arm,
+                lever=p.dynamics.lever_arm,
                 obs_extra=obs_corners,
             )
-            if p.crowd_speed > 0:
+            if p.crowd.speed > 0:
                 who, c_rows, c_bounds = self._crowd_rows(bodies, n, who, c_rows, c_bounds)
             soft = self._reciprocal(state.xy, vel, heading, i, j, slots.xy)
             box_a, box_b = safety.wheel_box(
@@ -326,6 +292,9 @@ class FleetController:
                 box_b,
                 rb.half_diagonal,
                 soft=soft,
+                max_rows=p.safety.max_rows,
+                max_soft=p.reciprocal.max_rows,
+                soft_turn_max=p.reciprocal.turn_max,
             )
             if np.any(governed):
                 cmd = dynamics.wheel_command(v_safe, w_safe, memory.left, memory.right, rb, p.dt)
@@ -352,7 +321,7 @@ class FleetController:
             est_theta=est[1],
             roadmap=roadmap,
             roadmap_of=obstacles if roadmap is not None else None,
-            assign=assign if p.reassign_slots else None,
+            assign=assign if p.exchange.enabled else None,
             backoff=backoff,
         )
         diag = Diagnostics(
@@ -366,7 +335,7 @@ class FleetController:
             new_deadlocks=stuck & ~memory.stuck,
             feedback_active=fb_active,
             governed=governed,
-            slot_index=assign if p.reassign_slots else None,
+            slot_index=assign if p.exchange.enabled else None,
         )
         return cmd, new_memory, diag
 
@@ -376,7 +345,7 @@ class FleetController:
     ) -> tuple[FleetState, tuple[Array | None, Array | None]]:
         """The pose the controller acts on: the measurement (gain 1), or odometry blended
         with it (:mod:`estimate`); the first tick takes the measurement."""
-        gain = self.params.estimate_gain
+        gain = self.params.estimator.gain
         if gain >= 1.0:
             return state, (None, None)
         if memory.est_xy is None or memory.est_theta is None:
@@ -397,11 +366,11 @@ class FleetController:
 
     def _body_pairs(self, xy: Array, body: Array, i: Index, j: Index) -> BodyPairs:
         """Footprint clearances of the neighbour pairs whose bodies can come within
-        BODY_REACH (only the contact barrier and the safety filter need them)."""
+        ``safety.body_reach`` (only the contact barrier and the safety filter need them)."""
         p, rb = self.params, self.robot
-        reach = 2.0 * rb.half_diagonal + BODY_REACH
+        reach = 2.0 * rb.half_diagonal + p.safety.body_reach
         close = np.sum((xy[j] - xy[i]) ** 2, axis=1) < reach * reach
-        if not (p.contact_gain > 0 or p.governor):
+        if not (p.contact.gain > 0 or p.safety.enabled):
             close[:] = False
         ci, cj = i[close], j[close]
         if len(ci) == 0:
@@ -414,24 +383,25 @@ class FleetController:
     def _crowd_rows(
         self, bodies: BodyPairs, n: int, who: Index, rows: Array, bounds: Array
     ) -> tuple[Index, Array, Array]:
-        """Speed rows for robots in a crowd (default): with CROWD_COUNT or more bodies of
-        other formations within CROWD_REACH, |v| and the corners' turning speed stay below
-        ``crowd_speed``, so nobody slides fast along a neighbour whose normal may turn (a
-        formation's own members move with it and do not count); with one such body, the
-        corners' turning speed stays below CROWD_TURN."""
+        """Speed rows for robots in a crowd (default): with ``crowd.count`` or more
+        bodies of other formations within ``crowd.reach``, |v| and the corners' turning
+        speed stay below ``crowd.speed``, so nobody slides fast along a neighbour whose
+        normal may turn (a formation's own members move with it and do not count); with
+        one such body, the corners' turning speed stays below ``crowd.turn``."""
+        crowd = self.params.crowd
         group = self.group if len(self.group) else np.zeros(n, np.intp)
-        close = (bodies.clear < CROWD_REACH) & (group[bodies.i] != group[bodies.j])
+        close = (bodies.clear < crowd.reach) & (group[bodies.i] != group[bodies.j])
         count = np.bincount(bodies.i[close], minlength=n) + np.bincount(
             bodies.j[close], minlength=n
         )
-        r = self.robot.half_diagonal + self.params.lever_arm
-        one = np.flatnonzero((count >= 1) & (count < CROWD_COUNT))
+        r = self.robot.half_diagonal + self.params.dynamics.lever_arm
+        one = np.flatnonzero((count >= 1) & (count < crowd.count))
         if len(one):  # one body that close: the corners' turning speed only
             turn = np.array([[0.0, r], [0.0, -r]])
             who = np.concatenate([who, np.repeat(one, 2)]).astype(np.intp)
             rows = np.concatenate([rows, np.tile(turn, (len(one), 1))])
-            bounds = np.concatenate([bounds, np.full(2 * len(one), CROWD_TURN)])
-        crowded = np.flatnonzero(count >= CROWD_COUNT)
+            bounds = np.concatenate([bounds, np.full(2 * len(one), crowd.turn)])
+        crowded = np.flatnonzero(count >= crowd.count)
         if len(crowded) == 0:
             return who, rows, bounds
         extra = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, r], [0.0, -r]])
@@ -439,21 +409,21 @@ class FleetController:
         return (
             np.concatenate([who, np.repeat(crowded, 4)]).astype(np.intp),
             np.concatenate([rows, np.tile(extra, (k, 1))]),
-            np.concatenate([bounds, np.full(4 * k, self.params.crowd_speed)]),
+            np.concatenate([bounds, np.full(4 * k, crowd.speed)]),
         )
 
     def _corner_contacts(
         self, body: Array, bodies: BodyPairs, obstacles: geometry.Shapes, oc: Array
     ) -> tuple[BodyPairs, tuple[Index, Array, Array, Array]]:
-        """The body pairs plus a contact for every corner within CORNER_REACH of another
-        body (robots and obstacles), for the safety filter (see :mod:`corners`)."""
-        rb = self.robot
-        close = np.flatnonzero(bodies.clear < CORNER_REACH)
+        """The body pairs plus a contact for every corner within ``safety.corner_reach``
+        of another body (robots and obstacles), for the safety filter (see :mod:`corners`)."""
+        rb, reach = self.robot, self.params.safety.corner_reach
+        close = np.flatnonzero(bodies.clear < reach)
         if len(close):
             c, nrm, pa, pb, idx = corners.pair_corner_contacts(
                 body[bodies.i[close]], body[bodies.j[close]], rb.radius
             )
-            keep = c.reshape(-1) < CORNER_REACH
+            keep = c.reshape(-1) < reach
             rows = close[idx.reshape(-1)[keep]]
             bodies = BodyPairs(
                 np.concatenate([bodies.i, bodies.i[rows]]),
@@ -463,7 +433,7 @@ class FleetController:
                 np.concatenate([bodies.point_i, pa.reshape(-1, 2)[keep]]),
                 np.concatenate([bodies.point_j, pb.reshape(-1, 2)[keep]]),
             )
-        rob, obs = np.nonzero(oc < CORNER_REACH)
+        rob, obs = np.nonzero(oc < reach)
         if len(rob) == 0:
             e2 = np.zeros((0, 2))
             return bodies, (np.zeros(0, np.intp), np.zeros(0), e2, e2)
@@ -471,7 +441,7 @@ class FleetController:
             body[rob], obstacles.vertices[obs], obstacles.radius[obs] + rb.radius
         )
         point = body[rob] - rb.radius * nrm  # on the robot's rounded surface
-        keep = c.reshape(-1) < CORNER_REACH
+        keep = c.reshape(-1) < reach
         who = np.repeat(rob, 4)[keep]
         return bodies, (
             who.astype(np.intp),
@@ -486,14 +456,14 @@ class FleetController:
         """Blocked robots aim along the shortest free path (:mod:`navigate`): their target
         becomes the point at the path's length along the way to its first node, at rest."""
         p, rb = self.params, self.robot
-        if not (p.navigate and len(obstacles)):
+        if not (p.detours.enabled and len(obstacles)):
             return slots, None
         rm = memory.roadmap
         if rm is None or memory.roadmap_of is not obstacles:
             rm = navigate.build_roadmap(
                 obstacles,
-                rb.half_diagonal + p.navigate_clearance,
-                rb.half_diagonal + p.navigate_node_clearance,
+                rb.half_diagonal + p.detour_clearance,
+                rb.half_diagonal + p.detours.node_clearance,
             )
         aim, length, blocked = navigate.detour(rm, xy, slots.xy)
         if not np.any(blocked):
@@ -508,19 +478,21 @@ class FleetController:
     ) -> tuple[SlotTargets, NDArray[np.int8], Array]:
         """Slots moved aside around obstacles (default), the kept sides and offsets."""
         p, rb = self.params, self.robot
-        if not (p.relax_slots and len(obstacles)):
+        if not (p.relaxation.enabled and len(obstacles)):
             return slots, memory.relax_side, memory.relax_offset
         relaxed, side = relax_slots(
             slots.xy,
             slots.vel,
             slots.heading,
             obstacles,
-            rb.half_width + p.relax_margin,
-            p.relax_lookahead,
+            rb.half_width + p.relaxation_margin,
+            p.relaxation.lookahead,
             memory.relax_side,
-            2.0 * rb.half_diagonal + p.relax_spacing,
+            2.0 * rb.half_diagonal + p.relaxation.spacing,
         )
-        offset, rate = approach_offset(memory.relax_offset, relaxed - slots.xy, p.relax_rate, p.dt)
+        offset, rate = approach_offset(
+            memory.relax_offset, relaxed - slots.xy, p.relaxation.rate, p.dt
+        )
         return replace(slots, xy=slots.xy + offset, vel=slots.vel + rate), side, offset
 
     def _escape(
@@ -535,45 +507,47 @@ class FleetController:
     ) -> tuple[Array, NDArray[np.int8]]:
         """Tangential escape force around the nearest obstacle (default) and the sides."""
         p, n = self.params, state.n
-        if not (p.vortex_gain > 0 and oc.shape[1]):
+        if not (p.escape.gain > 0 and oc.shape[1]):
             return np.zeros((n, 2)), side
         k_near = np.argmin(oc, axis=1)
         rows = np.arange(n)
-        near = oc[rows, k_near] < p.influence
+        near = oc[rows, k_near] < p.obstacles.influence
         goal_dir, _ = forces.unit(slots.xy - state.xy, state.heading)
         side = conflict.choose_side(
             state.xy, goal_dir, obstacles.centroid[k_near], on[rows, k_near], near, side
         )
         side_pm = np.where(side == 0, 1, side).astype(float)
-        return forces.vortex_force(oc, on, f_att, side_pm, p.vortex_gain, p.influence), side
+        gain, reach = p.escape.gain, p.obstacles.influence
+        return forces.vortex_force(oc, on, f_att, side_pm, gain, reach), side
 
     def _reassign(
         self, xy: Array, slots: SlotTargets, i: Index, j: Index, assign: Index | None
     ) -> Index:
         """The slot each robot tracks this tick (default; :mod:`assign`): members of one
         formation whose exchange of slots shortens their summed squared distances by more
-        than REASSIGN_GAIN exchange them."""
+        than ``exchange.min_gain`` exchange them."""
         n = xy.shape[0]
         current = np.arange(n) if assign is None else assign
-        if not self.params.reassign_slots or len(i) == 0:
+        if not self.params.exchange.enabled or len(i) == 0:
             return current
         group = self.group if len(self.group) else np.zeros(n, np.intp)
         same = group[i] == group[j]
         i, j = i[same], j[same]
         gain = swap_assign.swap_gain(xy, slots.xy[current], i, j)
-        return swap_assign.greedy_swaps(current, i, j, gain, REASSIGN_GAIN)
+        return swap_assign.greedy_swaps(current, i, j, gain, self.params.exchange.min_gain)
 
     def _reciprocal(
         self, xy: Array, vel: Array, heading: Array, i: Index, j: Index, slot_xy: Array
     ) -> tuple[Index, Array, Array] | None:
         """ORCA rows between robots of different formations (default; :mod:`reciprocal`):
-        each robot's RECIPROCAL_NEIGHBOURS nearest, discs of the half diagonal plus
-        RECIPROCAL_MARGIN. None when off."""
+        each robot's ``reciprocal.neighbours`` nearest, discs of the half diagonal plus
+        ``reciprocal.margin``. None when off."""
         p, n = self.params, xy.shape[0]
-        if p.reciprocal_horizon == 0.0 or len(i) == 0:
+        orca = p.reciprocal
+        if orca.horizon == 0.0 or len(i) == 0:
             return None
         group = self.group if len(self.group) else np.zeros(n, np.intp)
-        astray = np.linalg.norm(xy - slot_xy, axis=1) > RECIPROCAL_ASTRAY
+        astray = np.linalg.norm(xy - slot_xy, axis=1) > orca.astray
         other = (group[i] != group[j]) | astray[i] | astray[j]
         i, j = i[other], j[other]
         if len(i) == 0:
@@ -587,10 +561,10 @@ class FleetController:
             first = np.searchsorted(end[order], end[order], side="left")
             rank = np.empty(len(i), np.intp)
             rank[order] = np.arange(len(i)) - first
-            keep |= rank < RECIPROCAL_NEIGHBOURS
-        radius = 2.0 * (self.robot.half_diagonal + RECIPROCAL_MARGIN)
+            keep |= rank < orca.neighbours
+        radius = 2.0 * (self.robot.half_diagonal + orca.margin)
         return reciprocal.reciprocal_rows(
-            xy, vel, heading, i[keep], j[keep], radius, p.reciprocal_horizon, p.lever_arm
+            xy, vel, heading, i[keep], j[keep], radius, orca.horizon, p.dynamics.lever_arm
         )
 
     def _backoff(
@@ -603,30 +577,34 @@ class FleetController:
         """Seconds each robot has left backing out of a knot (default; None when off).
 
         A robot is pinned when it is stuck (eq. 9) and its last command was still
-        (|v| < PINNED_SPEED, |omega| < PINNED_TURN; in a knot, the safety filter's). A
-        pinned robot that draws an eq. 9 disturbance and yields in its knot with robots
-        of other formations (:func:`conflict.knot_yield`) backs off for ``backoff_hold``
-        seconds."""
-        p = self.params
-        if p.backoff_speed == 0.0:
+        (|v| < ``knot.pinned_speed``, |omega| < ``knot.pinned_turn``; in a knot, the
+        safety filter's). A pinned robot that draws an eq. 9 disturbance and yields in its
+        knot with robots of other formations (:func:`conflict.knot_yield`) backs off for
+        ``knot.hold`` seconds."""
+        p, k = self.params, self.params.knot
+        if k.speed == 0.0:
             return None
         n = stuck.shape[0]
         left = np.zeros(n) if memory.backoff is None else np.maximum(memory.backoff - p.dt, 0.0)
-        still = (np.abs(memory.v) < PINNED_SPEED) & (np.abs(memory.omega) < PINNED_TURN)
+        still = (np.abs(memory.v) < k.pinned_speed) & (np.abs(memory.omega) < k.pinned_turn)
         pinned = stuck & still & (left <= 0.0)
         group = self.group if len(self.group) else np.zeros(n, np.intp)
         other = group[bodies.i] != group[bodies.j]
-        knot = conflict.knot_yield(pinned, bodies.i[other], bodies.j[other], bodies.clear[other])
-        return np.where(draw & pinned & knot, p.backoff_hold, left)
+        knot = conflict.knot_yield(
+            pinned, bodies.i[other], bodies.j[other], bodies.clear[other], k.touch
+        )
+        return np.where(draw & pinned & knot, k.hold, left)
 
     def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
         """Keep-right force between robots of different formations (default)."""
         p = self.params
-        if p.pass_gain == 0.0 or len(i) == 0:
+        if p.passing.gain == 0.0 or len(i) == 0:
             return np.zeros_like(xy)
         group = self.group if len(self.group) else np.zeros(xy.shape[0], np.intp)
         other = group[i] != group[j]
-        return forces.passing_force(xy, f_att, i[other], j[other], p.pass_gain, p.pass_distance)
+        return forces.passing_force(
+            xy, f_att, i[other], j[other], p.passing.gain, p.passing.distance
+        )
 
     def _deadlock(
         self,
@@ -647,17 +625,17 @@ class FleetController:
             error,
             progress,
             full,
-            p.deadlock_away,
-            p.deadlock_force,
-            p.deadlock_progress,
+            p.conflict.away,
+            p.conflict.force,
+            p.conflict.progress,
         )
         hold = np.maximum(memory.hold - p.dt, 0.0)
         draw = stuck & (hold <= 0.0)
         disturbance = np.where(hold[:, None] > 0, memory.disturbance, 0.0)
         if np.any(draw):
-            fresh = conflict.random_disturbance(n, p.tau, rng)
+            fresh = conflict.random_disturbance(n, p.conflict.tau, rng)
             disturbance = np.where(draw[:, None], fresh, disturbance)
-            hold = np.where(draw, p.disturbance_hold, hold)
+            hold = np.where(draw, p.conflict.hold, hold)
         return stuck, disturbance, hold, draw
 
 

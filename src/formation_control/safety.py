@@ -34,9 +34,6 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-MAX_ROWS = 32
-"""Safety rows a robot keeps (its tightest); more bodies than this nearby is a pile-up."""
-
 
 def approach_cap(clearance: Array, margin: float, accel: float, reach: Array) -> Array:
     """Largest closing speed (m/s) that can still stop within clearance - margin - reach,
@@ -172,7 +169,7 @@ def wheel_box(
 
 
 def pad_rows(
-    who: Index, a: Array, b: Array, n: int, keep: int = MAX_ROWS
+    who: Index, a: Array, b: Array, n: int, keep: int
 ) -> tuple[Array, Array, NDArray[np.bool_]]:
     """Sparse rows (R,) of robots ``who`` as padded per-robot arrays (n, K, 2), (n, K) and
     a validity mask, K <= ``keep``: a robot with more rows keeps its ``keep`` tightest
@@ -275,6 +272,10 @@ def filter_command(
     box_b: Array,
     lever: float,
     soft: tuple[Index, Array, Array] | None = None,
+    *,
+    max_rows: int,
+    max_soft: int,
+    soft_turn_max: float,
 ) -> tuple[Array, Array, NDArray[np.bool_]]:
     """The safety filter's decision for N robots.
 
@@ -288,7 +289,9 @@ def filter_command(
     reaches the wheels is what the filter chose. Where the soft rows leave no feasible
     command they are relaxed by the first slack of SOFT_SLACK (m/s) that leaves one
     (ORCA's "least violation" fallback, in steps), and dropped past the last. A command
-    that meets soft rows turns no faster than SOFT_TURN_MAX.
+    that meets soft rows turns no faster than ``soft_turn_max`` rad/s; each robot keeps its
+    tightest ``max_rows`` safety rows and ``max_soft`` soft rows
+    (``ControllerParams.safety.max_rows``, ``reciprocal.max_rows``, ``reciprocal.turn_max``).
     Returns (v, omega, governed (N,)).
     """
     n = v_req.shape[0]
@@ -304,29 +307,23 @@ def filter_command(
         return v_lim, omega_lim, governed
     bad = np.flatnonzero(governed)
     u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)
-    x, feasible = _solve(u, bad, n, (who, a, b), soft, box_a, box_b, lever)
+    limits = (max_rows, max_soft, soft_turn_max)
+    x, feasible = _solve(u, bad, n, (who, a, b), soft, box_a, box_b, lever, limits)
     for slack in SOFT_SLACK if len(soft[0]) else ():
         if np.all(feasible):
             break
         left = np.flatnonzero(~feasible)
-        args = (n, (who, a, b), soft, box_a, box_b, lever, slack)
+        args = (n, (who, a, b), soft, box_a, box_b, lever, limits, slack)
         x[left], feasible[left] = _solve(u[left], bad[left], *args)
     if not np.all(feasible):  # not even with the largest slack: safety rows only
         left = np.flatnonzero(~feasible)
-        x[left], _ = _solve(u[left], bad[left], n, (who, a, b), None, box_a, box_b, lever)
+        rows = (who, a, b)
+        x[left], _ = _solve(u[left], bad[left], n, rows, None, box_a, box_b, lever, limits)
     v_out, w_out = v_lim.copy(), omega_lim.copy()
     v_out[bad], w_out[bad] = x[:, 0], x[:, 1] / lever
     return v_out, w_out, governed
 
 
-MAX_SOFT = 10
-"""Soft rows a robot keeps (its tightest)."""
-SOFT_TURN_MAX = 1.0
-"""rad/s: a command that meets soft rows turns no faster than this. The body centre sits
-0.10 m ahead of the axle, so a sideways ORCA velocity asks for 10 rad/s per m/s; spinning
-that fast beside another body swings corners in faster than the safety rows see (with
-discs 0.05 m over the half diagonal, 2 of 54 antipodal trials collided by 2 cm without
-this cap, 0 of 20 with it)."""
 SOFT_SLACK = (0.02, 0.05, 0.1, 0.2, 0.4)
 """m/s by which infeasible soft rows are relaxed in turn, all of a robot's at once."""
 
@@ -340,23 +337,26 @@ def _solve(
     box_a: Array,
     box_b: Array,
     lever: float,
+    limits: tuple[int, int, float],
     slack: float = 0.0,
 ) -> tuple[Array, NDArray[np.bool_]]:
     """The QP of :func:`filter_command` for robots ``bad`` (M,) with requests u (M, 2) in
     (v, lever omega): the wheel box as hard rows (with the soft rows, also
-    |omega| <= SOFT_TURN_MAX), then the safety rows and (if given) the soft rows loosened
-    by ``slack`` (m/s), each robot's tightest MAX_ROWS and MAX_SOFT of them."""
+    |omega| <= soft_turn_max), then the safety rows and (if given) the soft rows loosened
+    by ``slack`` (m/s), each robot's tightest max_rows and max_soft of them
+    (``limits = (max_rows, max_soft, soft_turn_max)``)."""
+    max_rows, max_soft, soft_turn_max = limits
     slot = np.full(n, -1, dtype=np.intp)
     slot[bad] = np.arange(len(bad))
     scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
     ba, bb = box_a[bad], box_b[bad]
-    if soft is not None:  # what the soft rows may ask: turning within SOFT_TURN_MAX
+    if soft is not None:  # what the soft rows may ask: turning within soft_turn_max
         m = len(bad)
         ba = np.concatenate([ba, np.tile(np.array([[[0.0, 1.0], [0.0, -1.0]]]), (m, 1, 1))], 1)
-        bb = np.concatenate([bb, np.full((m, 2), SOFT_TURN_MAX)], axis=1)
+        bb = np.concatenate([bb, np.full((m, 2), soft_turn_max)], axis=1)
     parts_a, parts_b = [ba * scale], [bb]
     parts_v = [np.ones(bb.shape, np.bool_)]
-    tiers = [(rows, MAX_ROWS, 0.0)] + ([(soft, MAX_SOFT, slack)] if soft is not None else [])
+    tiers = [(rows, max_rows, 0.0)] + ([(soft, max_soft, slack)] if soft is not None else [])
     for (rw, ra, rb), keep, loosen in tiers:
         if len(rw) == 0:
             continue

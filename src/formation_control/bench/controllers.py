@@ -89,7 +89,7 @@ def make(
     check([name])
     dt = params.dt
     if name == "paper-no-escape":
-        return preset("paper").replace(tau=0.0, kp=0.0, dt=dt), None
+        return preset("paper").replace(conflict={"tau": 0.0, "kp": 0.0}, dt=dt), None
     if name in ("paper", "default"):
         return preset(name).replace(dt=dt), None
     if name == "orca-heading":

@@ -1,20 +1,28 @@
-"""The ``controller:`` section: a preset and any ControllerParams field to override.
+"""The ``controller:`` section: a preset and any ControllerParams value to override.
 
 ::
 
     controller: {type: default}                 # or paper
-    controller: {type: paper, mu: 0.08, tau: 0.03}
+    controller: {type: default, safety: {obstacle_reserve: 0.06}, reciprocal: {horizon: 2.0}}
+    controller: {type: paper, dt: 0.04, conflict: {tau: 0.03}}
 
-One model per preset of :data:`formation_control.params.PRESETS`, generated from
-:class:`~formation_control.params.ControllerParams` with that preset's values as the
-defaults (so ``formation schema`` shows what each preset uses).
+The keys are the parameter groups of :class:`~formation_control.params.ControllerParams`
+(``attraction``, ``neighbours``, ..., see ``formation params``), each a mapping of that
+group's fields, plus the control period ``dt``. A former flat key (``mu:``) is an error
+that names its new path (the loader's message, from :data:`formation_control.params.MOVED`).
+
+One model per preset of :data:`formation_control.params.PRESETS`, generated from the
+group dataclasses with that preset's values as the defaults (so ``formation schema``
+shows what each preset uses).
 """
 
 from __future__ import annotations
 
 from typing import Any, Literal
 
-from formation_control.params import PRESETS, ControllerParams, preset
+from pydantic import Field
+
+from formation_control.params import GROUPS, PRESETS, ControllerParams, preset, summary
 from formation_control.scenario.base import Spec, generated
 from formation_control.scenario.fields import param_fields, values
 from formation_control.scenario.registry import Registry
@@ -28,16 +36,32 @@ class ControllerBase(Spec):
     type: str
 
     def params(self) -> ControllerParams:
-        """``preset(type).replace(**fields)``, validated by the dataclass."""
-        return preset(self.type).replace(**values(self, ControllerParams))
+        """``preset(type).replace(dt=..., group={...}, ...)``, validated by the dataclasses."""
+        changes: dict[str, Any] = values(self, ControllerParams)
+        for name, cls in GROUPS.items():
+            changes[name] = values(getattr(self, name), cls)
+        return preset(self.type).replace(**changes)
+
+
+class ControllerGroup(Spec):
+    """One parameter group of a controller preset."""
+
+
+def _group_model(title: str, name: str, values_from: ControllerParams) -> type[Spec]:
+    cls = GROUPS[name]
+    fields = param_fields(cls, defaults_from=getattr(values_from, name))
+    return generated(title + cls.__name__, ControllerGroup, summary(cls), fields)
 
 
 def _preset_model(name: str, values_from: ControllerParams) -> type[Spec]:
+    title = name.capitalize() + "Controller"
     fields: dict[str, Any] = {"type": (Literal[name], ...)}
     fields.update(param_fields(ControllerParams, defaults_from=values_from))
-    title = name.capitalize() + "Controller"
+    for group in GROUPS:
+        model = _group_model(title, group, values_from)
+        fields[group] = (model, Field(default=model(), description=summary(GROUPS[group])))
     return generated(
-        title, ControllerBase, f"The {name!r} preset; any field may be changed.", fields
+        title, ControllerBase, f"The {name!r} preset; any parameter may be changed.", fields
     )
 
 
@@ -46,7 +70,8 @@ for _name, _params in PRESETS.items():
 
 
 def controller_spec(name: str, **overrides: Any) -> ControllerBase:
-    """The model of preset ``name`` with ``overrides`` (validated)."""
+    """The model of preset ``name`` with ``overrides`` (validated), e.g.
+    ``controller_spec("paper", dt=0.04, conflict={"tau": 0.0})``."""
     model = CONTROLLERS[name].model_validate({"type": name, **overrides})
     assert isinstance(model, ControllerBase)
     return model

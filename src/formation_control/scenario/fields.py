@@ -63,8 +63,8 @@ def param_fields(
 
     Parameters
     ----------
-    cls : a dataclass whose fields were declared with ``params.param`` (fields without
-        metadata, e.g. a ``name``, are skipped).
+    cls : a dataclass whose fields were declared with ``params.param`` (other fields,
+        e.g. a ``name`` or ControllerParams' groups, are skipped).
     defaults_from : an instance whose values become the defaults (e.g. a controller
         preset); default: the dataclass defaults.
     include, exclude : which field names to take.
@@ -77,7 +77,7 @@ def param_fields(
     needed = set(required)
     out: dict[str, tuple[Any, Any]] = {}
     for f in dataclasses.fields(cls):
-        if not f.metadata or f.name in skip or (wanted is not None and f.name not in wanted):
+        if not _declared(f) or f.name in skip or (wanted is not None and f.name not in wanted):
             continue
         meta = dict(f.metadata)
         limits = {k: meta.get(k) for k in BOUNDS}
@@ -90,7 +90,12 @@ def param_fields(
     return out
 
 
+def _declared(f: dataclasses.Field[Any]) -> bool:
+    """Whether a dataclass field was declared with ``params.param`` (it has a unit)."""
+    return "unit" in f.metadata
+
+
 def values(model: object, cls: type) -> dict[str, Any]:
     """The values of ``cls``'s parameter fields held by a generated ``model``."""
-    names = [f.name for f in dataclasses.fields(cls) if f.metadata]
+    names = [f.name for f in dataclasses.fields(cls) if _declared(f)]
     return {n: getattr(model, n) for n in names if hasattr(model, n)}

@@ -3,12 +3,12 @@
 Same ``initial_memory`` / ``step`` interface and memory as
 :class:`formation_control.controller.FleetController`, and the same results (to
 floating-point round-off) for the parameters it supports: the ``paper`` preset and every
-switch of the default that needs no robot footprint (vector_pd, accel_feedforward,
-attraction_limit, exact_linearisation, damping, formation_rest_lengths,
-neighbour_repulsive_only, the gains). Eq. 3 (obstacles) is computed by the numpy
-functions of :mod:`formation_control.forces` and passed into the kernel. The safety
-filter (governor), slot relaxation, the tangential escape (vortex) and the contact
-barrier need footprints and are refused with a one-line error.
+switch of the default that needs no robot footprint (attraction.vector_pd,
+attraction.feedforward, attraction.limit, dynamics.exact_linearisation,
+dynamics.damping, neighbours.rest_lengths, neighbours.repulsive_only, the gains). Eq. 3
+(obstacles) is computed by the numpy functions of :mod:`formation_control.forces` and
+passed into the kernel. The safety filter, slot relaxation, the tangential escape and
+the contact barrier need footprints and are refused with a one-line error.
 
 Memory semantics: the returned memory is a new :class:`ControllerMemory`, but its
 deadlock window ``history`` is the same (W, N, 2) ring buffer as the input memory's,
@@ -53,28 +53,24 @@ Index = NDArray[np.intp]
 
 def pack_params(params: ControllerParams, robot: RobotParams) -> tuple[Array, NDArray[np.int64]]:
     """The kernel's parameter vector (K.N_PRM,) and flag vector (K.N_FLAGS,)."""
-    p = params
+    a, nb, d, c = params.attraction, params.neighbours, params.dynamics, params.conflict
     prm = np.zeros(K.N_PRM)
-    prm[K.K_I1], prm[K.K_I2], prm[K.K_MU], prm[K.K_RHO] = p.I1, p.I2, p.mu, p.rho
-    prm[K.K_L], prm[K.K_P], prm[K.K_DT], prm[K.K_MASS] = p.L, p.P, p.dt, p.mass
-    prm[K.K_LEVER], prm[K.K_INERTIA], prm[K.K_TAU] = p.lever_arm, p.inertia, p.tau
-    prm[K.K_KP], prm[K.K_AWAY] = p.kp, p.deadlock_away
-    prm[K.K_FORCE_EPS], prm[K.K_PROGRESS_EPS] = p.deadlock_force, p.deadlock_progress
-    prm[K.K_HOLD], prm[K.K_DAMPING], prm[K.K_ATT_LIMIT] = (
-        p.disturbance_hold,
-        p.damping,
-        p.attraction_limit,
-    )
+    prm[K.K_I1], prm[K.K_I2], prm[K.K_MU], prm[K.K_RHO] = a.I1, nb.I2, a.mu, nb.rho
+    prm[K.K_L], prm[K.K_P], prm[K.K_DT], prm[K.K_MASS] = nb.L, nb.P, params.dt, d.mass
+    prm[K.K_LEVER], prm[K.K_INERTIA], prm[K.K_TAU] = d.lever_arm, d.inertia, c.tau
+    prm[K.K_KP], prm[K.K_AWAY] = c.kp, c.away
+    prm[K.K_FORCE_EPS], prm[K.K_PROGRESS_EPS] = c.force, c.progress
+    prm[K.K_HOLD], prm[K.K_DAMPING], prm[K.K_ATT_LIMIT] = c.hold, d.damping, a.limit
     prm[K.K_WHEEL_BASE], prm[K.K_SPEED_MAX] = robot.wheel_base, robot.speed_max
     prm[K.K_WHEEL_MAX], prm[K.K_ACCEL_MAX] = robot.wheel_speed_max, robot.accel_max
     prm[K.K_DIVISIONS] = CELL_DIVISIONS
     prm[K.K_AXLE] = robot.axle_offset
     flags = np.zeros(K.N_FLAGS, np.int64)
-    flags[K.F_PD] = p.vector_pd
-    flags[K.F_FEEDFORWARD] = p.accel_feedforward
-    flags[K.F_EXACT] = p.exact_linearisation
-    flags[K.F_REST] = p.formation_rest_lengths
-    flags[K.F_REP_ONLY] = p.neighbour_repulsive_only
+    flags[K.F_PD] = a.vector_pd
+    flags[K.F_FEEDFORWARD] = a.feedforward
+    flags[K.F_EXACT] = d.exact_linearisation
+    flags[K.F_REST] = nb.rest_lengths
+    flags[K.F_REP_ONLY] = nb.repulsive_only
     return prm, flags
 
 
@@ -404,10 +400,11 @@ class SwarmController:
         p, rb = self.params, self.robot
         heading = state.heading
         jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
-        vel = state.v[:, None] * heading + (p.lever_arm * state.omega)[:, None] * jh
+        vel = state.v[:, None] * heading + (p.dynamics.lever_arm * state.omega)[:, None] * jh
         body = geometry.rect_vertices(state.xy, state.theta, rb.length, rb.width)
         oc, on, _ = obstacle_clearance(body, obstacles, rb.radius)
-        f_obs = forces.obstacle_force(oc, on, vel, p.I3, p.sigma, p.influence)
-        f_bar = forces.obstacle_barrier(oc, on, p.contact_gain, p.contact_distance)
+        ob = p.obstacles
+        f_obs = forces.obstacle_force(oc, on, vel, ob.I3, ob.sigma, ob.influence)
+        f_bar = forces.obstacle_barrier(oc, on, p.contact.gain, p.contact.distance)
         f = _c(f_obs + f_bar)
         return f, _frozen(f)

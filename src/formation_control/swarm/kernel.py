@@ -569,7 +569,7 @@ def redo_drawn(
     memo: Array,
 ) -> None:
     """Eq. 9 for the robots ``who`` (M,) that drew: disturbance tau (cos a, sin a) with
-    a = angle[i] (rad, indexed by robot), held for ``disturbance_hold``; their
+    a = angle[i] (rad, indexed by robot), held for ``conflict.hold``; their
     disturbance, total force and commands (eqs. 4-8) are rewritten in place in the
     outputs of :func:`forces_and_commands` (base, dist, total (N, 2); commands), and so
     is their plant step when ``plant`` is not empty (xy (N, 2) the pose before it; memo

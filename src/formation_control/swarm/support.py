@@ -10,37 +10,38 @@ COMPILED_MIN_ROBOTS = 64
 robots (when the parameters allow it); below, the numpy controller is as fast."""
 
 _UNSUPPORTED = (
-    ("governor", "the safety filter"),
-    ("relax_slots", "slot relaxation"),
-    ("vortex_gain", "the tangential escape"),
-    ("contact_gain", "the contact barrier"),
-    ("navigate", "detours round obstacles"),
-    ("pass_gain", "the keep-right rule"),
-    ("estimate_gain", "the pose estimator"),
-    ("reassign_slots", "slot reassignment"),
-    ("reciprocal_horizon", "the ORCA rows between formations"),
-    ("backoff_speed", "the knot back-off"),
+    ("safety.enabled", "the safety filter"),
+    ("relaxation.enabled", "slot relaxation"),
+    ("escape.gain", "the tangential escape"),
+    ("contact.gain", "the contact barrier"),
+    ("detours.enabled", "detours round obstacles"),
+    ("passing.gain", "the keep-right rule"),
+    ("estimator.gain", "the pose estimator"),
+    ("exchange.enabled", "slot reassignment"),
+    ("reciprocal.horizon", "the ORCA rows between formations"),
+    ("knot.speed", "the knot back-off"),
 )
 
-_OFF = {"estimate_gain": 1.0}
-"""Fields whose 'off' value is not zero / False."""
+_OFF = {"estimator.gain": 1.0}
+"""Parameters whose 'off' value is not zero / False."""
 
 
 def unsupported(params: ControllerParams) -> str | None:
-    """The first switched-on field the compiled step does not implement, or None."""
+    """The path of the first switched-on parameter the compiled step does not implement
+    (e.g. ``"safety.enabled"``), or None."""
     for name, _ in _UNSUPPORTED:
-        value = getattr(params, name)
+        value = params.get(name)
         if value != _OFF.get(name, 0):
             return name
     return None
 
 
 def check_supported(params: ControllerParams) -> None:
-    """Raise a one-line ValueError naming the first field the compiled step lacks."""
+    """Raise a one-line ValueError naming the first parameter the compiled step lacks."""
     name = unsupported(params)
     if name is not None:
         what = dict(_UNSUPPORTED)[name]
-        value = getattr(params, name)
+        value = params.get(name)
         raise ValueError(
             f"ControllerParams.{name}={value!r}: {what} is not implemented by the compiled "
             f"swarm controller; switch it off or use the numpy FleetController"
