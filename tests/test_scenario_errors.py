@@ -27,6 +27,8 @@ EXPECTED = {
     "obstacle 0, got an overlap of 0.250 m",
     "overlapping_robots.yaml": "5: robots.list.1.pose: expected robots 0 and 1 apart at the "
     "start, got an overlap of 0.150 m",
+    "old_flat_key.yaml": "8: controller.governor_margin_obstacle: was moved to "
+    "controller.safety.obstacle_reserve",
 }
 
 
@@ -154,6 +156,24 @@ BASE = "leader: {type: waypoints, waypoints: [[0, 0], [5, 0]], speed: 0.1}\n"
          "'paper'?"),
         ("robots: {count: 3}\nformation: {type: triangle}\nduration: .inf\n" + BASE,
          "line 3: duration: expected a finite number, got inf"),
+        # controller parameters are grouped: an old flat key names its new path
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller: {type: paper, I1: 0.2}\n"
+         + BASE, "line 3: controller.I1: was moved to controller.attraction.I1"),
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller:\n  type: default\n"
+         "  mu: 0.1\n" + BASE, "line 5: controller.mu: was moved to controller.attraction.mu"),
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller:\n  type: default\n"
+         "  reciprocal: {horizon: -1.0}\n" + BASE,
+         "line 5: controller.reciprocal.horizon: expected a value >= 0 s, got -1.0"),
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller:\n  type: default\n"
+         "  safety: {obstacle_reseve: 0.1}\n" + BASE,
+         "line 5: controller.safety.obstacle_reseve: unknown key 'obstacle_reseve'; did you mean "
+         "'obstacle_reserve'?"),
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller: {type: default, "
+         "saftey: {enabled: false}}\n" + BASE,
+         "line 3: controller.saftey: unknown key 'saftey'; did you mean 'safety'?"),
+        ("robots: {count: 3}\nformation: {type: triangle}\ncontroller: {type: default, "
+         "crowd: {count: 2.0}}\n" + BASE,
+         "line 3: controller.crowd.count: expected an integer, got 2.0"),
     ],
 )  # fmt: skip
 def test_more_problems_from_text(text, expected) -> None:

@@ -27,9 +27,10 @@ from pydantic import BaseModel, Tag, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails
 
-from formation_control.params import ControllerParams
+from formation_control.params import MOVED, ControllerParams
 from formation_control.scenario.build import assemble
-from formation_control.scenario.errors import Path_, Problem, ScenarioError
+from formation_control.scenario.controllers import ControllerBase
+from formation_control.scenario.errors import Path_, Problem, ScenarioError, dotted
 from formation_control.scenario.fields import unit_of
 from formation_control.scenario.registry import type_name
 from formation_control.scenario.schema import Scenario
@@ -274,6 +275,10 @@ def _problem(err: ErrorDetails) -> Problem:
     if kind == "extra_forbidden":
         allowed = list(where.model.model_fields) if where.model is not None else []
         word = path[-1] if path else ""
+        model = where.model
+        if isinstance(model, type) and issubclass(model, ControllerBase) and word in MOVED:
+            new = ".".join([dotted(tuple(path[:-1])), MOVED[str(word)]]).lstrip(".")
+            return Problem(tuple(path), f"was moved to {new}")
         hint = _suggest(word, allowed)
         if not hint and allowed:
             hint = "; expected one of: " + ", ".join(allowed)
