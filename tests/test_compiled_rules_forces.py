@@ -1,6 +1,6 @@
 """Compiled default-controller force and memory rules (formation_control.rules: contact,
 escape, passing, knot, exchange, estimator) against hand values and their numpy
-counterparts (forces, conflict, assign, estimate and FleetController's compositions)."""
+counterparts (forces, conflict, assign, estimate and ReferenceController's compositions)."""
 
 from __future__ import annotations
 
@@ -12,11 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control import assign, conflict, estimate, forces
-from formation_control.controller import BodyPairs, FleetController
 from formation_control.geometry import Shapes
 from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
 from formation_control.state import FleetState, SlotTargets
+from reference_controller import BodyPairs, ReferenceController
 
 SEEDS = range(8)
 
@@ -35,11 +35,11 @@ def unit_rows(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     return np.stack([np.cos(ang), np.sin(ang)], axis=-1)
 
 
-def controller(group: np.ndarray, **changes: float) -> FleetController:
+def controller(group: np.ndarray, **changes: float) -> ReferenceController:
     """The default preset with ``changes`` (dotted paths) for robots of formations ``group``."""
     n = group.shape[0]
     params = preset("default").replace(**changes)
-    return FleetController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
+    return ReferenceController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
 
 
 # --- contact ---------------------------------------------------------------------------
@@ -201,12 +201,14 @@ def test_knot_yield_hand_values() -> None:
     pinned = np.array([1, 1, 1, 0, 1, 1, 1], bool)
     i, j = np.array([0, 1, 0, 2, 5]), np.array([1, 2, 2, 3, 4])
     clear = np.array([0.02, 0.03, 0.10, 0.01, 0.05])
-    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear)).tolist() == [0, 4]
-    assert not knot.knot_yield(pinned, i, j, np.full(5, knot.KNOT_TOUCH)).any()
-    # the compiled rule's constant is the declared parameter's value (both presets)
-    assert knot.KNOT_TOUCH == DEFAULT.knot.touch == preset("paper").knot.touch
+    touch = DEFAULT.knot.touch  # 0.06 m
+    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear, touch)).tolist() == [0, 4]
+    assert not knot.knot_yield(pinned, i, j, np.full(5, touch), touch).any()
+    # the touch distance is an argument (knot.touch): at 0.025 m only 0-1 touches
+    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear, 0.025)).tolist() == [0]
     # a chain 0-2-1: both 0 and 1 are below their only partner 2, both yield
-    chain = knot.knot_yield(np.ones(3, bool), np.array([0, 2]), np.array([2, 1]), np.zeros(2))
+    ones, chain_i, chain_j = np.ones(3, bool), np.array([0, 2]), np.array([2, 1])
+    chain = knot.knot_yield(ones, chain_i, chain_j, np.zeros(2), touch)
     assert chain.tolist() == [True, True, False]
 
 
@@ -221,7 +223,7 @@ def test_backoff_hand_values() -> None:
     prev = np.array([0.0, 0.0, 0.5, 0.3, 0.0])
     i, j, c = np.array([1, 4]), np.array([0, 0]), np.array([0.01, 0.0])
     group = np.array([0, 1, 0, 0, 0], np.intp)
-    left = knot.backoff(stuck, draw, v, w, prev, i, j, c, group, 0.05, 2.0, 0.01, 0.05)
+    left = knot.backoff(stuck, draw, v, w, prev, i, j, c, group, 0.05, 2.0, 0.01, 0.05, 0.06)
     close(left, [2.0, 0.0, 0.45, 0.25, 0.0])
 
 
@@ -234,9 +236,10 @@ def test_knot_matches_numpy(seed: int) -> None:
     clear = rng.choice([0.0, 0.03, touch, 0.1], k)
     pinned = rng.uniform(size=n) < 0.7
     np.testing.assert_array_equal(
-        knot.knot_yield(pinned, i, j, clear), conflict.knot_yield(pinned, i, j, clear, touch)
+        knot.knot_yield(pinned, i, j, clear, touch),
+        conflict.knot_yield(pinned, i, j, clear, touch),
     )
-    # the back-off timers through FleetController._backoff
+    # the back-off timers through ReferenceController._backoff
     group = rng.integers(0, 3, n).astype(np.intp)
     stuck, draw = rng.uniform(size=n) < 0.8, rng.uniform(size=n) < 0.8
     v = rng.choice([0.0, 0.005, -0.009, 0.01, 0.3], n)
@@ -264,6 +267,7 @@ def test_knot_matches_numpy(seed: int) -> None:
             p.knot.hold,
             p.knot.pinned_speed,
             p.knot.pinned_turn,
+            p.knot.touch,
         )
         close(got, ref)
 
@@ -278,9 +282,10 @@ def test_every_knot_opens_at_its_lowest_robot(n: int, seed: int) -> None:
     pinned = rng.uniform(size=n) < 0.7
     i, j = (a.astype(np.intp) for a in np.triu_indices(n, 1))
     clear = rng.uniform(0.0, 0.12, len(i))
-    yields = knot.knot_yield(pinned, i, j, clear)
-    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear, knot.KNOT_TOUCH))
-    touch = pinned[i] & pinned[j] & (clear < knot.KNOT_TOUCH)
+    reach = DEFAULT.knot.touch
+    yields = knot.knot_yield(pinned, i, j, clear, reach)
+    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear, reach))
+    touch = pinned[i] & pinned[j] & (clear < reach)
     graph = coo_matrix((np.ones(touch.sum()), (i[touch], j[touch])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
     for comp in np.unique(label):

@@ -220,23 +220,29 @@ def test_moved_covers_every_parameter_once() -> None:
 
 
 FORMER_CONSTANTS = {
-    "controller.BODY_REACH": "safety.body_reach",
-    "controller.CORNER_REACH": "safety.corner_reach",
-    "controller.CROWD_REACH": "crowd.reach",
-    "controller.CROWD_COUNT": "crowd.count",
-    "controller.CROWD_TURN": "crowd.turn",
-    "controller.PINNED_SPEED": "knot.pinned_speed",
-    "controller.PINNED_TURN": "knot.pinned_turn",
-    "controller.REASSIGN_GAIN": "exchange.min_gain",
-    "controller.RECIPROCAL_NEIGHBOURS": "reciprocal.neighbours",
-    "controller.RECIPROCAL_ASTRAY": "reciprocal.astray",
-    "controller.RECIPROCAL_MARGIN": "reciprocal.margin",
+    "control.settings.BODY_REACH": "safety.body_reach",
+    "control.settings.CORNER_REACH": "safety.corner_reach",
+    "control.settings.CROWD_REACH": "crowd.reach",
+    "control.settings.CROWD_COUNT": "crowd.count",
+    "control.settings.CROWD_TURN": "crowd.turn",
+    "control.settings.PINNED_SPEED": "knot.pinned_speed",
+    "control.settings.PINNED_TURN": "knot.pinned_turn",
+    "control.settings.REASSIGN_GAIN": "exchange.min_gain",
+    "control.settings.RECIPROCAL_NEIGHBOURS": "reciprocal.neighbours",
+    "control.settings.RECIPROCAL_ASTRAY": "reciprocal.astray",
+    "control.settings.RECIPROCAL_MARGIN": "reciprocal.margin",
     "conflict.KNOT_TOUCH": "knot.touch",
+    "rules.knot.KNOT_TOUCH": "knot.touch",
     "safety.MAX_ROWS": "safety.max_rows",
     "safety.MAX_SOFT": "reciprocal.max_rows",
     "safety.SOFT_TURN_MAX": "reciprocal.turn_max",
+    "rules.safety_filter.MAX_ROWS": "safety.max_rows",
+    "rules.safety_filter.MAX_SOFT": "reciprocal.max_rows",
+    "rules.safety_filter.SOFT_TURN_MAX": "reciprocal.turn_max",
 }
-"""The former hidden module constants and the parameters that replace them."""
+"""The former hidden module constants (module.NAME, in formation_control; the numpy
+controller's, formerly in ``controller``, then ``control.settings``) and the parameters
+that replace them."""
 
 FORMER_VALUES = {
     "safety.body_reach": 0.5,
@@ -261,7 +267,7 @@ FORMER_VALUES = {
 def test_every_former_constant_is_a_declared_parameter(constant: str, path: str) -> None:
     import importlib
 
-    module, name = constant.split(".")
+    module, name = constant.rsplit(".", 1)
     assert not hasattr(importlib.import_module(f"formation_control.{module}"), name), constant
     row = {r["name"]: r for r in params.describe(ControllerParams)}[path]
     assert row["unit"] and len(row["description"]) > 20
@@ -361,10 +367,11 @@ def test_describe_controller_params_by_group_path() -> None:
 
 def test_the_controller_reads_the_reserve_in_all_three_places(monkeypatch) -> None:
     """Changing safety.obstacle_reserve moves the safety rows' obstacle reserve, the detour
-    clearance and the slot-relaxation margin of one controller step."""
+    clearance and the slot-relaxation margin of one controller step (the numpy reference
+    controller, stage by stage; the compiled one below)."""
     import numpy as np
 
-    from formation_control import controller as ctl
+    import reference_controller as ctl
     from formation_control import geometry
     from formation_control.state import FleetState, SlotTargets
 
@@ -393,8 +400,41 @@ def test_the_controller_reads_the_reserve_in_all_three_places(monkeypatch) -> No
     wall = geometry.rectangle([1.0, 0.0], 0.1, 2.0, 0.0)
     for reserve in (0.06, 0.08):
         p = params.DEFAULT.replace(**{"safety.obstacle_reserve": reserve})
-        fc = ctl.FleetController(p, rb, np.zeros((1, 2)))
+        fc = ctl.ReferenceController(p, rb, np.zeros((1, 2)))
         fc.step(state, slots, wall, fc.initial_memory(state), np.random.default_rng(0))
+        assert seen == pytest.approx(
+            {"safety": reserve, "detours": reserve, "relaxation": reserve}, abs=1e-12
+        )
+
+
+def test_the_compiled_controller_reads_the_reserve_in_all_three_places(monkeypatch) -> None:
+    """The same for the compiled FleetController: its settings record carries the reserve
+    to the safety rows and the slot relaxation, and its detour roadmap is built with it."""
+    import numpy as np
+
+    from formation_control import geometry
+    from formation_control.control import fleet
+    from formation_control.state import FleetState, SlotTargets
+
+    seen: dict[str, float] = {}
+    real = fleet.navigate.build_roadmap
+
+    def build_roadmap(obstacles, clearance, node_clearance):
+        seen["detours"] = clearance - rb.half_diagonal
+        return real(obstacles, clearance, node_clearance)
+
+    monkeypatch.setattr(fleet.navigate, "build_roadmap", build_roadmap)
+    rb = RobotParams()
+    state = FleetState.at_rest(np.array([[0.0, 0.0]]), np.zeros(1))
+    z = np.zeros((1, 2))
+    slots = SlotTargets(np.array([[2.0, 0.0]]), z, z, np.zeros(1), np.zeros(1))
+    wall = geometry.rectangle([1.0, 0.0], 0.1, 2.0, 0.0)
+    for reserve in (0.06, 0.08):
+        p = params.DEFAULT.replace(**{"safety.obstacle_reserve": reserve})
+        fc = fleet.FleetController(p, rb, np.zeros((1, 2)))
+        fc.step(state, slots, wall, fc.initial_memory(state), np.random.default_rng(0))
+        rec = fc._settings[0]
+        seen["safety"], seen["relaxation"] = rec["governor_margin_obstacle"], rec["relax_margin"]
         assert seen == pytest.approx(
             {"safety": reserve, "detours": reserve, "relaxation": reserve}, abs=1e-12
         )
