@@ -10,11 +10,11 @@ from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from formation_control import conflict
 from formation_control.control.fleet import FleetController
 from formation_control.geometry import empty_shapes
 from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.state import FleetState, SlotTargets
+from numpy_ref import conflict
 
 TOUCH = DEFAULT.knot.touch
 

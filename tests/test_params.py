@@ -231,18 +231,18 @@ FORMER_CONSTANTS = {
     "control.settings.RECIPROCAL_NEIGHBOURS": "reciprocal.neighbours",
     "control.settings.RECIPROCAL_ASTRAY": "reciprocal.astray",
     "control.settings.RECIPROCAL_MARGIN": "reciprocal.margin",
-    "conflict.KNOT_TOUCH": "knot.touch",
+    "numpy_ref.conflict.KNOT_TOUCH": "knot.touch",
     "rules.knot.KNOT_TOUCH": "knot.touch",
-    "safety.MAX_ROWS": "safety.max_rows",
-    "safety.MAX_SOFT": "reciprocal.max_rows",
-    "safety.SOFT_TURN_MAX": "reciprocal.turn_max",
+    "numpy_ref.safety.MAX_ROWS": "safety.max_rows",
+    "numpy_ref.safety.MAX_SOFT": "reciprocal.max_rows",
+    "numpy_ref.safety.SOFT_TURN_MAX": "reciprocal.turn_max",
     "rules.safety_filter.MAX_ROWS": "safety.max_rows",
     "rules.safety_filter.MAX_SOFT": "reciprocal.max_rows",
     "rules.safety_filter.SOFT_TURN_MAX": "reciprocal.turn_max",
 }
-"""The former hidden module constants (module.NAME, in formation_control; the numpy
-controller's, formerly in ``controller``, then ``control.settings``) and the parameters
-that replace them."""
+"""The former hidden module constants (module.NAME, in formation_control or the tests'
+numpy references; the numpy controller's, formerly in ``controller``, then
+``control.settings``) and the parameters that replace them."""
 
 FORMER_VALUES = {
     "safety.body_reach": 0.5,
@@ -268,7 +268,9 @@ def test_every_former_constant_is_a_declared_parameter(constant: str, path: str)
     import importlib
 
     module, name = constant.rsplit(".", 1)
-    assert not hasattr(importlib.import_module(f"formation_control.{module}"), name), constant
+    if not module.startswith("numpy_ref"):
+        module = f"formation_control.{module}"
+    assert not hasattr(importlib.import_module(module), name), constant
     row = {r["name"]: r for r in params.describe(ControllerParams)}[path]
     assert row["unit"] and len(row["description"]) > 20
     assert any(row[k] is not None for k in ("ge", "gt", "le", "lt")), path

@@ -6,8 +6,8 @@ floating-point round-off) for the parameters it supports: the ``paper`` preset a
 switch of the default that needs no robot footprint (attraction.vector_pd,
 attraction.feedforward, attraction.limit, dynamics.exact_linearisation,
 dynamics.damping, neighbours.rest_lengths, neighbours.repulsive_only, the gains). Eq. 3
-(obstacles) is computed by the numpy functions of :mod:`formation_control.forces` and
-passed into the kernel. The safety filter, slot relaxation, the tangential escape and
+(obstacles) is computed by the compiled laws (:mod:`formation_control.laws.obstacles`)
+and passed into the kernel. The safety filter, slot relaxation, the tangential escape and
 the contact barrier need footprints and are refused with a one-line error.
 
 Memory semantics: the returned memory is a new :class:`ControllerMemory`, but its
@@ -34,9 +34,10 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import forces, geometry
+from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory, Diagnostics
+from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.rules.contacts import obstacle_clearance
 from formation_control.state import FleetState, SlotTargets, WheelCommand
@@ -403,7 +404,7 @@ class SwarmController:
             body, np.ascontiguousarray(obstacles.vertices), obstacles.radius, rb.radius
         )
         ob = p.obstacles
-        f_obs = forces.obstacle_force(oc, on, vel, ob.I3, ob.sigma, ob.influence)
-        f_bar = forces.obstacle_barrier(oc, on, p.contact.gain, p.contact.distance)
+        f_obs = obstacle_force(oc, on, vel, ob.I3, ob.sigma, ob.influence)
+        f_bar = obstacle_barrier(oc, on, p.contact.gain, p.contact.distance)
         f = _c(f_obs + f_bar)
         return f, _frozen(f)

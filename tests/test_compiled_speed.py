@@ -1,0 +1,65 @@
+"""Cases the speed work (cell sizes, selections, reused buffers) must not change: the
+compiled functions against plain searches where their fast paths switch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formation_control.control.pairs import CELLS_PER_ROBOT, neighbour_pairs
+from numpy_ref.neighbours import all_pairs
+
+
+def test_pairs_in_a_sparse_field_use_larger_cells() -> None:
+    # clusters 1e6 m apart: a grid of P/2 cells would hold 1e13 cells; it holds at most
+    # CELLS_PER_ROBOT a robot, and the pairs are still every pair closer than 2.1 m
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(0.0, 1e6, (6, 2))
+    xy = np.concatenate([c + rng.uniform(0.0, 3.0, (20, 2)) for c in centres])
+    assert CELLS_PER_ROBOT * len(xy) < 1e13
+    a = neighbour_pairs(xy, 2.1)
+    b = all_pairs(xy, 2.1)
+    assert len(b[0]) > 100
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_pairs_of_a_dense_crowd_outgrow_the_first_buffer() -> None:
+    # 400 robots in a 1 m square: every pair (79,800 > 16 n) is a neighbour pair
+    xy = np.random.default_rng(6).uniform(0.0, 1.0, (400, 2))
+    a = neighbour_pairs(xy, 2.1)
+    assert len(a[0]) == 400 * 399 // 2
+    b = all_pairs(xy, 2.1)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+
+
+def test_enclosing_disc_hand() -> None:
+    from formation_control.rules.contacts import BOUND_TOL, enclosing_disc
+
+    # square of side 2 centred at (1, 1): centre (1, 1), radius sqrt(2) + tol (1 + 2)
+    sq = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    cx, cy, r = enclosing_disc(sq)
+    assert (cx, cy) == (1.0, 1.0)
+    assert abs(r - (np.sqrt(2.0) + 3.0 * BOUND_TOL)) < 1e-15
+
+
+def test_near_corner_contacts_are_the_close_ones_of_all_eight() -> None:
+    from formation_control.rules.contacts import near_corner_contacts, pair_corner_contacts
+
+    rng = np.random.default_rng(8)
+    sq = np.array([[-0.15, -0.15], [0.15, -0.15], [0.15, 0.15], [-0.15, 0.15]])
+    kept = 0
+    for _ in range(400):
+        th_i, th_j = rng.uniform(-np.pi, np.pi, 2)
+        rot = lambda t: np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])  # noqa: E731
+        bi = sq @ rot(th_i).T
+        bj = sq @ rot(th_j).T + rng.uniform(-0.7, 0.7, 2)
+        radius, reach = float(rng.choice([0.0, 0.02])), 0.3
+        all8, near = np.empty((8, 7)), np.empty((8, 7))
+        pair_corner_contacts(bi, bj, radius, all8)
+        got = near_corner_contacts(bi, bj, radius, reach, near)
+        want = all8[all8[:, 0] < reach]
+        assert got == len(want)
+        assert np.array_equal(near[:got], want)
+        kept += got
+    assert 0 < kept < 8 * 400
