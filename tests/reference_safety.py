@@ -9,9 +9,9 @@ A robot whose wheel-limited command breaks one of its safety or soft rows by mor
 GOVERN_TOL is governed. Its command is the point closest to its request in
 u = (v, lever omega) (m/s at the corners) that meets
 
-- hard: its wheel box (6 rows), the turning cap |omega| <= SOFT_TURN_MAX (2 rows) and its
-  MAX_ROWS tightest safety rows (smallest b);
-- soft: its MAX_SOFT tightest soft rows (smallest b, the original b throughout),
+- hard: its wheel box (6 rows), the turning cap |omega| <= soft_turn_max (2 rows) and its
+  max_rows tightest safety rows (smallest b);
+- soft: its max_soft tightest soft rows (smallest b, the original b throughout),
 
 rows laid out in that order. Where no point meets them all and the robot has soft rows,
 t* = min over the hard rows of the worst soft violation (m/s along the unit rows in u)
@@ -135,9 +135,15 @@ def filter_command(
     box_b: Array,
     lever: float,
     soft: tuple[Index, Array, Array] | None = None,
+    *,
+    max_rows: int,
+    max_soft: int,
+    soft_turn_max: float,
 ) -> tuple[Array, Array, Mask]:
     """The safety filter's decision for N robots (module docstring); the arguments as
-    ``safety.filter_command``'s. Returns (v, omega, governed (N,))."""
+    ``safety.filter_command``'s (``max_rows``, ``max_soft``, ``soft_turn_max``:
+    ``ControllerParams.safety.max_rows``, ``reciprocal.max_rows``,
+    ``reciprocal.turn_max``). Returns (v, omega, governed (N,))."""
     n = v_req.shape[0]
     governed = np.zeros(n, dtype=np.bool_)
     if soft is None:
@@ -154,10 +160,10 @@ def filter_command(
     slot[bad] = np.arange(m)
     scale = np.array([1.0, 1.0 / lever])  # rows in u = (v, lever omega)
     cap_a = np.tile(np.array([[[0.0, 1.0], [0.0, -1.0]]]), (m, 1, 1)) * scale
-    ha, hb, hv = _tier(slot, (who, a, b), scale, m, safety.MAX_ROWS)
-    sa, sb, sv = _tier(slot, soft, scale, m, safety.MAX_SOFT)
+    ha, hb, hv = _tier(slot, (who, a, b), scale, m, max_rows)
+    sa, sb, sv = _tier(slot, soft, scale, m, max_soft)
     rows_a = np.concatenate([box_a[bad] * scale, cap_a, ha, sa], axis=1)
-    rows_b = np.concatenate([box_b[bad], np.full((m, 2), safety.SOFT_TURN_MAX), hb, sb], axis=1)
+    rows_b = np.concatenate([box_b[bad], np.full((m, 2), soft_turn_max), hb, sb], axis=1)
     valid = np.concatenate([np.ones((m, N_CAPPED), np.bool_), hv, sv], axis=1)
     n_front = N_CAPPED + hb.shape[1]
     u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)

@@ -17,13 +17,7 @@ from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotPara
 from formation_control.rules import contacts
 from numpy_ref import corners
 from numpy_ref.neighbours import neighbour_pairs
-from reference_controller import (
-    BODY_REACH,
-    CORNER_REACH,
-    BodyPairs,
-    ReferenceController,
-    obstacle_clearance,
-)
+from reference_controller import BodyPairs, ReferenceController, obstacle_clearance
 
 ATOL = 1e-9
 SQUARE = RobotParams()  # 0.30 x 0.30 m
@@ -146,8 +140,9 @@ def _compiled_pairs(
     ctrl: ReferenceController, xy: np.ndarray, body: np.ndarray, i: np.ndarray, j: np.ndarray
 ) -> tuple[np.ndarray, ...]:
     p, rb = ctrl.params, ctrl.robot
-    enabled = p.contact_gain > 0 or p.governor
-    return contacts.body_pairs(xy, body, i, j, rb.radius, rb.half_diagonal, BODY_REACH, enabled)
+    enabled = p.contact.gain > 0 or p.safety.enabled
+    reach = p.safety.body_reach
+    return contacts.body_pairs(xy, body, i, j, rb.radius, rb.half_diagonal, reach, enabled)
 
 
 def _assert_pairs(got: tuple[np.ndarray, ...], want: BodyPairs) -> None:
@@ -184,7 +179,7 @@ def test_body_pairs_match_numpy(seed: int, n: int) -> None:
     for params, rb in ((DEFAULT, SQUARE), (PAPER, SQUARE), (DEFAULT, RobotParams.circle(0.2))):
         ctrl = _controller(params, rb)
         body = geometry.rect_vertices(xy, theta, rb.length, rb.width)
-        i, j = neighbour_pairs(xy, params.P)
+        i, j = neighbour_pairs(xy, params.neighbours.P)
         _assert_pairs(_compiled_pairs(ctrl, xy, body, i, j), ctrl._body_pairs(xy, body, i, j))
 
 
@@ -240,14 +235,14 @@ def _compiled_corners(
         obs.radius,
         oc,
         ctrl.robot.radius,
-        CORNER_REACH,
+        ctrl.params.safety.corner_reach,
     )
 
 
 def test_corner_contacts_hand_value() -> None:
     # squares at (0, 0) and (0.35, 0), 0.05 m apart: i's front corners (0.15, +-0.15) and
     # j's rear corners (0.20, +-0.15) are 0.05 m from the other body, the other four
-    # corners 0.35 m > CORNER_REACH; a disc of radius 0.1 at (0, 0.5): i's top corners
+    # corners 0.35 m > safety.corner_reach; a disc of radius 0.1 at (0, 0.5): i's top corners
     # (+-0.15, 0.15) are sqrt(0.15^2 + 0.35^2) - 0.1 = 0.2808 m from it, the bottom ones
     # sqrt(0.15^2 + 0.65^2) - 0.1 = 0.567 m
     ctrl = _controller()
@@ -271,7 +266,7 @@ def _check_corners(
 ) -> None:
     rb = ctrl.robot
     body = geometry.rect_vertices(xy, theta, rb.length, rb.width)
-    i, j = neighbour_pairs(xy, ctrl.params.P)
+    i, j = neighbour_pairs(xy, ctrl.params.neighbours.P)
     bodies = ctrl._body_pairs(xy, body, i, j)
     oc = obstacle_clearance(body, obs, rb.radius)[0]
     near, (who, c, n, p) = ctrl._corner_contacts(body, bodies, obs, oc)

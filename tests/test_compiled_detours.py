@@ -24,8 +24,8 @@ from reference_controller import ControllerMemory, ReferenceController
 
 ATOL = 1e-9
 ROBOT = RobotParams()
-GROW = ROBOT.half_width + DEFAULT.relax_margin  # 0.21 m
-SPACING = 2.0 * ROBOT.half_diagonal + DEFAULT.relax_spacing
+GROW = ROBOT.half_width + DEFAULT.relaxation_margin  # 0.21 m
+SPACING = 2.0 * ROBOT.half_diagonal + DEFAULT.relaxation.spacing
 TRAPS = ["u_trap_3", "door_3", "clutter_5", "gnron_3"]
 BUILTINS = ["entity", "wedge_walls", "line_polygons"]
 
@@ -64,8 +64,8 @@ def scene(name: str) -> tuple[geometry.Shapes, navigate.Roadmap]:
     rb, p = ROBOT, DEFAULT
     rm = navigate.build_roadmap(
         obs,
-        rb.half_diagonal + p.navigate_clearance,
-        rb.half_diagonal + p.navigate_node_clearance,
+        rb.half_diagonal + p.detour_clearance,
+        rb.half_diagonal + p.detours.node_clearance,
     )
     return obs, rm
 
@@ -240,14 +240,14 @@ def test_relax_composition_matches_the_controller(name: str) -> None:
             obs.vertices,
             obs.radius,
             obs.centroid,
-            rb.half_width + p.relax_margin,
-            p.relax_lookahead,
+            rb.half_width + p.relaxation_margin,
+            p.relaxation.lookahead,
             mem.relax_side,
-            2.0 * rb.half_diagonal + p.relax_spacing,
+            2.0 * rb.half_diagonal + p.relaxation.spacing,
             mem.relax_offset,
-            p.relax_rate,
+            p.relaxation.rate,
             p.dt,
-            p.relax_slots,
+            p.relaxation.enabled,
         )
         for g, w in zip(got, (want_slots.xy, want_slots.vel, want_side, want_off), strict=True):
             assert g.dtype == w.dtype
@@ -372,7 +372,7 @@ def test_detour_composition_matches_the_controller(name: str) -> None:
             roadmap_of=obs,
         )
         want, _ = ctrl._detour(xy, slots, obs, mem)
-        if params.navigate and len(obs):
+        if params.detours.enabled and len(obs):
             assert np.any(want.xy != slots.xy)  # some robot is blocked
         got = detours.detour_targets(
             xy,
@@ -386,7 +386,7 @@ def test_detour_composition_matches_the_controller(name: str) -> None:
             rm.clearance,
             navigate.CELL,
             navigate.TOL,
-            params.navigate and len(obs) > 0,
+            params.detours.enabled and len(obs) > 0,
         )
         for g, w in zip(got, (want.xy, want.vel, want.acc), strict=True):
             assert_allclose(g, w, rtol=0, atol=ATOL)

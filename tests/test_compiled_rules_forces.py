@@ -12,17 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control.geometry import Shapes
-from formation_control.params import RobotParams, preset
+from formation_control.params import DEFAULT, RobotParams, preset
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
 from formation_control.state import FleetState, SlotTargets
 from numpy_ref import assign, conflict, estimate, forces
-from reference_controller import (
-    PINNED_SPEED,
-    PINNED_TURN,
-    REASSIGN_GAIN,
-    BodyPairs,
-    ReferenceController,
-)
+from reference_controller import BodyPairs, ReferenceController
 
 SEEDS = range(8)
 
@@ -42,6 +36,7 @@ def unit_rows(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def controller(group: np.ndarray, **changes: float) -> ReferenceController:
+    """The default preset with ``changes`` (dotted paths) for robots of formations ``group``."""
     n = group.shape[0]
     params = preset("default").replace(**changes)
     return ReferenceController(params, RobotParams(), np.zeros((n, 2)), group.astype(np.intp))
@@ -138,7 +133,7 @@ def test_escape_matches_numpy(seed: int) -> None:
     state = FleetState(xy, theta, np.zeros(n), np.zeros(n))
     slots = SlotTargets(slot, np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n))
     for gain in (1.5, 0.0):
-        ctrl = controller(np.zeros(n), vortex_gain=gain, influence=0.1)
+        ctrl = controller(np.zeros(n), **{"escape.gain": gain, "obstacles.influence": 0.1})
         ref_f, ref_s = ctrl._escape(state, slots, obstacles, oc, on, f_att, prev)
         f, s = escape.escape(xy, state.heading, slot, centroid, oc, on, f_att, prev, gain, 0.1)
         close(f, ref_f)
@@ -193,7 +188,7 @@ def test_passing_matches_numpy(seed: int) -> None:
             passing.passing_force(xy, att, i, j, gain, 2.5),
             forces.passing_force(xy, att, i, j, gain, 2.5),
         )
-        ctrl = controller(group, pass_gain=gain, pass_distance=2.5)
+        ctrl = controller(group, **{"passing.gain": gain, "passing.distance": 2.5})
         close(passing.passing(xy, att, i, j, group, gain, 2.5), ctrl._passing(xy, att, i, j))
     e = np.zeros(0, np.intp)
     assert not passing.passing(xy, att, e, e, group, 1.0, 2.5).any()
@@ -206,11 +201,14 @@ def test_knot_yield_hand_values() -> None:
     pinned = np.array([1, 1, 1, 0, 1, 1, 1], bool)
     i, j = np.array([0, 1, 0, 2, 5]), np.array([1, 2, 2, 3, 4])
     clear = np.array([0.02, 0.03, 0.10, 0.01, 0.05])
-    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear)).tolist() == [0, 4]
-    assert not knot.knot_yield(pinned, i, j, np.full(5, knot.KNOT_TOUCH)).any()
-    assert knot.KNOT_TOUCH == conflict.KNOT_TOUCH
+    touch = DEFAULT.knot.touch  # 0.06 m
+    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear, touch)).tolist() == [0, 4]
+    assert not knot.knot_yield(pinned, i, j, np.full(5, touch), touch).any()
+    # the touch distance is an argument (knot.touch): at 0.025 m only 0-1 touches
+    assert np.flatnonzero(knot.knot_yield(pinned, i, j, clear, 0.025)).tolist() == [0]
     # a chain 0-2-1: both 0 and 1 are below their only partner 2, both yield
-    chain = knot.knot_yield(np.ones(3, bool), np.array([0, 2]), np.array([2, 1]), np.zeros(2))
+    ones, chain_i, chain_j = np.ones(3, bool), np.array([0, 2]), np.array([2, 1])
+    chain = knot.knot_yield(ones, chain_i, chain_j, np.zeros(2), touch)
     assert chain.tolist() == [True, True, False]
 
 
@@ -225,7 +223,7 @@ def test_backoff_hand_values() -> None:
     prev = np.array([0.0, 0.0, 0.5, 0.3, 0.0])
     i, j, c = np.array([1, 4]), np.array([0, 0]), np.array([0.01, 0.0])
     group = np.array([0, 1, 0, 0, 0], np.intp)
-    left = knot.backoff(stuck, draw, v, w, prev, i, j, c, group, 0.05, 2.0, 0.01, 0.05)
+    left = knot.backoff(stuck, draw, v, w, prev, i, j, c, group, 0.05, 2.0, 0.01, 0.05, 0.06)
     close(left, [2.0, 0.0, 0.45, 0.25, 0.0])
 
 
@@ -234,10 +232,12 @@ def test_knot_matches_numpy(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n, k = 10, int(rng.integers(0, 30))
     i, j = random_pairs(rng, n, k)
-    clear = rng.choice([0.0, 0.03, conflict.KNOT_TOUCH, 0.1], k)
+    touch = DEFAULT.knot.touch
+    clear = rng.choice([0.0, 0.03, touch, 0.1], k)
     pinned = rng.uniform(size=n) < 0.7
     np.testing.assert_array_equal(
-        knot.knot_yield(pinned, i, j, clear), conflict.knot_yield(pinned, i, j, clear)
+        knot.knot_yield(pinned, i, j, clear, touch),
+        conflict.knot_yield(pinned, i, j, clear, touch),
     )
     # the back-off timers through ReferenceController._backoff
     group = rng.integers(0, 3, n).astype(np.intp)
@@ -264,9 +264,10 @@ def test_knot_matches_numpy(seed: int) -> None:
             clear,
             group,
             p.dt,
-            p.backoff_hold,
-            PINNED_SPEED,
-            PINNED_TURN,
+            p.knot.hold,
+            p.knot.pinned_speed,
+            p.knot.pinned_turn,
+            p.knot.touch,
         )
         close(got, ref)
 
@@ -281,9 +282,10 @@ def test_every_knot_opens_at_its_lowest_robot(n: int, seed: int) -> None:
     pinned = rng.uniform(size=n) < 0.7
     i, j = (a.astype(np.intp) for a in np.triu_indices(n, 1))
     clear = rng.uniform(0.0, 0.12, len(i))
-    yields = knot.knot_yield(pinned, i, j, clear)
-    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear))
-    touch = pinned[i] & pinned[j] & (clear < knot.KNOT_TOUCH)
+    reach = DEFAULT.knot.touch
+    yields = knot.knot_yield(pinned, i, j, clear, reach)
+    np.testing.assert_array_equal(yields, conflict.knot_yield(pinned, i, j, clear, reach))
+    touch = pinned[i] & pinned[j] & (clear < reach)
     graph = coo_matrix((np.ones(touch.sum()), (i[touch], j[touch])), shape=(n, n))
     _, label = connected_components(graph, directed=False)
     for comp in np.unique(label):
@@ -335,7 +337,7 @@ def test_exchange_matches_numpy(seed: int) -> None:
     for memory in (None, cur):
         ref = ctrl._reassign(xy, slots, i, j, memory)
         current = np.arange(n) if memory is None else memory
-        got = exchange.reassign(xy, slot, i, j, current, group, REASSIGN_GAIN)
+        got = exchange.reassign(xy, slot, i, j, current, group, ctrl.params.exchange.min_gain)
         np.testing.assert_array_equal(got, ref)
 
 

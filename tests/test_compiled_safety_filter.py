@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
 from formation_control import safety_kernels
-from formation_control.params import RobotParams
+from formation_control.params import DEFAULT, RobotParams
 from formation_control.rules import safety_filter as sf
 from formation_control.rules import safety_lp
 from numpy_ref import safety
@@ -23,6 +23,11 @@ HD = RB.half_diagonal
 DT = 0.05
 I0 = np.zeros(0, np.intp)
 A0, B0 = np.zeros((0, 2)), np.zeros(0)
+LIMITS = (DEFAULT.safety.max_rows, DEFAULT.reciprocal.max_rows, DEFAULT.reciprocal.turn_max)
+"""(max_rows, max_soft, soft_turn_max) of the default preset: safety.max_rows,
+reciprocal.max_rows, reciprocal.turn_max (32, 10, 1 rad/s)."""
+KW = dict(zip(("max_rows", "max_soft", "soft_turn_max"), LIMITS, strict=True))
+TURN_MAX = DEFAULT.reciprocal.turn_max
 
 
 def diamond(n: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -46,12 +51,7 @@ def soft_worst(v: float, w: float, sa: np.ndarray, sb: np.ndarray, lever: float)
 
 
 # ---------------------------------------------------------------- per-element and pads
-def test_constants_are_numpy_s() -> None:
-    assert (sf.MAX_ROWS, sf.MAX_SOFT, sf.SOFT_TURN_MAX) == (
-        safety.MAX_ROWS,
-        safety.MAX_SOFT,
-        safety.SOFT_TURN_MAX,
-    )
+def test_lp_tolerance_is_below_the_qp_s() -> None:
     assert safety_lp.LP_TOL < safety_kernels.TOL
 
 
@@ -129,10 +129,13 @@ def instance(
     return v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, sw, sa, sb
 
 
-def check_numpy(args: tuple[np.ndarray, ...], lever: float = HD) -> np.ndarray:
+def check_numpy(
+    args: tuple[np.ndarray, ...], lever: float = HD, limits: tuple[int, int, float] = LIMITS
+) -> np.ndarray:
     vr, wr, vl, wl, who, a, b, ba, bb, sw, sa, sb = args
-    ref = safety.filter_command(vr, wr, vl, wl, who, a, b, ba, bb, lever, soft=(sw, sa, sb))
-    got = sf.filter_command(vr, wr, vl, wl, who, a, b, ba, bb, lever, sw, sa, sb)
+    kw = dict(zip(("max_rows", "max_soft", "soft_turn_max"), limits, strict=True))
+    ref = safety.filter_command(vr, wr, vl, wl, who, a, b, ba, bb, lever, soft=(sw, sa, sb), **kw)
+    got = sf.filter_command(vr, wr, vl, wl, who, a, b, ba, bb, lever, sw, sa, sb, *limits)
     assert np.array_equal(got[2], ref[2])
     assert_allclose(got[0], ref[0], rtol=0, atol=1e-9)
     assert_allclose(got[1], ref[1], rtol=0, atol=1e-9)
@@ -150,6 +153,25 @@ def test_filter_command_is_numpy_s_when_the_soft_rows_can_be_met(
     seed: int, n: int, n_rows: int, n_soft: int
 ) -> None:
     check_numpy(instance(np.random.default_rng(seed), n, n_rows, n_soft, soft_ok=True))
+
+
+@PROP
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(1, 4),
+    max_rows=st.integers(1, 6),
+    max_soft=st.integers(1, 4),
+    turn_max=st.floats(0.8, 3.0),  # the previous command turns below 0.8 rad/s
+)
+def test_filter_command_takes_its_row_counts_and_turning_cap(
+    seed: int, n: int, max_rows: int, max_soft: int, turn_max: float
+) -> None:
+    """Other limits than the default's (safety.max_rows, reciprocal.max_rows,
+    reciprocal.turn_max), fewer than the robots' rows: numpy's filter with the same
+    limits gives the same commands (the QP is feasible: the previous command meets every
+    row)."""
+    args = instance(np.random.default_rng(seed), n, 12 * n, 6 * n, soft_ok=True)
+    check_numpy(args, limits=(max_rows, max_soft, turn_max))
 
 
 @PROP
@@ -187,18 +209,18 @@ def test_filter_command_is_numpy_s_when_the_box_turns_beyond_the_cap() -> None:
     sw, sa, sb = one([(1.0, 0.0, -0.3), (-1.0, 0.0, -0.3)])
     args = (np.zeros(1), np.zeros(1), np.zeros(1), np.full(1, 2.0), I0, A0, B0, ba, bb)
     check_numpy((*args, sw, sa, sb))
-    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, HD) == np.inf
+    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, HD, *LIMITS) == np.inf
 
 
 def test_filter_command_edge_cases() -> None:
     ba, bb = diamond(2)
     z = np.zeros(2)
-    v, w, g = sf.filter_command(z, z, z + 0.05, z, I0, A0, B0, ba, bb, 0.2, I0, A0, B0)
+    v, w, g = sf.filter_command(z, z, z + 0.05, z, I0, A0, B0, ba, bb, 0.2, I0, A0, B0, *LIMITS)
     assert not g.any()
     assert_allclose(v, 0.05, atol=0)
     empty = np.zeros(0)
     v, w, g = sf.filter_command(
-        empty, empty, empty, empty, I0, A0, B0, ba[:0], bb[:0], 0.2, I0, A0, B0
+        empty, empty, empty, empty, I0, A0, B0, ba[:0], bb[:0], 0.2, I0, A0, B0, *LIMITS
     )
     assert v.shape == w.shape == g.shape == (0,)
 
@@ -210,7 +232,7 @@ def test_filter_command_hand_one_safety_row() -> None:
     who, a, b = np.array([0, 1], np.intp), np.array([[1.0, 0.0], [1.0, 0.0]]), np.array([0.03, 0.1])
     req = np.array([0.08, 0.05])
     v, w, g = sf.filter_command(
-        req, np.zeros(2), req, np.zeros(2), who, a, b, ba, bb, 0.2, I0, A0, B0
+        req, np.zeros(2), req, np.zeros(2), who, a, b, ba, bb, 0.2, I0, A0, B0, *LIMITS
     )
     assert g.tolist() == [True, False]
     assert_allclose(v, [0.03, 0.05], atol=1e-12)
@@ -223,7 +245,9 @@ def test_slack_hand_one_row() -> None:
     # t* = -0.1 + 0.5 = 0.4; the command is that vertex (v = -0.1, omega = 0)
     ba, bb = diamond()
     sw, sa, sb = one([(1.0, 0.0, -0.5)])
-    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2) == pytest.approx(0.4, abs=1e-12)
+    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2, *LIMITS) == pytest.approx(
+        0.4, abs=1e-12
+    )
     v, w, g = sf.filter_command(
         np.full(1, 0.05),
         np.zeros(1),
@@ -238,6 +262,7 @@ def test_slack_hand_one_row() -> None:
         sw,
         sa,
         sb,
+        *LIMITS,
     )
     assert g[0]
     assert_allclose([v[0], w[0]], [-0.1, 0.0], atol=1e-8)
@@ -250,11 +275,13 @@ def test_slack_hand_two_rows() -> None:
     # ladder: 0.02 ... 0.2 leave nothing, 0.4 leaves the whole diamond -> (0, 0), 0.3.
     ba, bb = diamond()
     sw, sa, sb = one([(1.0, 0.0, -0.3), (0.0, 1.0, -1.5)])
-    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2) == pytest.approx(0.25, abs=1e-12)
+    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2, *LIMITS) == pytest.approx(
+        0.25, abs=1e-12
+    )
     args = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), I0, A0, B0, ba, bb, 0.2)
-    v, w, _ = sf.filter_command(*args, sw, sa, sb)
+    v, w, _ = sf.filter_command(*args, sw, sa, sb, *LIMITS)
     assert_allclose([v[0], w[0]], [-0.05, -0.25], atol=1e-8)
-    vn, wn, _ = safety.filter_command(*args, soft=(sw, sa, sb))
+    vn, wn, _ = safety.filter_command(*args, soft=(sw, sa, sb), **KW)
     assert soft_worst(vn[0], wn[0], sa, sb, 0.2) == pytest.approx(0.3, abs=1e-9)
 
 
@@ -264,11 +291,13 @@ def test_slack_ladder_answer_was_twice_the_optimum() -> None:
     # takes v = 0.0995: the row v >= ... is met, v <= -0.1005 broken by 0.20 (2x t*).
     ba, bb = diamond()
     sw, sa, sb = one([(1.0, 0.0, -0.1005), (-1.0, 0.0, -0.1005)])
-    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2) == pytest.approx(0.1005, abs=1e-12)
+    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, 0.2, *LIMITS) == pytest.approx(
+        0.1005, abs=1e-12
+    )
     args = (np.full(1, 0.5), np.zeros(1), np.full(1, 0.1), np.zeros(1), I0, A0, B0, ba, bb, 0.2)
-    vn, wn, _ = safety.filter_command(*args, soft=(sw, sa, sb))
+    vn, wn, _ = safety.filter_command(*args, soft=(sw, sa, sb), **KW)
     assert soft_worst(vn[0], wn[0], sa, sb, 0.2) == pytest.approx(0.2, abs=1e-9)
-    v, w, _ = sf.filter_command(*args, sw, sa, sb)
+    v, w, _ = sf.filter_command(*args, sw, sa, sb, *LIMITS)
     assert soft_worst(v[0], w[0], sa, sb, 0.2) <= 0.1005 + 3e-9
     assert_allclose([v[0], w[0]], [0.0, 0.0], atol=1e-8)
 
@@ -279,13 +308,13 @@ def test_slack_when_the_hard_rows_are_a_segment_or_empty() -> None:
     ba, bb = diamond()
     who, a, b = one([(1.0, 0.0, 0.05), (-1.0, 0.0, -0.05)])
     sw, sa, sb = one([(1.0, 0.0, -1.0)])
-    assert sf.soft_slack(ba[0], bb[0], a, b, sa, sb, 0.2) == pytest.approx(1.05, abs=1e-12)
+    assert sf.soft_slack(ba[0], bb[0], a, b, sa, sb, 0.2, *LIMITS) == pytest.approx(1.05, abs=1e-12)
     req = (np.zeros(1), np.full(1, 0.1), np.full(1, 0.05), np.full(1, 0.1))
-    v, w, _ = sf.filter_command(*req, who, a, b, ba, bb, 0.2, sw, sa, sb)
+    v, w, _ = sf.filter_command(*req, who, a, b, ba, bb, 0.2, sw, sa, sb, *LIMITS)
     assert_allclose([v[0], w[0]], [0.05, 0.1], atol=1e-8)
     # v >= 0.2 is beyond the diamond: no hard point, t* = inf
     who, a, b = one([(-1.0, 0.0, -0.2)])
-    assert sf.soft_slack(ba[0], bb[0], a, b, sa, sb, 0.2) == np.inf
+    assert sf.soft_slack(ba[0], bb[0], a, b, sa, sb, 0.2, *LIMITS) == np.inf
     _, a, b = one([(1.0, 0.0, 0.0), (-1.0, 0.0, -0.1)])  # v <= 0 and v >= 0.1
     assert safety_lp.min_max_violation(a, b, A0, B0)[0] == np.inf
     assert safety_lp.min_max_violation(A0, B0, A0, B0)[0] == 0.0
@@ -298,8 +327,8 @@ def test_the_turning_cap_holds_in_the_infeasible_case() -> None:
     ba, bb = safety.wheel_box(pl, pr, RB.speed_max, RB.wheel_speed_max, RB.accel_max, 0.25, DT)
     sw, sa, sb = one([(0.0, -1.0, -1.5), (1.0, 0.0, -1.0)])
     args = (np.zeros(1), np.full(1, 1.5), np.zeros(1), np.full(1, 1.5), I0, A0, B0, ba, bb, HD)
-    v, w, _ = sf.filter_command(*args, sw, sa, sb)
-    assert w[0] <= sf.SOFT_TURN_MAX + 1e-9
+    v, w, _ = sf.filter_command(*args, sw, sa, sb, *LIMITS)
+    assert w[0] <= TURN_MAX + 1e-9
     assert w[0] == pytest.approx(1.0, abs=1e-8)
 
 
@@ -338,13 +367,13 @@ def test_slack_is_the_least_worst_violation(seed: int, n_rows: int, n_soft: int)
     sa = np.vstack([[a0, -k * a0], sa])
     sb = np.r_[b1, k * (-b1 - rng.uniform(0.01, 0.3)), sb]
     rows = sf.row_blocks(np.zeros(1, np.intp), np.zeros(n_rows, np.intp), a, b,
-                         np.zeros(len(sb), np.intp), sa, sb, ba, bb, HD)  # fmt: skip
+                         np.zeros(len(sb), np.intp), sa, sb, ba, bb, HD, *LIMITS)  # fmt: skip
     t, px, py = sf.block_slack(rows[0][0], rows[1][0], rows[2][0], rows[3])
-    assert t == sf.soft_slack(ba[0], bb[0], a, b, sa, sb, HD)
+    assert t == sf.soft_slack(ba[0], bb[0], a, b, sa, sb, HD, *LIMITS)
     # the hard rows in u: box, turning cap, safety rows
     scale = np.array([1.0, 1.0 / HD])
     ha = np.vstack([ba[0], [[0.0, 1.0], [0.0, -1.0]], a]) * scale
-    hb = np.r_[bb[0], sf.SOFT_TURN_MAX, sf.SOFT_TURN_MAX, b]
+    hb = np.r_[bb[0], TURN_MAX, TURN_MAX, b]
     au = sa * scale
     hn, sn = np.linalg.norm(ha, axis=1), np.linalg.norm(au, axis=1)
     assert 0.0 < t < np.inf
@@ -364,7 +393,7 @@ def test_slack_is_the_least_worst_violation(seed: int, n_rows: int, n_soft: int)
     assert best <= t + near + 1e-12
     # the command
     v, w, g = sf.filter_command(vr, wr, vl, wl, np.zeros(n_rows, np.intp), a, b, ba, bb, HD,
-                                np.zeros(len(sb), np.intp), sa, sb)  # fmt: skip
+                                np.zeros(len(sb), np.intp), sa, sb, *LIMITS)  # fmt: skip
     x = np.array([v[0], HD * w[0]])
     assert g[0]
     assert np.all((ha @ x - hb) / hn <= safety_kernels.TOL + 1e-12)

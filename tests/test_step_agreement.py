@@ -94,7 +94,7 @@ class Recorder:
 
     def __init__(self, ctrl: FleetController, params: ControllerParams) -> None:
         self.ctrl = ctrl
-        self.hold, self.backoff_hold = params.disturbance_hold, params.backoff_hold
+        self.hold, self.backoff_hold = params.conflict.hold, params.knot.hold
         self.kept: list[Tick] = []
         self.k = 0
         self.busy = 0  # ticks so far where the filter governed or a disturbance was drawn
@@ -224,7 +224,7 @@ def compare(name: str) -> Agreement:
             seen["ticks"] += 1
             seen["governed"] += bool(diag.governed.any())
             seen["deadlocked"] += bool(diag.deadlocked.any())
-            seen["disturbance drawn"] += bool(np.any(mem.hold == params.disturbance_hold))
+            seen["disturbance drawn"] += bool(np.any(mem.hold == params.conflict.hold))
             seen["feedback"] += bool(diag.feedback_active.any())
             seen["soft rows infeasible"] += any(np.isfinite(lp[solved:]))
             seen["hard rows infeasible"] += any(np.isinf(lp[solved:]))
@@ -258,6 +258,7 @@ def test_filter_agrees_on_random_rows() -> None:
     random fleets whose soft rows (and some whose safety rows) cannot all be met."""
     rb = RobotParams()
     hd, rng = rb.half_diagonal, np.random.default_rng(7)
+    limits = (DEFAULT.safety.max_rows, DEFAULT.reciprocal.max_rows, DEFAULT.reciprocal.turn_max)
     paths: Counter[str] = Counter()
     original = reference_safety.min_max_violation
 
@@ -284,11 +285,13 @@ def test_filter_agrees_on_random_rows() -> None:
                 rng.uniform(-0.3, 0.1, q),
             )
             got = safety_filter.filter_command(
-                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, s_who, s_a, s_b
-            )
+                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, s_who, s_a, s_b,
+                *limits,
+            )  # fmt: skip
             want = reference_safety.filter_command(
-                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, (s_who, s_a, s_b)
-            )
+                v_req, w_req, v_lim, w_lim, who, a, b, box_a, box_b, hd, (s_who, s_a, s_b),
+                max_rows=limits[0], max_soft=limits[1], soft_turn_max=limits[2],
+            )  # fmt: skip
             np.testing.assert_allclose(got[0], want[0], rtol=0, atol=ATOL)
             np.testing.assert_allclose(got[1], want[1], rtol=0, atol=ATOL)
             np.testing.assert_array_equal(got[2], want[2])

@@ -96,14 +96,14 @@ class FleetController:
     ) -> navigate.Roadmap | None:
         """The detour roadmap of this obstacle set (built once per set; None when off)."""
         p, rb = self.params, self.robot
-        if not (p.navigate and len(obstacles)):
+        if not (p.detours.enabled and len(obstacles)):
             return None
         if memory.roadmap is not None and memory.roadmap_of is obstacles:
             return memory.roadmap
         return navigate.build_roadmap(
             obstacles,
-            rb.half_diagonal + p.navigate_clearance,
-            rb.half_diagonal + p.navigate_node_clearance,
+            rb.half_diagonal + p.detour_clearance,
+            rb.half_diagonal + p.detours.node_clearance,
         )
 
     def step(
@@ -164,9 +164,9 @@ class FleetController:
             f_rep, base, stuck, hold, draw, disturbance,
         ) = planned  # fmt: skip
         if draw.any():  # eq. 9: fresh disturbances from the controller's stream
-            fresh = random_disturbance(n, p.tau, rng)
+            fresh = random_disturbance(n, p.conflict.tau, rng)
             disturbance[draw] = fresh[draw]
-            hold[draw] = p.disturbance_hold
+            hold[draw] = p.conflict.hold
         backoff_prev = np.zeros(n) if memory.backoff is None else memory.backoff
         total, left, right, v, omega, governed, backoff = kernel.command(
             s,
@@ -203,7 +203,7 @@ class FleetController:
         )
         history = memory.history.copy()
         history[memory.head] = xy
-        estimating = p.estimate_gain < 1.0
+        estimating = p.estimator.gain < 1.0
         new_memory = ControllerMemory(
             v=v,
             omega=omega,
@@ -223,8 +223,8 @@ class FleetController:
             est_theta=theta if estimating else None,
             roadmap=rm,
             roadmap_of=obstacles if rm is not None else None,
-            assign=assign if p.reassign_slots else None,
-            backoff=backoff if p.backoff_speed != 0.0 else None,
+            assign=assign if p.exchange.enabled else None,
+            backoff=backoff if p.knot.speed != 0.0 else None,
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -237,6 +237,6 @@ class FleetController:
             new_deadlocks=stuck & ~memory.stuck,
             feedback_active=fb_active,
             governed=governed,
-            slot_index=assign if p.reassign_slots else None,
+            slot_index=assign if p.exchange.enabled else None,
         )
         return WheelCommand(left, right, v, omega), new_memory, diag

@@ -2,8 +2,8 @@
 
 :func:`settings` turns a :class:`~formation_control.params.ControllerParams` and a
 :class:`~formation_control.params.RobotParams` into the fields of :class:`StepSettings`
-(the gains and switches, the robot's footprint and limits, the rules' reach and count
-constants) held in a structured array of one element (:func:`as_record`): the step reads
+(the gains and switches, the robot's footprint and limits, the rules' reaches and
+counts) held in a structured array of one element (:func:`as_record`): the step reads
 ``cfg[0].I1`` and so on. A record is typed by its dtype alone (a 76-field tuple costs
 numba 45 us a call to type, the record 2.5 us), and new values never recompile the
 step. Units are those of the parameter declarations (m, s, N, kg).
@@ -18,52 +18,13 @@ import numpy as np
 from formation_control import navigate
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.rules.estimator import RESET
-from formation_control.rules.knot import KNOT_TOUCH
 from formation_control.rules.relaxation import STILL_SPEED
-from formation_control.rules.safety_filter import MAX_ROWS, MAX_SOFT, SOFT_TURN_MAX
-
-BODY_REACH = 0.5
-"""Footprint clearances (contact barrier, safety filter) are computed for robot pairs
-whose bodies may be closer than this, m: beyond it neither acts (the safety filter's
-stopping distance at 0.5 m/s is 0.17 m)."""
-
-CORNER_REACH = 0.30
-"""Corners closer than this to another body (m) give the safety filter a row of their own
-(a corner turning at the top rate sweeps 0.05 m a tick)."""
-
-CROWD_REACH = 0.15
-"""Bodies closer than this (m) count towards a crowd."""
-CROWD_COUNT = 2
-"""A robot with this many bodies that close is in a crowd."""
-CROWD_TURN = 0.30
-"""m/s: the corners' turning speed (|omega| x (half diagonal + lever arm)) of a robot
-with one body of another formation within CROWD_REACH: 0.96 rad/s, about the soft rows'
-turn cap. A robot spinning at 2-3.5 rad/s beside another swept a corner 1-13 mm into it
-in 2 of 100 antipodal_32 trials with the knot back-off (the filter's rows follow the
-nearest points to first order); at 0.15 m/s the two front robots of head_on_3 could not
-turn out of each other's way in 3 of 50 trials."""
-PINNED_SPEED = 0.01
-"""m/s: a stuck robot commanded slower than this (and PINNED_TURN) is pinned."""
-PINNED_TURN = 0.05
-"""rad/s: see PINNED_SPEED."""
-
-REASSIGN_GAIN = 0.05
-"""m^2: two members exchange slots when that shortens their summed squared distances to
-their slots by more than this (hysteresis: members in formation lose 2 spacing^2)."""
-
-RECIPROCAL_NEIGHBOURS = 10
-"""Robots of other formations (the nearest) whose ORCA rows a robot meets, as RVO2's
-maxNeighbors in the ORCA reference of the trap benchmark."""
-RECIPROCAL_ASTRAY = 0.25
-"""m: a robot this far from its slot is out of formation, and its own formation's members
-are met by ORCA too (two members swapping places)."""
-RECIPROCAL_MARGIN = 0.02
-"""m added to the half diagonal for ORCA's disc (as the trap benchmark's ORCA)."""
 
 
 class StepSettings(NamedTuple):
-    """The compiled step's parameters (see the module docstring); field names follow
-    :class:`ControllerParams` and :class:`RobotParams`."""
+    """The compiled step's parameters (see the module docstring); field names are the
+    former flat :class:`ControllerParams` names and constants (``params.MOVED``; the
+    values come from the parameter groups, :func:`settings`) and :class:`RobotParams`'."""
 
     # eqs. 1-10
     I1: float
@@ -148,57 +109,66 @@ class StepSettings(NamedTuple):
 
 
 def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
-    """The :class:`StepSettings` of a controller preset and a robot."""
+    """The :class:`StepSettings` of a controller preset and a robot.
+
+    The one place the compiled step reads parameters: each field comes from its path in
+    the parameter groups (the record keeps the former flat names, ``governor`` is
+    ``safety.enabled``; see ``params.MOVED``), the rules' reaches and counts included
+    (``safety.body_reach`` ... ``reciprocal.turn_max``). Only the estimator's reset
+    distance, the relaxation's still speed and the detour grid are module constants."""
     p, rb = params, robot
+    att, nb, obs, dyn, con = p.attraction, p.neighbours, p.obstacles, p.dynamics, p.conflict
+    knot, safety, crowd, orca = p.knot, p.safety, p.crowd, p.reciprocal
+    relax, detours = p.relaxation, p.detours
     return StepSettings(
-        I1=p.I1,
-        I2=p.I2,
-        I3=p.I3,
-        mu=p.mu,
-        rho=p.rho,
-        sigma=p.sigma,
-        L=p.L,
-        P=p.P,
+        I1=att.I1,
+        I2=nb.I2,
+        I3=obs.I3,
+        mu=att.mu,
+        rho=nb.rho,
+        sigma=obs.sigma,
+        L=nb.L,
+        P=nb.P,
         dt=p.dt,
-        mass=p.mass,
-        lever_arm=p.lever_arm,
-        inertia=p.inertia,
-        influence=p.influence,
-        tau=p.tau,
-        kp=p.kp,
+        mass=dyn.mass,
+        lever_arm=dyn.lever_arm,
+        inertia=dyn.inertia,
+        influence=obs.influence,
+        tau=con.tau,
+        kp=con.kp,
         window_steps=p.window_steps,
-        deadlock_progress=p.deadlock_progress,
-        deadlock_force=p.deadlock_force,
-        deadlock_away=p.deadlock_away,
-        disturbance_hold=p.disturbance_hold,
-        vector_pd=p.vector_pd,
-        accel_feedforward=p.accel_feedforward,
-        exact_linearisation=p.exact_linearisation,
-        formation_rest_lengths=p.formation_rest_lengths,
-        neighbour_repulsive_only=p.neighbour_repulsive_only,
-        damping=p.damping,
-        attraction_limit=p.attraction_limit,
-        contact_gain=p.contact_gain,
-        contact_distance=p.contact_distance,
-        vortex_gain=p.vortex_gain,
-        navigate=p.navigate,
-        crowd_speed=p.crowd_speed,
-        pass_gain=p.pass_gain,
-        pass_distance=p.pass_distance,
-        reassign_slots=p.reassign_slots,
-        backoff_speed=p.backoff_speed,
-        backoff_hold=p.backoff_hold,
-        reciprocal_horizon=p.reciprocal_horizon,
-        governor=p.governor,
-        governor_margin=p.governor_margin,
-        governor_margin_obstacle=p.governor_margin_obstacle,
-        estimate_gain=p.estimate_gain,
+        deadlock_progress=con.progress,
+        deadlock_force=con.force,
+        deadlock_away=con.away,
+        disturbance_hold=con.hold,
+        vector_pd=att.vector_pd,
+        accel_feedforward=att.feedforward,
+        exact_linearisation=dyn.exact_linearisation,
+        formation_rest_lengths=nb.rest_lengths,
+        neighbour_repulsive_only=nb.repulsive_only,
+        damping=dyn.damping,
+        attraction_limit=att.limit,
+        contact_gain=p.contact.gain,
+        contact_distance=p.contact.distance,
+        vortex_gain=p.escape.gain,
+        navigate=detours.enabled,
+        crowd_speed=crowd.speed,
+        pass_gain=p.passing.gain,
+        pass_distance=p.passing.distance,
+        reassign_slots=p.exchange.enabled,
+        backoff_speed=knot.speed,
+        backoff_hold=knot.hold,
+        reciprocal_horizon=orca.horizon,
+        governor=safety.enabled,
+        governor_margin=safety.robot_reserve,
+        governor_margin_obstacle=safety.obstacle_reserve,
+        estimate_gain=p.estimator.gain,
         estimate_reset=RESET,
-        relax_slots=p.relax_slots,
-        relax_margin=p.relax_margin,
-        relax_spacing=p.relax_spacing,
-        relax_rate=p.relax_rate,
-        relax_lookahead=p.relax_lookahead,
+        relax_slots=relax.enabled,
+        relax_margin=p.relaxation_margin,
+        relax_spacing=relax.spacing,
+        relax_rate=relax.rate,
+        relax_lookahead=relax.lookahead,
         relax_still=STILL_SPEED,
         length=rb.length,
         width=rb.width,
@@ -210,21 +180,21 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         speed_max=rb.speed_max,
         accel_max=rb.accel_max,
         wheel_speed_max=rb.wheel_speed_max,
-        body_reach=BODY_REACH,
-        corner_reach=CORNER_REACH,
-        crowd_reach=CROWD_REACH,
-        crowd_count=CROWD_COUNT,
-        crowd_turn=CROWD_TURN,
-        pinned_speed=PINNED_SPEED,
-        pinned_turn=PINNED_TURN,
-        knot_touch=KNOT_TOUCH,
-        reassign_gain=REASSIGN_GAIN,
-        reciprocal_neighbours=RECIPROCAL_NEIGHBOURS,
-        reciprocal_astray=RECIPROCAL_ASTRAY,
-        reciprocal_margin=RECIPROCAL_MARGIN,
-        max_rows=MAX_ROWS,
-        max_soft=MAX_SOFT,
-        soft_turn_max=SOFT_TURN_MAX,
+        body_reach=safety.body_reach,
+        corner_reach=safety.corner_reach,
+        crowd_reach=crowd.reach,
+        crowd_count=crowd.count,
+        crowd_turn=crowd.turn,
+        pinned_speed=knot.pinned_speed,
+        pinned_turn=knot.pinned_turn,
+        knot_touch=knot.touch,
+        reassign_gain=p.exchange.min_gain,
+        reciprocal_neighbours=orca.neighbours,
+        reciprocal_astray=orca.astray,
+        reciprocal_margin=orca.margin,
+        max_rows=safety.max_rows,
+        max_soft=orca.max_rows,
+        soft_turn_max=orca.turn_max,
         cell=navigate.CELL,
         detour_tol=navigate.TOL,
     )

@@ -342,6 +342,7 @@ def command(
             s.backoff_hold,
             s.pinned_speed,
             s.pinned_turn,
+            s.knot_touch,
         )
         for r in range(n):
             if left_b[r] > 0.0:
@@ -427,6 +428,9 @@ def command(
             soft_who,
             soft_a,
             soft_b,
+            s.max_rows,
+            s.max_soft,
+            s.soft_turn_max,
         )
         if governed.any():
             left, right, v, omega = wheel_command(v_safe, w_safe, mem_left, mem_right, *limits)

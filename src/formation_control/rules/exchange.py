@@ -133,7 +133,7 @@ def reassign(
     Mirrors ``FleetController._reassign`` while reassign_slots is on: the pairs (i, j)
     (K,) int of one formation (group[i] == group[j], group (N,) int) whose exchange of
     their current slots shortens the summed squared distances by more than
-    ``threshold`` m^2 (REASSIGN_GAIN) exchange them (:func:`greedy_swaps`). xy (N, 2)
+    ``threshold`` m^2 (``exchange.min_gain``) exchange them (:func:`greedy_swaps`). xy (N, 2)
     robot positions m; slot_xy (N, 2) the formation's slots m, unpermuted; current (N,)
     int the slot each robot tracked so far (np.arange(N) where numpy's memory holds
     None). Returns a new array.

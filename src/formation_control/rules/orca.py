@@ -253,8 +253,8 @@ def reciprocal(
     margin: float,
 ) -> tuple[Index, Array, Array]:
     """ORCA rows between robots of different formations: ``FleetController._reciprocal``
-    with the constants as arguments (astray = RECIPROCAL_ASTRAY m, nearest =
-    RECIPROCAL_NEIGHBOURS, margin = RECIPROCAL_MARGIN m).
+    with its parameters as arguments (astray m = ``reciprocal.astray``, nearest =
+    ``reciprocal.neighbours``, margin m = ``reciprocal.margin``).
 
     xy, vel, heading (N, 2) body centres (m), velocities (m/s), unit headings; i, j (K,)
     the neighbour pairs; slot_xy (N, 2) the (relaxed) slots, m; group (N,) formation

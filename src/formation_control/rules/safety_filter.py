@@ -7,8 +7,8 @@ it gets the command closest to its request u = (v, half_diagonal omega) (both m/
 corners) among those that meet
 
 - hard: its wheel box (6 rows, ``safety.wheel_box``), the turning cap
-  |omega| <= SOFT_TURN_MAX (2 rows) and its MAX_ROWS tightest safety rows;
-- soft: its MAX_SOFT tightest soft rows,
+  |omega| <= soft_turn_max (2 rows) and its max_rows tightest safety rows;
+- soft: its max_soft tightest soft rows,
 
 the exact 2-D QP, solved incrementally (RVO2's linearProgram2, :mod:`.safety_qp`: O(R)
 expected in a robot's R rows) where numpy's ``safety.closest_feasible`` tries every
@@ -24,13 +24,17 @@ the hard rows is found by RVO2's linearProgram3 (:mod:`.safety_lp`), and the QP 
 solved again with every soft row loosened by t* + SOFT_TOL: the command closest to the
 request among those that break no soft row by more than the least possible (numpy's
 ladder could return twice that: 0.20 m/s where 0.1005 was possible). The soft rows kept
-are the MAX_SOFT tightest by b, as in the unrelaxed QP (numpy re-ranked them by the
+are the max_soft tightest by b, as in the unrelaxed QP (numpy re-ranked them by the
 loosened b at each slack). The turning cap keeps numpy's rule: it is a hard row
 whenever the soft rows are (for a robot with no soft rows too, as numpy's first QP), and
 goes with them only when the hard rows alone (box, cap, safety rows) have no common
 point; then, as numpy does past its last slack, numpy's candidate QP
 (``safety_kernels.closest_feasible_rows``, imported, not copied) over the wheel box and
 the safety rows alone picks the command with the least worst safety violation.
+
+The row counts and the turning cap are arguments: ``max_rows`` (safety rows a robot
+keeps, ``ControllerParams.safety.max_rows``), ``max_soft`` (soft rows,
+``reciprocal.max_rows``) and ``soft_turn_max`` (rad/s, ``reciprocal.turn_max``).
 """
 
 from __future__ import annotations
@@ -55,18 +59,6 @@ Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 Mask = NDArray[np.bool_]
 
-# The filter's three constants live here only (control.settings and the numpy reference
-# safety import them).
-MAX_ROWS = 32
-"""Safety rows a robot keeps, its tightest; more bodies than this nearby is a pile-up."""
-MAX_SOFT = 10
-"""Soft rows a robot keeps, its tightest."""
-SOFT_TURN_MAX = 1.0
-"""rad/s: a command that meets soft rows turns no faster than this. The body centre sits
-0.10 m ahead of the axle, so a sideways ORCA velocity asks for 10 rad/s per m/s; spinning
-that fast beside another body swings corners in faster than the safety rows see (with
-discs 0.05 m over the half diagonal, 2 of 54 antipodal trials collided by 2 cm without
-this cap, 0 of 20 with it)."""
 GOVERN_TOL = 1e-9
 """A row broken by more than this (in its own units) governs the robot (numpy's test)."""
 SOFT_TOL = 1e-9
@@ -143,20 +135,23 @@ def row_blocks(
     box_a: Array,
     box_b: Array,
     half_diagonal: float,
+    max_rows: int,
+    max_soft: int,
+    soft_turn_max: float,
 ) -> tuple[Array, Array, Mask, int]:
     """The QP rows of the governed robots ``bad`` (M,) in u = (v, half_diagonal omega), as
     ``safety._solve`` lays them out with soft rows and no slack: columns 0..5 the wheel
-    box (box_a (N, 6, 2), box_b (N, 6)), 6..7 omega <= SOFT_TURN_MAX and
-    -omega <= SOFT_TURN_MAX, then the tightest MAX_ROWS safety rows (who, a (R, 2), b),
-    from column ``n_front`` the tightest MAX_SOFT soft rows. Returns (rows_a (M, K, 2),
-    rows_b (M, K), valid (M, K), n_front)."""
+    box (box_a (N, 6, 2), box_b (N, 6)), 6..7 omega <= soft_turn_max and
+    -omega <= soft_turn_max (rad/s), then the tightest ``max_rows`` safety rows (who,
+    a (R, 2), b), from column ``n_front`` the tightest ``max_soft`` soft rows. Returns
+    (rows_a (M, K, 2), rows_b (M, K), valid (M, K), n_front)."""
     n, m = box_b.shape[0], bad.shape[0]
     slot = np.full(n, -1, np.intp)
     for r in range(m):
         slot[bad[r]] = r
     inv = 1.0 / half_diagonal
-    ha, hb, hv = _tier(slot, who, a, b, inv, m, MAX_ROWS)
-    sa, sb, sv = _tier(slot, soft_who, soft_a, soft_b, inv, m, MAX_SOFT)
+    ha, hb, hv = _tier(slot, who, a, b, inv, m, max_rows)
+    sa, sb, sv = _tier(slot, soft_who, soft_a, soft_b, inv, m, max_soft)
     n_front = N_CAPPED + hb.shape[1]
     k = n_front + sb.shape[1]
     rows_a = np.zeros((m, k, 2))
@@ -168,7 +163,7 @@ def row_blocks(
             rows_a[r, q, 1] = box_a[bad[r], q, 1] * inv
             rows_b[r, q] = box_b[bad[r], q]
         rows_a[r, N_BOX, 1], rows_a[r, N_BOX + 1, 1] = inv, -inv
-        rows_b[r, N_BOX], rows_b[r, N_BOX + 1] = SOFT_TURN_MAX, SOFT_TURN_MAX
+        rows_b[r, N_BOX], rows_b[r, N_BOX + 1] = soft_turn_max, soft_turn_max
         rows_a[r, N_CAPPED:n_front] = ha[r]
         rows_b[r, N_CAPPED:n_front] = hb[r]
         valid[r, N_CAPPED:n_front] = hv[r]
@@ -291,6 +286,9 @@ def filter_command(
     soft_who: Index,
     soft_a: Array,
     soft_b: Array,
+    max_rows: int,
+    max_soft: int,
+    soft_turn_max: float,
 ) -> tuple[Array, Array, Mask]:
     """The safety filter's decision for N robots (``safety.filter_command``, the
     infeasible soft case solved exactly; see the module docstring).
@@ -298,7 +296,9 @@ def filter_command(
     v_req, omega_req (N,): the request (m/s, rad/s); v_lim, omega_lim (N,): it after the
     wheel limits; who (R,) intp, a (R, 2), b (R,): safety rows a . (v, omega) <= b;
     box_a (N, 6, 2), box_b (N, 6): the wheel box; half_diagonal (m): omega's weight in the
-    QP; soft_who (S,), soft_a (S, 2), soft_b (S,): soft rows (empty arrays: none).
+    QP; soft_who (S,), soft_a (S, 2), soft_b (S,): soft rows (empty arrays: none);
+    max_rows, max_soft: safety and soft rows a robot keeps (its tightest); soft_turn_max
+    (rad/s): the turning cap while soft rows are met.
     Returns (v (N,), omega (N,), governed (N,)): ungoverned robots keep (v_lim,
     omega_lim) (copies)."""
     n = v_req.shape[0]
@@ -318,22 +318,22 @@ def filter_command(
     inv = 1.0 / half_diagonal
     h_start, h_order = by_robot_of(who, n, governed)
     s_start, s_order = by_robot_of(soft_who, n, governed)
-    raw = np.empty((N_CAPPED + MAX_ROWS + MAX_SOFT, 3))  # one robot's rows (a0, a1, b) in u
+    raw = np.empty((N_CAPPED + max_rows + max_soft, 3))  # one robot's rows (a0, a1, b) in u
     lines = np.empty_like(raw)
-    h_sel = np.empty(MAX_ROWS, np.intp)
-    s_sel = np.empty(MAX_SOFT, np.intp)
+    h_sel = np.empty(max_rows, np.intp)
+    s_sel = np.empty(max_soft, np.intp)
     for g in bad:
         for q in range(N_BOX):
             raw[q, 0], raw[q, 1], raw[q, 2] = box_a[g, q, 0], box_a[g, q, 1] * inv, box_b[g, q]
-        raw[N_BOX, 0], raw[N_BOX, 1], raw[N_BOX, 2] = 0.0, inv, SOFT_TURN_MAX
-        raw[N_BOX + 1, 0], raw[N_BOX + 1, 1], raw[N_BOX + 1, 2] = 0.0, -inv, SOFT_TURN_MAX
-        nh = tightest(h_order, h_start[g], h_start[g + 1], b, MAX_ROWS, h_sel)
+        raw[N_BOX, 0], raw[N_BOX, 1], raw[N_BOX, 2] = 0.0, inv, soft_turn_max
+        raw[N_BOX + 1, 0], raw[N_BOX + 1, 1], raw[N_BOX + 1, 2] = 0.0, -inv, soft_turn_max
+        nh = tightest(h_order, h_start[g], h_start[g + 1], b, max_rows, h_sel)
         for c in range(nh):
             q = h_sel[c]
             raw[N_CAPPED + c, 0], raw[N_CAPPED + c, 1] = a[q, 0], a[q, 1] * inv
             raw[N_CAPPED + c, 2] = b[q]
         n_front = N_CAPPED + nh
-        ns = tightest(s_order, s_start[g], s_start[g + 1], soft_b, MAX_SOFT, s_sel)
+        ns = tightest(s_order, s_start[g], s_start[g + 1], soft_b, max_soft, s_sel)
         for c in range(ns):
             q = s_sel[c]
             raw[n_front + c, 0], raw[n_front + c, 1] = soft_a[q, 0], soft_a[q, 1] * inv
@@ -359,12 +359,16 @@ def soft_slack(
     soft_a: Array,
     soft_b: Array,
     half_diagonal: float,
+    max_rows: int,
+    max_soft: int,
+    soft_turn_max: float,
 ) -> float:
     """t* (m/s in u = (v, half_diagonal omega)) of one robot, as :func:`filter_command`
-    computes it: the least worst violation of its MAX_SOFT tightest soft rows (soft_a
+    computes it: the least worst violation of its ``max_soft`` tightest soft rows (soft_a
     (S, 2), soft_b (S,)) over its wheel box (box_a (6, 2), box_b (6,)), the turning cap
-    and its MAX_ROWS tightest safety rows (a (R, 2), b (R,)), rows in (v, omega). inf if
-    those hard rows have no common point; 0 if the soft rows can all be met."""
+    ``soft_turn_max`` (rad/s) and its ``max_rows`` tightest safety rows (a (R, 2), b (R,)),
+    rows in (v, omega). inf if those hard rows have no common point; 0 if the soft rows
+    can all be met."""
     ba = np.empty((1, N_BOX, 2))
     bb = np.empty((1, N_BOX))
     ba[0], bb[0] = box_a, box_b
@@ -379,5 +383,8 @@ def soft_slack(
         ba,
         bb,
         half_diagonal,
+        max_rows,
+        max_soft,
+        soft_turn_max,
     )
     return block_slack(rows_a[0], rows_b[0], valid[0], n_front)[0]

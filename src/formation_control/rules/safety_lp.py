@@ -25,7 +25,8 @@ rows so far) and a soft row needs a new 2-D LP with probability at most 3/i: eac
 is expected linear in its rows, and about 3 ln S of them are solved, H hard and S soft
 rows costing O((H + S) log S) expected, whatever order the rows come in (the RVO2 order
 alone was quadratic on rows sorted by angle). Measured: 0.3 us for 10 rows, 2 us for 42
-(the filter's caps: 8 + MAX_ROWS hard, MAX_SOFT soft), 25 us for 296, 1.3 ms for 4,736.
+(the default filter's caps: 8 + safety.max_rows = 32 hard, reciprocal.max_rows = 10
+soft), 25 us for 296, 1.3 ms for 4,736.
 
 Rows are (a, b) with a . x <= b; a row is divided by |a| as ``safety_kernels`` does
 (|a|^2 floored at 1e-24: a zero row is the constant 0 <= b). The optimum is exact (no
