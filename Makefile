@@ -7,7 +7,8 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
+	bench-robustness
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -53,6 +54,17 @@ bench-traps: $(STAMP)  ## the default on trap trials 0-49 (the trials rules were
 bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: chooses nothing)
 	$(BIN)/formation bench traps --controllers default --trials 100:150 --jobs 2 --quiet \
 		--out docs/benchmarks/traps_default_test
+
+bench-traps-others: $(STAMP)  ## paper-no-escape, paper and ORCA on trap trials 0-49
+	$(BIN)/formation bench traps --controllers paper-no-escape,paper,orca --trials 50 --jobs 2 \
+		--quiet --out docs/benchmarks/traps_others
+
+bench-robustness: $(STAMP)  ## default trap rates with 1 mm more start jitter and generic CPU code
+	for v in base nudge generic; do \
+		$(BIN)/python benchmarks/trap_robustness.py run $$v --trials 0:50 \
+			--out docs/benchmarks/trap_robustness || exit 1; done
+	$(BIN)/python benchmarks/trap_robustness.py report docs/benchmarks/trap_robustness \
+		> docs/benchmarks/trap_robustness.md
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md

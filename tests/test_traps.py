@@ -368,3 +368,25 @@ def test_a_whole_trial_is_scored_consistently() -> None:
     if out.success:
         assert float(np.max(result.error[-1])) <= traps.SUCCESS_RADIUS
         assert out.time_s is not None and out.time_s >= setup.leaders[0].duration
+
+
+def test_nudge_moves_every_start_by_exactly_the_distance():
+    from formation_control.scenario.jitter import nudge
+
+    xy = np.array([[0.0, 0.0], [1.0, -2.0], [3.5, 0.25]])
+    moved = nudge(xy, 7, 0.001)
+    np.testing.assert_allclose(np.linalg.norm(moved - xy, axis=1), 0.001, rtol=1e-12)
+    np.testing.assert_array_equal(moved, nudge(xy, 7, 0.001))  # seeded by the trial
+    assert not np.array_equal(moved, nudge(xy, 8, 0.001))
+    np.testing.assert_array_equal(nudge(xy, 7, 0.0), xy)
+    with pytest.raises(ValueError, match="nudge distance"):
+        nudge(xy, 7, -0.001)
+
+
+def test_trial_setup_nudge_changes_only_the_start_positions():
+    base, _ = trial_setup("door_3", 2)
+    nudged, _ = trial_setup("door_3", 2, nudge=0.001)
+    d = np.linalg.norm(nudged.initial.xy - base.initial.xy, axis=1)
+    np.testing.assert_allclose(d, 0.001, rtol=1e-9)
+    np.testing.assert_array_equal(nudged.initial.theta, base.initial.theta)
+    np.testing.assert_array_equal(nudged.obstacles.vertices, base.obstacles.vertices)

@@ -104,15 +104,23 @@ DEADLOCK_WINDOW = 5.0  # s, ... over this long
 ANTIPODAL_RADII = {8: 2.5, 16: 3.5, 32: 5.0}
 
 
-def trial_setup(name: str, trial: int) -> tuple[Setup, ControllerParams]:
+def trial_setup(name: str, trial: int, nudge: float = 0.0) -> tuple[Setup, ControllerParams]:
     """Set-up and controller parameters of trial ``trial`` (>= 0) of trap ``name`` (e.g.
     ``"collinear_3"``): the built-in file with its jitter drawn from the generator of that
-    trial.  The parameters are the file's (``controller: {type: default}``)."""
+    trial.  The parameters are the file's (``controller: {type: default}``).  ``nudge``
+    (m, >= 0) moves every start a further ``nudge`` in a random direction
+    (:func:`formation_control.scenario.jitter.nudge`)."""
+    from dataclasses import replace
+
     from formation_control.scenario import load_builtin
+    from formation_control.scenario.jitter import nudge as nudge_starts
 
     if trial < 0:
         raise ValueError(f"expected a trial number >= 0, got {trial}")
     _, setup, params, _ = load_builtin(name, trial=trial)
+    if nudge:
+        xy = nudge_starts(setup.initial.xy, trial, nudge)
+        setup = replace(setup, initial=replace(setup.initial, xy=xy))
     return setup, params
 
 

@@ -43,6 +43,7 @@ from formation_control.scenario.fields import field
 Array = NDArray[np.float64]
 
 JITTER_STREAM = 0x6A177E5  # second word of the jitter generator's seed
+NUDGE_STREAM = 0x0D6E  # second word of the nudge generator's seed (see :func:`nudge`)
 MIN_GAP = 0.01  # m, clearance a jittered start keeps (unless the file's start has less)
 TRIES = 20  # draws per amplitude before the amplitude is halved
 SHRINKS = 4  # halvings before the perturbation is left out
@@ -64,6 +65,25 @@ def trial_rng(trial: int) -> np.random.Generator:
     if trial < 0:
         raise ValueError(f"expected a trial number >= 0, got {trial}")
     return np.random.default_rng([int(trial), JITTER_STREAM])
+
+
+def nudge(xy: Array, trial: int, distance: float) -> Array:
+    """Start positions ``xy`` (N, 2) m each moved by exactly ``distance`` m in a random
+    direction, drawn from the generator ``[trial, NUDGE_STREAM]``: a perturbation apart
+    from the trial's own jitter, for checking that a success rate does not hang on the
+    exact trajectories (benchmarks/trap_robustness.py). ``distance`` >= 0; 0 returns a
+    copy of ``xy``."""
+    if not distance >= 0.0:
+        raise ValueError(f"nudge distance: expected >= 0 m, got {distance}")
+    if trial < 0:
+        raise ValueError(f"expected a trial number >= 0, got {trial}")
+    out = np.array(xy, dtype=np.float64)
+    if distance == 0.0:
+        return out
+    ang = np.random.default_rng([int(trial), NUDGE_STREAM]).uniform(
+        -math.pi, math.pi, size=out.shape[0]
+    )
+    return out + distance * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
 def _disc(rng: np.random.Generator, radius: float) -> Array:
