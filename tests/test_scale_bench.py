@@ -58,16 +58,16 @@ def test_cli_bench_scale_writes_and_rejects_unknown_controllers(tmp_path, capsys
 
 
 def test_compiled_backend_rows_and_a_real_batch() -> None:
-    row = measure(4, "paper", batch=50, steps=1, warmup=0, backend="compiled")
-    assert (row.n, row.batch, row.backend) == (4, 50, "compiled")
-    assert measure(10, "default", steps=1, warmup=0).backend == "numpy"
+    row = measure(4, "paper", batch=50, steps=1, warmup=0, backend="swarm")
+    assert (row.n, row.batch, row.backend) == (4, 50, "swarm")
+    assert measure(10, "default", steps=1, warmup=0).backend == "fleet"
     with pytest.raises(ValueError, match=r"ControllerParams\.safety\.enabled="):
-        measure(10, "default", steps=1, warmup=0, backend="compiled")
+        measure(10, "default", steps=1, warmup=0, backend="swarm")
 
 
 def test_cli_bench_scale_refuses_compiled_default(tmp_path, capsys) -> None:
     from formation_control.cli.main import main
 
-    argv = ["bench", "scale", "--controllers", "default", "--backend", "compiled"]
+    argv = ["bench", "scale", "--controllers", "default", "--backend", "swarm"]
     assert main([*argv, "--quiet", "--out", str(tmp_path)]) == 2
     assert "needs safety.enabled" in capsys.readouterr().err

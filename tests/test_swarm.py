@@ -128,7 +128,7 @@ def test_unsupported_switches_are_refused(name, value):
         SwarmController(params, ROBOT, np.zeros((3, 2)))
     assert isinstance(make_controller(params, ROBOT, np.zeros((500, 2))), FleetController)
     with pytest.raises(ValueError, match=name):
-        make_controller(params, ROBOT, np.zeros((500, 2)), backend="compiled")
+        make_controller(params, ROBOT, np.zeros((500, 2)), backend="swarm")
 
 
 def test_make_controller_chooses_by_fleet_size():
@@ -136,7 +136,7 @@ def test_make_controller_chooses_by_fleet_size():
     assert isinstance(make_controller(p, ROBOT, np.zeros((10, 2))), FleetController)
     assert isinstance(make_controller(p, ROBOT, np.zeros((500, 2))), SwarmController)
     assert isinstance(
-        make_controller(p, ROBOT, np.zeros((500, 2)), backend="numpy"), FleetController
+        make_controller(p, ROBOT, np.zeros((500, 2)), backend="fleet"), FleetController
     )
     with pytest.raises(ValueError, match="backend"):
         make_controller(p, ROBOT, np.zeros((5, 2)), backend="gpu")

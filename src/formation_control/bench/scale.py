@@ -96,7 +96,7 @@ def _stepper(
     backend = choose_backend(params, n * batch, backend)  # as make_controller decides
     ctrl: FleetController | SwarmController
     plant_of: Callable[..., tuple[FleetState, Array, Array]]
-    if backend == "compiled":
+    if backend == "swarm":
         # a real batch: B independent scenes at the same place, one kernel call a tick
         g = len(leaders)
         leader_set = LeaderSet(leaders * batch)
@@ -107,7 +107,7 @@ def _stepper(
         slots_of = partial(compiled_slots, leader_set, group_b, offsets_b)
         plant_of = partial(plant_step, robot)  # (fused into step_and_drive below)
     else:
-        if batch > 1:  # numpy: copies of the field side by side, far enough apart never to meet
+        if batch > 1:  # fleet: copies of the field side by side, far enough apart never to meet
             width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
             shift = [np.array([k * (width + 300.0), 0.0]) for k in range(batch)]
             leaders = [
@@ -125,12 +125,12 @@ def _stepper(
         plant = DiffDrivePlant(robot, IDEAL)
         plant_rng = np.random.default_rng(1)
 
-        def numpy_plant(
+        def fleet_plant(
             state: FleetState, left: Array, right: Array, pl: Array, pr: Array, dt: float
         ) -> tuple[FleetState, Array, Array]:
             return plant.step(state, left, right, pl, pr, dt, plant_rng)
 
-        plant_of = numpy_plant
+        plant_of = fleet_plant
 
     slots0 = slots_of(0.0)
     box: dict[str, Any] = {"state": FleetState.at_rest(slots0.xy, slots0.heading)}
@@ -165,10 +165,11 @@ def measure(
     """Median wall time of one full step (slot targets + controller + plant) for
     ``batch`` independent scenes of ``n`` robots each.
 
-    ``backend``: ``numpy`` (FleetController, numpy slot targets and plant; a batch is
-    copies side by side in one fleet), ``compiled`` (SwarmController, compiled slot
-    targets and plant; a batch is B scenes in one kernel call, see
-    :mod:`formation_control.swarm.batch`) or ``auto`` (compiled when the preset allows).
+    ``backend``: ``fleet`` (the one controller step, FleetController, with the
+    simulator's slot targets and plant; a batch is copies side by side in one fleet),
+    ``swarm`` (the paper-only swarm kernel, SwarmController, with its slot targets and
+    plant; a batch is B scenes in one kernel call, see :mod:`formation_control.swarm.batch`)
+    or ``auto`` (``swarm`` where the preset allows, as ``swarm.make_controller`` decides).
     Peak memory is the process's maximum resident set size so far (run each size in a
     fresh process, as :func:`run_scale` does, for a per-size figure)."""
     from formation_control.control.heap import keep_freed_memory

@@ -128,10 +128,10 @@ def add_parser(sub: Any) -> None:
     )
     sc.add_argument(
         "--backend",
-        choices=["auto", "numpy", "compiled"],
+        choices=["auto", "fleet", "swarm"],
         default="auto",
-        help="controller implementation: compiled (numba) where the preset allows (auto), "
-        "or force one",
+        help="fleet: the one controller step (every rule); swarm: the paper-only swarm "
+        "kernel; auto: swarm where the preset allows",
     )
     sc.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
     sc.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -157,15 +157,15 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_writable(out)
 
-    if args.backend == "compiled":
+    if args.backend == "swarm":
         from formation_control.swarm import unsupported
 
         bad = [c for c in args.controllers if unsupported(PRESETS[c]) is not None]
         if bad:
             field = unsupported(PRESETS[bad[0]])
             raise CLIError(
-                f"--backend compiled: preset {bad[0]!r} needs {field}, which only the numpy "
-                "controller implements"
+                f"--backend swarm: preset {bad[0]!r} needs {field}, which only the fleet "
+                "step implements"
             )
     rows = run_scale(
         args.n,

@@ -1,6 +1,6 @@
-"""The controller for a fleet, chosen by size: numpy below a few dozen robots or when the
-parameters need footprints, the compiled swarm controller above (numba is imported only
-when it is chosen)."""
+"""The controller for a fleet, chosen by size: the fleet step (every rule) below a few dozen
+robots or when the parameters need more than the paper's equations, the paper-only swarm
+kernel above."""
 
 from __future__ import annotations
 
@@ -27,11 +27,12 @@ def make_controller(
     group: Index | None = None,
     backend: str = "auto",
 ) -> FleetController | SwarmController:
-    """The controller for a fleet: ``"numpy"`` (FleetController), ``"compiled"``
-    (SwarmController; ValueError if the parameters need the numpy one) or ``"auto"``:
-    compiled for at least :data:`COMPILED_MIN_ROBOTS` robots when the parameters allow."""
+    """The controller for a fleet: ``"fleet"`` (FleetController), ``"swarm"``
+    (SwarmController; ValueError if the parameters need a rule it lacks) or ``"auto"``:
+    the swarm kernel for at least :data:`COMPILED_MIN_ROBOTS` robots when the parameters
+    allow."""
     grp = np.zeros(0, np.intp) if group is None else group
-    if choose_backend(params, offsets.shape[0], backend) == "compiled":
+    if choose_backend(params, offsets.shape[0], backend) == "swarm":
         from formation_control.swarm.controller import SwarmController
 
         return SwarmController(params, robot, offsets, grp)

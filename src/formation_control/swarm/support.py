@@ -6,8 +6,8 @@ from __future__ import annotations
 from formation_control.params import ControllerParams
 
 COMPILED_MIN_ROBOTS = 64
-"""``make_controller(backend="auto")`` compiles the step for fleets of at least this many
-robots (when the parameters allow it); below, the numpy controller is as fast."""
+"""``make_controller(backend="auto")`` takes the swarm kernel for fleets of at least this
+many robots (when the parameters allow it); below, the fleet step is as fast."""
 
 _UNSUPPORTED = (
     ("safety.enabled", "the safety filter"),
@@ -44,19 +44,26 @@ def check_supported(params: ControllerParams) -> None:
         value = params.get(name)
         raise ValueError(
             f"ControllerParams.{name}={value!r}: {what} is not implemented by the compiled "
-            f"swarm controller; switch it off or use the numpy FleetController"
+            f"swarm controller; switch it off or use the fleet step (FleetController)"
         )
 
 
+BACKENDS = ("auto", "fleet", "swarm")
+"""``fleet``: the one controller step (:class:`formation_control.control.FleetController`,
+every rule, compiled); ``swarm``: the paper-only swarm kernel
+(:class:`formation_control.swarm.SwarmController`); ``auto``: ``swarm`` where it applies."""
+
+
 def choose_backend(params: ControllerParams, n: int, backend: str = "auto") -> str:
-    """``"numpy"`` or ``"compiled"`` for a fleet of n robots: ``auto`` compiles from
-    :data:`COMPILED_MIN_ROBOTS` robots when the parameters allow; ``compiled`` raises
-    the one-line error of :func:`check_supported` when they do not."""
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected auto, numpy or compiled, got {backend!r}")
+    """``"fleet"`` or ``"swarm"`` for a fleet of n robots (see :data:`BACKENDS`):
+    ``auto`` takes the swarm kernel from :data:`COMPILED_MIN_ROBOTS` robots when the
+    parameters allow; ``swarm`` raises the one-line error of :func:`check_supported`
+    when they do not."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected auto, fleet or swarm, got {backend!r}")
     if backend == "auto":
         ok = unsupported(params) is None and n >= COMPILED_MIN_ROBOTS
-        return "compiled" if ok else "numpy"
-    if backend == "compiled":
+        return "swarm" if ok else "fleet"
+    if backend == "swarm":
         check_supported(params)
     return backend
