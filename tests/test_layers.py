@@ -14,7 +14,6 @@ import formation_control
 LAYERS: list[set[str]] = [
     # 0: data and geometry
     {
-        "__init__",
         "params",
         "state",
         "geometry_kernels",
@@ -33,9 +32,9 @@ LAYERS: list[set[str]] = [
     # 5: scenarios, the fused kernel for large fleets of the paper preset
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
-    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench"},
-    # 7: the command line
-    {"cli", "__main__"},
+    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "api"},
+    # 7: the command line, and the package's face (its __init__ loads the API lazily)
+    {"cli", "__main__", "__init__"},
 ]
 # the numpy references of the equations and rules, used only by the tests' reference
 # controller; production code must not import them

@@ -86,6 +86,164 @@ class Controller(Protocol):
     ) -> tuple[WheelCommand, Any, Diagnostics]: ...
 
 
+class Simulation:
+    """A run that advances one tick at a time: ``reset(seed)``, then ``step()`` until
+    ``done``, then ``result()``. What :func:`simulate` does in one call, for users who
+    put their own logic between ticks or read the fleet as it goes.
+
+    ``state`` is the true fleet state at the current sample ``k`` (time ``t = k dt``);
+    ``measured`` the state the controller saw there, ``command`` the last wheel
+    command and ``memory`` the controller's memory. ``controller`` replaces the fleet
+    controller built from ``params`` (anything with the :class:`Controller` methods).
+    """
+
+    def __init__(
+        self, setup: Setup, params: ControllerParams, controller: Controller | None = None
+    ) -> None:
+        self.setup, self.params = setup, params
+        self.controller: Controller = controller or FleetController(
+            params, setup.robot, setup.offsets, setup.group
+        )
+        self.dt = params.dt
+        self.steps = int(round(setup.duration / self.dt))
+        self._rec: dict[str, np.ndarray] | None = None
+
+    # -- state ------------------------------------------------------------------------
+    @property
+    def k(self) -> int:
+        """Index of the current sample (0 .. steps)."""
+        return self._k
+
+    @property
+    def t(self) -> float:
+        """Time of the current sample, s."""
+        return self._k * self.dt
+
+    @property
+    def done(self) -> bool:
+        """True once the last sample (t = duration) is reached."""
+        return self._k >= self.steps
+
+    def reset(self, seed: int = 0) -> FleetState:
+        """Start again from the set-up's initial state with ``seed``; the initial state.
+
+        One ``numpy.random.SeedSequence(seed)`` is split into the streams of the
+        controller (eq. 9), the sensors and the actuators (see the module docstring)."""
+        setup, n, steps = self.setup, self.setup.n, self.steps
+        ss = np.random.SeedSequence(seed)
+        self._rng_ctrl, self._rng_sense, self._rng_act = (
+            np.random.default_rng(s) for s in ss.spawn(3)
+        )
+        self._plant = DiffDrivePlant(setup.robot, setup.noise)
+        self._sensing = Sensing(setup, self._plant, self.dt)
+        self.state: FleetState = setup.initial
+        self.memory: Any = self.controller.initial_memory(self.state)
+        zeros = np.zeros(n)
+        self._queue: deque[tuple[Array, Array]] = deque(
+            [(zeros, zeros)] * setup.noise.latency_ticks
+        )
+        self._exec = (zeros.copy(), zeros.copy())
+        self.command: WheelCommand | None = None
+        rec: dict[str, np.ndarray] = {
+            "xy": np.empty((steps + 1, n, 2)),
+            "theta": np.empty((steps + 1, n)),
+            "v": np.empty((steps + 1, n)),
+            "omega": np.empty((steps + 1, n)),
+            "left": np.empty((steps + 1, n)),
+            "right": np.empty((steps + 1, n)),
+            "slot_xy": np.empty((steps + 1, n, 2)),
+            "measured_xy": np.empty((steps + 1, n, 2)),
+        }
+        for name in _FORCES:
+            rec["f_" + name] = np.zeros((steps + 1, n, 2))
+        for name in _FLAGS:
+            rec[name] = np.zeros((steps + 1, n), dtype=bool)
+        ring = self._sensing.ring
+        self._sonar = np.zeros((steps + 1, n, ring.count)) if ring is not None else None
+        self._rec = rec
+        self._slot_index: Index | None = None  # the slot each robot tracks (reassignment)
+        self._k = 0
+        self._sample()
+        return self.state
+
+    def _sample(self) -> None:
+        """Record sample k: the true state, the slots and what the sensors see."""
+        rec, k, state = self._require(), self._k, self.state
+        self._nominal = slots = self.setup.slots(k * self.dt, state)
+        rec["xy"][k] = state.xy
+        rec["theta"][k] = state.theta
+        rec["v"][k] = state.v
+        rec["omega"][k] = state.omega
+        rec["slot_xy"][k] = slots.xy if self._slot_index is None else slots.xy[self._slot_index]
+        measured, self._seen, ranges = self._sensing.observe(k, state, self._rng_sense)
+        self.measured = measured
+        rec["measured_xy"][k] = measured.xy
+        if self._sonar is not None and ranges is not None:
+            self._sonar[k] = ranges
+        if k == self.steps:  # no step follows the last sample: it repeats the last command
+            rec["left"][k] = rec["left"][k - 1] if k else 0.0
+            rec["right"][k] = rec["right"][k - 1] if k else 0.0
+
+    def _require(self) -> dict[str, np.ndarray]:
+        if self._rec is None:
+            raise RuntimeError("Simulation: call reset(seed) before step() or result()")
+        return self._rec
+
+    def step(self) -> FleetState:
+        """One tick: sense at t_k, control, (latency), plant; returns the state at
+        t_(k+1). RuntimeError when the run is done or was never reset."""
+        rec = self._require()
+        if self.done:
+            raise RuntimeError(f"Simulation: the run ended at t = {self.t:g} s (reset() again)")
+        k, dt = self._k, self.dt
+        slots = self._nominal
+        if self.setup.leader_robots:  # the controller only knows the measured leader pose
+            slots = self.setup.slots(k * dt, self.measured)
+        cmd, self.memory, diag = self.controller.step(
+            self.measured, slots, self._seen, self.memory, self._rng_ctrl
+        )
+        self.command = cmd
+        self._slot_index = diag.slot_index
+        if self._slot_index is not None:
+            rec["slot_xy"][k] = self._nominal.xy[self._slot_index]
+        rec["left"][k] = cmd.left
+        rec["right"][k] = cmd.right
+        for name in _FORCES:
+            rec["f_" + name][k] = getattr(diag, name)
+        for name in _FLAGS:
+            rec[name][k] = getattr(diag, name)
+        self._queue.append((cmd.left, cmd.right))
+        apply_l, apply_r = self._queue.popleft()
+        self.state, *exec_lr = self._plant.step(
+            self.state, apply_l, apply_r, *self._exec, dt, self._rng_act
+        )
+        self._exec = (exec_lr[0], exec_lr[1])
+        self._sensing.after_step(self.state, self._rng_sense)
+        self._k = k + 1
+        self._sample()
+        return self.state
+
+    def result(self) -> SimResult:
+        """The samples recorded so far (0 .. k; all T+1 once ``done``), as a SimResult."""
+        rec = self._require()
+        m = self._k + 1
+        ring = self._sensing.ring
+        data = {name: rec[name][:m] for name in rec if name != "measured_xy"}
+        return SimResult(
+            t=np.arange(m, dtype=np.float64) * self.dt,
+            **data,
+            sonar_ranges=None if self._sonar is None else self._sonar[:m],
+            sonar_angles=beam_angles(ring) if ring is not None else None,
+            measured_xy=rec["measured_xy"][:m],
+        )
+
+
+_FORCES = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")
+"""Force components recorded as ``f_<name>`` (the Diagnostics fields of the same name)."""
+_FLAGS = ("deadlocked", "new_deadlocks", "feedback_active", "governed")
+"""Per-robot flags recorded each tick (the Diagnostics fields of the same name)."""
+
+
 def simulate(
     setup: Setup,
     params: ControllerParams,
@@ -95,85 +253,12 @@ def simulate(
 ) -> SimResult:
     """Run ``setup`` with controller ``params`` (its dt is the tick); deterministic for a
     given seed. ``controller`` replaces the fleet controller built from ``params``
-    (by default the compiled :class:`formation_control.control.FleetController`)."""
-    dt = params.dt
-    steps = int(round(setup.duration / dt))
-    n = setup.n
-    ss = np.random.SeedSequence(seed)
-    rng_ctrl, rng_sense, rng_act = (np.random.default_rng(s) for s in ss.spawn(3))
-    ctrl: Controller = controller or FleetController(
-        params, setup.robot, setup.offsets, setup.group
-    )
-    plant = DiffDrivePlant(setup.robot, setup.noise)
-    sensing = Sensing(setup, plant, dt)
-    state = setup.initial
-    memory = ctrl.initial_memory(state)
-    zeros = np.zeros(n)
-    queue: deque[tuple[Array, Array]] = deque([(zeros, zeros)] * setup.noise.latency_ticks)
-    exec_l, exec_r = zeros.copy(), zeros.copy()
-
-    rec: dict[str, np.ndarray] = {
-        "xy": np.empty((steps + 1, n, 2)),
-        "theta": np.empty((steps + 1, n)),
-        "v": np.empty((steps + 1, n)),
-        "omega": np.empty((steps + 1, n)),
-        "left": np.empty((steps + 1, n)),
-        "right": np.empty((steps + 1, n)),
-        "slot_xy": np.empty((steps + 1, n, 2)),
-    }
-    for name in ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total"):
-        rec["f_" + name] = np.zeros((steps + 1, n, 2))
-    for name in ("deadlocked", "new_deadlocks", "feedback_active", "governed"):
-        rec[name] = np.zeros((steps + 1, n), dtype=bool)
-    sonar = np.zeros((steps + 1, n, sensing.ring.count)) if sensing.ring is not None else None
-    measured_xy = np.empty((steps + 1, n, 2))
-
-    slot_index: Index | None = None  # the slot each robot tracks (slot reassignment)
-    for k in range(steps + 1):
-        t = k * dt
-        nominal = slots = setup.slots(t, state)
-        rec["xy"][k] = state.xy
-        rec["theta"][k] = state.theta
-        rec["v"][k] = state.v
-        rec["omega"][k] = state.omega
-        rec["slot_xy"][k] = slots.xy if slot_index is None else slots.xy[slot_index]
-        measured, seen, ranges = sensing.observe(k, state, rng_sense)
-        measured_xy[k] = measured.xy
-        if sonar is not None and ranges is not None:
-            sonar[k] = ranges
-        if k == steps:
-            rec["left"][k] = rec["left"][k - 1] if k else 0.0
-            rec["right"][k] = rec["right"][k - 1] if k else 0.0
-            break
-        if setup.leader_robots:  # the controller only knows the measured leader pose
-            slots = setup.slots(t, measured)
-        cmd, memory, diag = ctrl.step(measured, slots, seen, memory, rng_ctrl)
-        slot_index = diag.slot_index
-        if slot_index is not None:
-            rec["slot_xy"][k] = nominal.xy[slot_index]
-        rec["left"][k] = cmd.left
-        rec["right"][k] = cmd.right
-        rec["f_attraction"][k] = diag.attraction
-        rec["f_neighbour"][k] = diag.neighbour
-        rec["f_obstacle"][k] = diag.obstacle
-        rec["f_disturbance"][k] = diag.disturbance
-        rec["f_feedback"][k] = diag.feedback
-        rec["f_total"][k] = diag.total
-        rec["deadlocked"][k] = diag.deadlocked
-        rec["new_deadlocks"][k] = diag.new_deadlocks
-        rec["feedback_active"][k] = diag.feedback_active
-        rec["governed"][k] = diag.governed
-        queue.append((cmd.left, cmd.right))
-        apply_l, apply_r = queue.popleft()
-        state, exec_l, exec_r = plant.step(state, apply_l, apply_r, exec_l, exec_r, dt, rng_act)
-        sensing.after_step(state, rng_sense)
+    (by default the compiled :class:`formation_control.control.FleetController`).
+    The whole run of a :class:`Simulation`."""
+    sim = Simulation(setup, params, controller)
+    sim.reset(seed)
+    while not sim.done:
+        sim.step()
         if progress is not None:
-            progress(k + 1, steps)
-    angles = beam_angles(sensing.ring) if sensing.ring is not None else None
-    return SimResult(
-        t=np.arange(steps + 1, dtype=np.float64) * dt,
-        **rec,
-        sonar_ranges=sonar,
-        sonar_angles=angles,
-        measured_xy=measured_xy,
-    )
+            progress(sim.k, sim.steps)
+    return sim.result()
