@@ -7,8 +7,8 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
-	bench-robustness
+.PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
+	bench-robustness figures
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -43,8 +43,12 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy src/formation_control
 
-test: lint
+test: lint docs
 	$(BIN)/pytest
+
+# The documentation site (MkDocs, strict: a warning fails the build) into build/site/.
+docs: $(TEST_STAMP)
+	NO_MKDOCS_2_WARNING=1 DISABLE_MKDOCS_2_WARNING=true $(BIN)/mkdocs build --strict --quiet
 
 # Benchmark tables committed under docs/benchmarks/ (each names its target).
 bench-traps: $(STAMP)  ## the default on trap trials 0-49 (the trials rules were tuned on)
@@ -65,6 +69,11 @@ bench-robustness: $(STAMP)  ## default trap rates with 1 mm more start jitter an
 			--out docs/benchmarks/trap_robustness || exit 1; done
 	$(BIN)/python benchmarks/trap_robustness.py report docs/benchmarks/trap_robustness \
 		> docs/benchmarks/trap_robustness.md
+
+figures: $(STAMP)  ## the README's picture: Fig. 1 reproduced (default controller, seed 0)
+	$(BIN)/python -c "import formation_control as fc, shutil, tempfile; \
+		d = tempfile.mkdtemp(); fc.run('simulation', seed=0).plot(d); \
+		shutil.copy(d + '/trajectory.png', 'docs/images/simulation_trajectory.png')"
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md

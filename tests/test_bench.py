@@ -393,7 +393,7 @@ def test_default_success_floor_on_collinear(tmp_path):
 def test_default_floor_on_the_hard_traps(tmp_path):
     """The default controller escapes the U, reaches a goal beside an obstacle and swaps
     formations head-on, without a collision (trial 0 of each scenario; the full benchmark
-    runs 50 trials per scenario, see the README)."""
+    runs 50 trials per scenario, see docs/benchmarks.md)."""
     out = runner.run_traps(
         ["u_trap", "gnron", "head_on"], ["default"], 1, tmp_path, jobs=2, progress=False
     )

@@ -346,10 +346,9 @@ def test_generated_scenarios_validate_and_run_finite(data) -> None:
         assert len(table["t"]) == n * (steps + 1)
 
 
-def test_readme_example_is_a_valid_scenario() -> None:
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    section = readme.split("## Scenario files", 1)[1]
-    example = section.split("```yaml\n", 1)[1].split("```", 1)[0]
+def test_the_docs_example_is_a_valid_scenario() -> None:
+    page = (Path(__file__).parents[1] / "docs" / "scenarios.md").read_text()
+    example = page.split("```yaml\n", 1)[1].split("```", 1)[0]
     sc = load_scenario(example)
     assert sc.name == "my_fleet" and len(sc.obstacles) == 4
     setup, params, seed = build(sc)

@@ -41,8 +41,9 @@ _API |= {"run", "run_batch"}
 def __getattr__(name: str) -> Any:
     # The running API (formation_control.api) loads the simulator and numba on first use,
     # so ``import formation_control`` stays light.
-    if name in _API:
-        from formation_control import api
+    if name in _API or name == "api":
+        import importlib
 
-        return getattr(api, name)
+        api = importlib.import_module("formation_control.api")
+        return api if name == "api" else getattr(api, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

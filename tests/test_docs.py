@@ -1,0 +1,97 @@
+"""The documentation: its Python examples run, its command lines parse, and no file
+tells the story of the project's development."""
+
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from formation_control.cli.main import build_parser
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
+FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
+SYNOPSIS = re.compile(r"[\[\]{}|<>]|\.\.\.")  # a usage line, not an example
+
+
+def _blocks(lang: str) -> list[tuple[str, str]]:
+    out = []
+    for page in PAGES:
+        for found in FENCE.finditer(page.read_text(encoding="utf-8")):
+            if found.group(1) == lang:
+                out.append((page.relative_to(ROOT).as_posix(), found.group(2)))
+    return out
+
+
+PYTHON = _blocks("python")
+SHELL = _blocks("sh")
+
+
+def test_the_docs_have_examples() -> None:
+    assert len(PYTHON) >= 4 and len(SHELL) >= 5
+
+
+@pytest.mark.parametrize("page,code", PYTHON, ids=[f"{p}:{k}" for k, (p, _) in enumerate(PYTHON)])
+def test_python_examples_run(page: str, code: str, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # examples that write files write them here
+    exec(compile(code, page, "exec"), {"__name__": "__docs__"})
+
+
+def _commands() -> list[tuple[str, list[str]]]:
+    out = []
+    for page, code in SHELL:
+        for line in code.splitlines():
+            line = line.split("  #", 1)[0].strip()
+            if line.startswith("formation ") and not SYNOPSIS.search(line):
+                out.append((page, shlex.split(line)[1:]))
+    return out
+
+
+def test_command_lines_in_the_docs_parse() -> None:
+    commands = _commands()
+    assert len(commands) >= 5
+    parser = build_parser()
+    for page, argv in commands:
+        try:
+            parser.parse_args(argv)
+        except SystemExit as stop:  # --version and --help exit 0
+            if stop.code:
+                pytest.fail(f"{page}: `formation {' '.join(argv)}` does not parse")
+
+
+HISTORY = re.compile(
+    r"\bsessions?\b(?!\"\))|\b(this|that|development|feature|git|other|previous|earlier)"
+    r"\s+branch(es)?\b|\bbranch(es)?\s+names?\b",
+    re.I,
+)
+"""Words of the project's history: a session, this / a development branch."""
+
+
+def _texts() -> list[Path]:
+    files = [ROOT / "README.md", ROOT / "Makefile", *(ROOT / "docs").rglob("*.md")]
+    for folder in ("src", "tests", "benchmarks"):
+        files += (ROOT / folder).rglob("*.py")
+        files += (ROOT / folder).rglob("*.md")
+        files += (ROOT / folder).rglob("*.yaml")
+    here = Path(__file__).resolve()  # this file spells the words out to test the pattern
+    return sorted(p for p in files if "__pycache__" not in p.parts and p.resolve() != here)
+
+
+def test_no_file_tells_the_development_story() -> None:
+    found = []
+    for path in _texts():
+        for k, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if HISTORY.search(line) and 'scope="session"' not in line:
+                found.append(f"{path.relative_to(ROOT)}:{k}: {line.strip()[:80]}")
+    assert not found, "\n".join(found)
+
+
+def test_the_history_pattern_catches_what_it_should() -> None:
+    assert HISTORY.search("measured in session 3")
+    assert HISTORY.search("Before this branch the step was slower")
+    assert HISTORY.search("names of development branches")
+    assert not HISTORY.search("a branch-free cut at P")
+    assert not HISTORY.search("compacted without a branch")
