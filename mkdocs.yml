@@ -41,7 +41,7 @@ nav:
       - Paper experiments over seeds: benchmarks/paper_quality.md
       - "Traps: default, trials 0-49": benchmarks/traps_default/summary.md
       - "Traps: default, trials 100-149": benchmarks/traps_default_test/summary.md
-      - "Traps: paper and ORCA": benchmarks/traps_others.md
+      - "Traps: paper and ORCA": benchmarks/traps_others/summary.md
   - Architecture: architecture.md
   - Reference:
       - Command line: reference/cli.md
