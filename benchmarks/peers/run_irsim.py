@@ -29,7 +29,8 @@ figure; ``env.render()`` is never called.
 IR-SIM logs every collision as a warning; the runner sets ``log_level="ERROR"`` so
 that printing them is not part of the timed step.
 
-One step is ``env.step()``.
+One step is ``env.step()``. After every step, outside the timed region, the robots'
+positions are copied for the safety figures (``crowd_safety.py``).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import crowd_safety as cs
 import numpy as np
 import workload as wl
 
@@ -140,15 +142,22 @@ def main() -> None:
             t0 = time.perf_counter()
             env = irsim.make(str(path), display=False, headless=True, log_level="ERROR")
             wl.report(f"ir-sim {version}: n={n} built in {time.perf_counter() - t0:.2f} s")
-            times = wl.time_steps(env.step, args.steps, args.warmup)
-            xy = np.array([r.state[:2, 0] for r in env.robot_list], dtype=float)
-            moved = float(np.median(np.linalg.norm(xy - w.xy, axis=1)))
-            stopped = sum(bool(r.collision_flag) for r in env.robot_list)
+            robots = list(env.robot_list)
+            run = wl.run_length(args)
+            rec = cs.Recorder(n, run)
+
+            def record(robots=robots, rec=rec) -> None:
+                rec(np.array([r.state[:2, 0] for r in robots], dtype=float))
+
+            times = wl.time_steps(env.step, args.steps, args.warmup, record, run)
+            safety = cs.disc_safety(rec.positions, w.radius)
+            moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
+            stopped = sum(bool(r.collision_flag) for r in robots)
             wl.report(
-                f"ir-sim: n={n} median distance moved {moved:.2f} m, "
-                f"{stopped} robots stopped by a collision"
+                f"ir-sim: n={n} median distance moved {moved:.2f} m in {run} steps, "
+                f"{stopped} robots stopped by a collision; over the run {safety}"
             )
-            rows.append(wl.row(f"IR-SIM {args.behavior}", version, n, times))
+            rows.append(dict(wl.row(f"IR-SIM {args.behavior}", version, n, times), **safety))
             env.end(0)
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)

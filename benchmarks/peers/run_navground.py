@@ -17,7 +17,11 @@ Each robot is a ``navground.sim.Agent`` of radius 0.212 m with
 One step is ``World.update(dt)``: navground's sequential update (state estimation,
 task, behaviour, actuation, collision bookkeeping for every agent, in C++ on the
 calling thread; only ``Experiment.run(number_of_threads>1)`` and ``run_mp`` use
-more threads, and neither is used here). Nothing is recorded or rendered.
+more threads, and neither is used here). Nothing is rendered. After every step,
+outside the timed region, the agents' positions are copied for the safety figures
+(``crowd_safety.py``) with the agent pairs of ``World.collisions``: navground's
+collision check at the end of ``update`` pushes every overlapping pair apart (1 mm past
+contact), so its positions show no overlap; the pairs it found count as overlapping.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 import importlib.metadata
 import time
 
+import crowd_safety as cs
 import numpy as np
 import workload as wl
 
@@ -98,14 +103,24 @@ def main() -> None:
         world = build_world(w, args.kinematics)
         wl.report(f"navground {version}: n={n} built in {time.perf_counter() - t0:.2f} s")
         step = lambda world=world, dt=w.dt: world.update(dt)  # noqa: E731
-        times = wl.time_steps(step, args.steps, args.warmup)
-        xy = np.array([a.position for a in world.agents], dtype=float)
-        moved = float(np.median(np.linalg.norm(xy - w.xy, axis=1)))
+        agents = world.agents
+        index = {a._uid: i for i, a in enumerate(agents)}
+        run = wl.run_length(args)
+        rec = cs.Recorder(n, run)
+
+        def record(world=world, agents=agents, index=index, rec=rec) -> None:
+            rec(np.array([a.position for a in agents], dtype=float))
+            hit = [(index[a._uid], index[b._uid]) for a, b in world.collisions]
+            rec.add_pairs(np.array(hit, dtype=np.intp))
+
+        times = wl.time_steps(step, args.steps, args.warmup, record, run)
+        safety = cs.disc_safety(rec.positions, w.radius, rec.reported)
+        moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
         wl.report(
-            f"navground: n={n} median distance moved {moved:.2f} m, "
-            f"{len(world.collisions)} colliding pairs at the last step"
+            f"navground: n={n} median distance moved {moved:.2f} m in {run} steps, "
+            f"{len(world.collisions)} colliding pairs at the last step; over the run {safety}"
         )
-        rows.append(wl.row(name, version, n, times))
+        rows.append(dict(wl.row(name, version, n, times), **safety))
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)
 

@@ -10,7 +10,8 @@ slowing to arrive), ``do_step()``, read every position back. Two rows per size:
 ``pyrvo`` times that whole step, ``pyrvo do_step`` only the C++ ``doStep`` (k-d tree,
 ORCA linear programs, integration), so the gap is the cost of the per-agent Python
 calls. pyrvo's wheel is built without OpenMP (``ldd`` shows no libgomp), so both are
-single-threaded.
+single-threaded. Both rows carry the run's safety figures (``crowd_safety.py``): the
+positions the tick reads back, copied after every step outside the timed region.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 import importlib.metadata
 import time
 
+import crowd_safety as cs
 import numpy as np
 import workload as wl
 
@@ -56,6 +58,8 @@ def main() -> None:
         xy = w.xy.copy()
         wl.report(f"pyrvo {version}: n={n} built in {time.perf_counter() - t0:.2f} s")
         core: list[float] = []
+        run = wl.run_length(args)
+        rec = cs.Recorder(n, run)
 
         def step(sim=sim, w=w, xy=xy, core=core, n=n) -> None:
             for i, v in enumerate(w.preferred_velocity(xy).tolist()):
@@ -66,15 +70,17 @@ def main() -> None:
             for i in range(n):
                 xy[i] = sim.get_agent_position(i).to_tuple()
 
-        times = wl.time_steps(step, args.steps, args.warmup)
+        times = wl.time_steps(step, args.steps, args.warmup, lambda rec=rec, xy=xy: rec(xy), run)
+        safety = cs.disc_safety(rec.positions, w.radius)
         moved = float(np.median(np.linalg.norm(xy - w.xy, axis=1)))
-        overlaps = int(wl.neighbour_counts(xy, 2 * w.radius).sum()) // 2
+        overlaps = len(cs.close_pairs(xy, 2 * w.radius))
         wl.report(
-            f"pyrvo: n={n} median distance moved {moved:.2f} m, "
-            f"{overlaps} overlapping pairs at the last step"
+            f"pyrvo: n={n} median distance moved {moved:.2f} m in {run} steps, "
+            f"{overlaps} overlapping pairs at the last step; over the run {safety}"
         )
-        rows.append(wl.row("pyrvo", version, n, times))
-        rows.append(wl.row("pyrvo do_step", version, n, core[args.warmup :]))
+        timed = core[args.warmup : args.warmup + args.steps]
+        rows.append(dict(wl.row("pyrvo", version, n, times), **safety))
+        rows.append(dict(wl.row("pyrvo do_step", version, n, timed), **safety))
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)
 

@@ -16,7 +16,9 @@ N disc robots of the project's size and speed go to goals 5 m away:
 Every runner (``run_irsim.py``, ``run_navground.py``, ``run_pyrvo.py`` and this
 project's ``compare.py``) builds its scene from :func:`make_workload`, times
 :data:`STEPS` steps after :data:`WARMUP` warm-up steps one by one with
-:func:`time_steps` and reports the median with :func:`row`.
+:func:`time_steps` and reports the median with :func:`row`. The same function records
+the robots after every step, outside the timed region, for the safety columns of
+``crowd_safety.py`` (``--safety-steps`` runs further untimed steps for them).
 
 Every figure of the comparison is single-threaded: each runner sets
 ``OMP_NUM_THREADS=1`` (and the BLAS equivalents) before numpy or a simulator is
@@ -68,7 +70,25 @@ GOAL_TOLERANCE = 0.05
 SEED = 0
 STEPS = 50
 WARMUP = 5
-COLUMNS = ("simulator", "version", "n", "ms_per_step", "robot_steps_per_s")
+SAFETY_STEPS = 300
+"""Steps of the whole run over which the safety columns count (warm-up, timed, then
+untimed): 15 s, past the 10 s a robot needs for its 5 m at top speed."""
+COLUMNS = (
+    "simulator",
+    "version",
+    "n",
+    "ms_per_step",
+    "robot_steps_per_s",
+    "run_steps",
+    "overlap_pairs",
+    "overlap_pair_steps",
+    "min_clearance_m",
+    "square_overlap_pairs",
+    "square_overlap_pair_steps",
+    "square_min_clearance_m",
+)
+"""CSV columns: the speed, then the safety over the run (``crowd_safety.py``; the
+``square_*`` ones only for this project's rows, whose footprints are squares)."""
 
 
 @dataclass(frozen=True)
@@ -121,16 +141,39 @@ def neighbour_counts(xy: np.ndarray, radius: float = NEIGHBOUR_DIST) -> np.ndarr
     return counts
 
 
-def time_steps(step: Callable[[], object], steps: int = STEPS, warmup: int = WARMUP) -> list[float]:
-    """Call ``step`` ``warmup`` times untimed, then ``steps`` times; seconds of each timed call."""
+def time_steps(
+    step: Callable[[], object],
+    steps: int = STEPS,
+    warmup: int = WARMUP,
+    record: Callable[[], object] | None = None,
+    run_steps: int = 0,
+) -> list[float]:
+    """Call ``step`` ``warmup`` times untimed, then ``steps`` times; seconds of each timed call.
+
+    ``record`` (when given) is called after every step, outside the timed region; then
+    ``step`` (and ``record``) run untimed until ``run_steps`` steps have run in all.
+    """
     for _ in range(warmup):
         step()
+        if record is not None:
+            record()
     times = []
     for _ in range(steps):
         t0 = time.perf_counter()
         step()
         times.append(time.perf_counter() - t0)
+        if record is not None:
+            record()
+    for _ in range(run_steps - warmup - steps):
+        step()
+        if record is not None:
+            record()
     return times
+
+
+def run_length(args: argparse.Namespace) -> int:
+    """Steps of the whole run: warm-up + timed, or ``--safety-steps`` when that is more."""
+    return max(int(args.warmup) + int(args.steps), int(args.safety_steps))
 
 
 def row(simulator: str, version: str, n: int, times: Sequence[float]) -> dict[str, object]:
@@ -146,14 +189,15 @@ def row(simulator: str, version: str, n: int, times: Sequence[float]) -> dict[st
 
 
 def write_rows(path: str | Path | None, rows: Iterable[dict[str, object]]) -> None:
-    """Write ``rows`` as CSV with :data:`COLUMNS` (a header even when there is no row)."""
+    """Write ``rows`` as CSV with :data:`COLUMNS` (a header even when there is no row;
+    a column a row lacks stays empty)."""
     rows = list(rows)
     if path is None:
         return
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
 
@@ -174,6 +218,13 @@ def parse_args(
     ap.add_argument("--steps", type=int, default=STEPS, help="timed steps per fleet size")
     ap.add_argument("--warmup", type=int, default=WARMUP, help="untimed steps first")
     ap.add_argument("--seed", type=int, default=SEED, help="seed of the scene")
+    ap.add_argument(
+        "--safety-steps",
+        type=int,
+        default=SAFETY_STEPS,
+        help="steps of the whole run, over which overlaps are counted: warm-up, timed, then"
+        f" untimed steps (default {SAFETY_STEPS}; 0: warm-up + timed only)",
+    )
     ap.add_argument("--out", default=None, help="CSV file to write (default: print only)")
     for flag, kwargs in extra:
         ap.add_argument(flag, **kwargs)
@@ -189,11 +240,16 @@ def report(line: str) -> None:
 
 def print_rows(rows: Iterable[dict[str, object]]) -> None:
     """The rows as an aligned plain-text table on stdout."""
-    print(f"{'simulator':<28} {'version':<10} {'n':>7} {'ms/step':>10} {'robot-steps/s':>14}")
+    print(
+        f"{'simulator':<28} {'version':<10} {'n':>7} {'ms/step':>10} {'robot-steps/s':>14}"
+        f" {'run steps':>9} {'overlap pairs':>13} {'pair-steps':>10} {'min clear m':>11}"
+    )
     for r in rows:
         print(
             f"{r['simulator']!s:<28} {r['version']!s:<10} {r['n']:>7} "
             f"{float(r['ms_per_step']):>10.2f} {float(r['robot_steps_per_s']):>14.0f}"
+            f" {r.get('run_steps', '')!s:>9} {r.get('overlap_pairs', '')!s:>13}"
+            f" {r.get('overlap_pair_steps', '')!s:>10} {r.get('min_clearance_m', '')!s:>11}"
         )
 
 
