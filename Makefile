@@ -8,7 +8,7 @@ TEST_STAMP := $(VENV)/.installed-test
 export MPLBACKEND := Agg
 
 .PHONY: demo test lint clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
-	bench-robustness
+	bench-robustness bench-peers
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -65,6 +65,18 @@ bench-robustness: $(STAMP)  ## default trap rates with 1 mm more start jitter an
 			--out docs/benchmarks/trap_robustness || exit 1; done
 	$(BIN)/python benchmarks/trap_robustness.py report docs/benchmarks/trap_robustness \
 		> docs/benchmarks/trap_robustness.md
+
+# The peers in their own venv, at the versions the committed table ran with.
+PEERS_VENV ?= /tmp/venv-peers
+PEERS_PINS := ir-sim==2.12.0 navground==0.7.0 pyrvo==0.4.3 numpy==2.4.6 scipy==1.17.1
+
+$(PEERS_VENV)/bin/python:
+	$(PY) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/python -m pip install --quiet $(PEERS_PINS)
+
+bench-peers: $(STAMP) $(PEERS_VENV)/bin/python  ## beside IR-SIM, navground, pyrvo (benchmarks/peers)
+	$(BIN)/python benchmarks/peers/compare.py --n 1000,10000 --steps 50 --warmup 5 \
+		--safety-steps 300 --peers-python $(PEERS_VENV)/bin/python
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
