@@ -141,3 +141,10 @@ def test_recorder_refuses_a_step_past_its_length() -> None:
     rec(np.zeros((3, 2)))
     with pytest.raises(IndexError, match="holds 1 steps"):
         rec(np.zeros((3, 2)))
+
+
+def test_progress_counts_arrivals_and_the_median_distance_left() -> None:
+    goals = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]])
+    last = np.array([[0.03, 0.0], [1.0, 0.5], [0.0, 0.0]])  # 3 cm, 0.5 m and 2 m to go
+    got = cs.progress(np.stack([np.zeros((3, 2)), last]), goals, 0.05)
+    assert got == {"arrived": 1, "median_to_goal_m": 0.5}

@@ -129,12 +129,12 @@ def time_ours(name: str, n: int, steps: int, warmup: int, run: int, seed: int) -
 
     times = wl.time_steps(step, steps, warmup, record, run)
     safety = cs.disc_safety(rec.positions, w.radius)
+    safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
     safety.update(square_safety(rec.positions, rec.headings, robot))
     moved = float(np.median(np.linalg.norm(box["state"].xy - w.xy, axis=1)))
-    arrived = int(np.count_nonzero(np.linalg.norm(box["state"].xy - w.goals, axis=1) < 0.05))
     wl.report(
-        f"{OURS[name]}: n={n} median distance moved {moved:.2f} m in {run} steps,"
-        f" {arrived} within 5 cm of the goal; over the run {safety}"
+        f"{OURS[name]}: n={n} median distance moved {moved:.2f} m in {run} steps;"
+        f" over the run {safety}"
     )
     version = importlib.metadata.version("formation-control")
     return dict(wl.row(OURS[name], version, n, times), **safety)
@@ -247,18 +247,21 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
         " whose footprints overlapped or touched at some step, the pair-steps summed over"
         " steps, and the minimum clearance (negative: the deepest overlap). Disc: radius"
         f" {wl.RADIUS} m for everyone; square: this project's exact 0.30 x 0.30 m"
-        " footprints.",
+        " footprints. Arrived: robots within"
+        f" {wl.GOAL_TOLERANCE} m of their goal (5 m away) at the last step; to go: the"
+        " median distance left.",
         "",
         "| n | simulator | run steps | overlapping pairs (disc) | pair-steps (disc) "
-        "| min clearance (disc), m | overlapping pairs (square) | pair-steps (square) "
-        "| min clearance (square), m |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| min clearance (disc), m | arrived | to go, m | overlapping pairs (square) "
+        "| pair-steps (square) | min clearance (square), m |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for n in sizes:
         for r in rows:
             if int(r["n"]) != n or str(r["simulator"]).endswith("do_step"):
                 continue
-            cells = [_cell(r, k) for k in (*cs.SAFETY_COLUMNS, *SQUARE_COLUMNS)]
+            keys = (*cs.SAFETY_COLUMNS, *cs.PROGRESS_COLUMNS, *SQUARE_COLUMNS)
+            cells = [_cell(r, k) for k in keys]
             lines.append(f"| {n} | {r['simulator']} | " + " | ".join(cells) + " |")
     if notes:
         lines += ["", "Not measured:", ""] + [f"- {note}" for note in notes]

@@ -34,6 +34,8 @@ Pairs = NDArray[np.intp]
 
 SAFETY_COLUMNS = ("run_steps", "overlap_pairs", "overlap_pair_steps", "min_clearance_m")
 """CSV columns of the disc figures, in every row."""
+PROGRESS_COLUMNS = ("arrived", "median_to_goal_m")
+"""CSV columns of how far the robots got in the run (a fleet that stands still is safe)."""
 
 
 class Recorder:
@@ -96,6 +98,16 @@ def count_pairs(per_step: list[Pairs], n: int) -> tuple[int, int]:
         return 0, 0
     keys = np.concatenate([_keys(p, n) for p in per_step])
     return int(np.unique(keys).size), int(keys.size)
+
+
+def progress(positions: Array, goals: Array, tolerance: float) -> dict[str, object]:
+    """:data:`PROGRESS_COLUMNS` at the last recorded step: robots within ``tolerance`` of
+    their (N, 2) ``goals``, and the median distance still to go, m."""
+    to_go = np.linalg.norm(positions[-1] - goals, axis=1)
+    return {
+        "arrived": int(np.count_nonzero(to_go <= tolerance)),
+        "median_to_goal_m": round(float(np.median(to_go)), 3),
+    }
 
 
 def disc_safety(

@@ -151,6 +151,7 @@ def main() -> None:
 
             times = wl.time_steps(env.step, args.steps, args.warmup, record, run)
             safety = cs.disc_safety(rec.positions, w.radius)
+            safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
             moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
             stopped = sum(bool(r.collision_flag) for r in robots)
             wl.report(

@@ -115,6 +115,7 @@ def main() -> None:
 
         times = wl.time_steps(step, args.steps, args.warmup, record, run)
         safety = cs.disc_safety(rec.positions, w.radius, rec.reported)
+        safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
         moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
         wl.report(
             f"navground: n={n} median distance moved {moved:.2f} m in {run} steps, "

@@ -72,6 +72,7 @@ def main() -> None:
 
         times = wl.time_steps(step, args.steps, args.warmup, lambda rec=rec, xy=xy: rec(xy), run)
         safety = cs.disc_safety(rec.positions, w.radius)
+        safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
         moved = float(np.median(np.linalg.norm(xy - w.xy, axis=1)))
         overlaps = len(cs.close_pairs(xy, 2 * w.radius))
         wl.report(

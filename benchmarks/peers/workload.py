@@ -83,6 +83,8 @@ COLUMNS = (
     "overlap_pairs",
     "overlap_pair_steps",
     "min_clearance_m",
+    "arrived",
+    "median_to_goal_m",
     "square_overlap_pairs",
     "square_overlap_pair_steps",
     "square_min_clearance_m",
