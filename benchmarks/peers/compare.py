@@ -127,7 +127,8 @@ def time_ours(name: str, n: int, steps: int, warmup: int, run: int, seed: int) -
     def record() -> None:
         rec(box["state"].xy, box["state"].theta)
 
-    times = wl.time_steps(step, steps, warmup, record, run)
+    cpu: list[float] = []
+    times = wl.time_steps(step, steps, warmup, record, run, cpu)
     safety = cs.disc_safety(rec.positions, w.radius)
     safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
     safety.update(square_safety(rec.positions, rec.headings, robot))
@@ -137,7 +138,7 @@ def time_ours(name: str, n: int, steps: int, warmup: int, run: int, seed: int) -
         f" over the run {safety}"
     )
     version = importlib.metadata.version("formation-control")
-    return dict(wl.row(OURS[name], version, n, times), **safety)
+    return dict(wl.row(OURS[name], version, n, times, cpu), **safety)
 
 
 def run_peer(
@@ -178,6 +179,16 @@ def _cell(r: dict[str, object], key: str) -> str:
     return "" if value is None else str(value)
 
 
+def _cpu(r: dict[str, object]) -> float:
+    """The row's median process CPU ms a step (0 when it has none)."""
+    value = r.get("cpu_ms_per_step", "")
+    return float(value) if value not in ("", None) else 0.0
+
+
+def _cpu_cell(r: dict[str, object]) -> str:
+    return f"{_cpu(r):.2f}" if _cpu(r) > 0 else ""
+
+
 def headline(rows: list[dict[str, object]]) -> list[str]:
     """Markdown lines: this project's rows against the fastest peer of the same run at each
     size (whole user-facing steps; pyrvo's bare ``do_step`` row left out)."""
@@ -185,20 +196,20 @@ def headline(rows: list[dict[str, object]]) -> list[str]:
     for n in sorted({int(r["n"]) for r in rows}):
         at_n = [r for r in rows if int(r["n"]) == n]
         peers = [
-            (float(r["robot_steps_per_s"]), str(r["simulator"]))
+            (float(r["robot_steps_per_s"]), str(r["simulator"]), _cpu(r))
             for r in at_n
             if str(r["simulator"]) not in OURS.values()
             and not str(r["simulator"]).endswith("do_step")
         ]
         if not peers:
             continue
-        best, who = max(peers)
+        best, who, best_cpu = max(peers)
         for r in at_n:
             if str(r["simulator"]) in (OURS["default"], OURS["compiled"]):
                 rate = float(r["robot_steps_per_s"])
                 lines.append(
                     f"| {n} | {r['simulator']} | {rate:,.0f} | {who} | {best:,.0f}"
-                    f" | **{ratio(rate, best)}** |"
+                    f" | **{ratio(rate, best)}** | {ratio(best_cpu, _cpu(r))} |"
                 )
     if not lines:
         return []
@@ -206,8 +217,9 @@ def headline(rows: list[dict[str, object]]) -> list[str]:
         "Headline: this project's rows against the fastest peer of the same run (whole"
         " user-facing step; pyrvo's bare `do_step` row left out):",
         "",
-        "| n | this project | robot-steps/s | fastest peer | its robot-steps/s | ratio |",
-        "|---:|---|---:|---|---:|---:|",
+        "| n | this project | robot-steps/s | fastest peer | its robot-steps/s | ratio "
+        "| ratio of CPU time per step |",
+        "|---:|---|---:|---|---:|---:|---:|",
         *lines,
         "",
     ]
@@ -223,9 +235,9 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
         " (above 1: formation-control is faster).",
         "",
         *headline(rows),
-        "| n | simulator | version | timed steps | ms/step | robot-steps/s "
+        "| n | simulator | version | timed steps | ms/step | CPU ms/step | robot-steps/s "
         "| ratio (default / peer) | (paper / peer) | (paper swarm kernel / peer) |",
-        "|---:|---|---|---:|---:|---:|---:|---:|---:|",
+        "|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     sizes = sorted({int(r["n"]) for r in rows})
     for n in sizes:
@@ -238,7 +250,7 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
             rate = float(r["robot_steps_per_s"])
             lines.append(
                 f"| {n} | {r['simulator']} | {r['version']} | {r.get('steps', '')} "
-                f"| {float(r['ms_per_step']):.2f} | {rate:,.0f} "
+                f"| {float(r['ms_per_step']):.2f} | {_cpu_cell(r)} | {rate:,.0f} "
                 f"| {ratio(default, rate)} | {ratio(paper, rate)} | {ratio(compiled, rate)} |"
             )
     lines += [
@@ -300,7 +312,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=wl.SEED)
     ap.add_argument("--peers-python", type=Path, default=Path("/tmp/venv-peers/bin/python"))
     ap.add_argument("--peers", default=",".join(PEERS), help="which peer runners to call")
-    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per peer process")
+    ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per peer process")
     ap.add_argument("--results", type=Path, default=HERE / "results")
     args = ap.parse_args()
     sizes = [int(x) for x in args.n.split(",") if x.strip()]
@@ -349,7 +361,8 @@ def main() -> None:
         f"load average before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f}"
         " (other work on the machine inflates every figure)",
         f"`{' '.join([os.path.relpath(sys.executable), *sys.argv])}`",
-        f"median of the timed steps after {args.warmup} warm-up steps; safety over"
+        f"median of the timed steps (wall time; CPU: the process's CPU time) after"
+        f" {args.warmup} warm-up steps; safety over"
         f" max(warm-up + timed, {args.safety_steps}) steps",
     ]
     text = markdown(rows, notes, context)

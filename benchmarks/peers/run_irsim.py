@@ -149,7 +149,8 @@ def main() -> None:
             def record(robots=robots, rec=rec) -> None:
                 rec(np.array([r.state[:2, 0] for r in robots], dtype=float))
 
-            times = wl.time_steps(env.step, args.steps, args.warmup, record, run)
+            cpu: list[float] = []
+            times = wl.time_steps(env.step, args.steps, args.warmup, record, run, cpu)
             safety = cs.disc_safety(rec.positions, w.radius)
             safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
             moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
@@ -158,7 +159,7 @@ def main() -> None:
                 f"ir-sim: n={n} median distance moved {moved:.2f} m in {run} steps, "
                 f"{stopped} robots stopped by a collision; over the run {safety}"
             )
-            rows.append(dict(wl.row(f"IR-SIM {args.behavior}", version, n, times), **safety))
+            rows.append(dict(wl.row(f"IR-SIM {args.behavior}", version, n, times, cpu), **safety))
             env.end(0)
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)

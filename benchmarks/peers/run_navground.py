@@ -113,7 +113,8 @@ def main() -> None:
             hit = [(index[a._uid], index[b._uid]) for a, b in world.collisions]
             rec.add_pairs(np.array(hit, dtype=np.intp))
 
-        times = wl.time_steps(step, args.steps, args.warmup, record, run)
+        cpu: list[float] = []
+        times = wl.time_steps(step, args.steps, args.warmup, record, run, cpu)
         safety = cs.disc_safety(rec.positions, w.radius, rec.reported)
         safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
         moved = float(np.median(np.linalg.norm(rec.positions[-1] - w.xy, axis=1)))
@@ -121,7 +122,7 @@ def main() -> None:
             f"navground: n={n} median distance moved {moved:.2f} m in {run} steps, "
             f"{len(world.collisions)} colliding pairs at the last step; over the run {safety}"
         )
-        rows.append(dict(wl.row(name, version, n, times), **safety))
+        rows.append(dict(wl.row(name, version, n, times, cpu), **safety))
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)
 

@@ -70,7 +70,9 @@ def main() -> None:
             for i in range(n):
                 xy[i] = sim.get_agent_position(i).to_tuple()
 
-        times = wl.time_steps(step, args.steps, args.warmup, lambda rec=rec, xy=xy: rec(xy), run)
+        cpu: list[float] = []
+        record = lambda rec=rec, xy=xy: rec(xy)  # noqa: E731
+        times = wl.time_steps(step, args.steps, args.warmup, record, run, cpu)
         safety = cs.disc_safety(rec.positions, w.radius)
         safety.update(cs.progress(rec.positions, w.goals, wl.GOAL_TOLERANCE))
         moved = float(np.median(np.linalg.norm(xy - w.xy, axis=1)))
@@ -80,7 +82,7 @@ def main() -> None:
             f"{overlaps} overlapping pairs at the last step; over the run {safety}"
         )
         timed = core[args.warmup : args.warmup + args.steps]
-        rows.append(dict(wl.row("pyrvo", version, n, times), **safety))
+        rows.append(dict(wl.row("pyrvo", version, n, times, cpu), **safety))
         rows.append(dict(wl.row("pyrvo do_step", version, n, timed), **safety))
     wl.write_rows(args.out, rows)
     wl.print_rows(rows)

@@ -79,6 +79,7 @@ COLUMNS = (
     "n",
     "ms_per_step",
     "robot_steps_per_s",
+    "cpu_ms_per_step",
     "run_steps",
     "overlap_pairs",
     "overlap_pair_steps",
@@ -89,7 +90,8 @@ COLUMNS = (
     "square_overlap_pair_steps",
     "square_min_clearance_m",
 )
-"""CSV columns: the speed, then the safety over the run (``crowd_safety.py``; the
+"""CSV columns: the speed (wall time; the process CPU time beside it, which other jobs on
+the machine inflate less), then the safety over the run (``crowd_safety.py``; the
 ``square_*`` ones only for this project's rows, whose footprints are squares)."""
 
 
@@ -149,11 +151,13 @@ def time_steps(
     warmup: int = WARMUP,
     record: Callable[[], object] | None = None,
     run_steps: int = 0,
+    cpu: list[float] | None = None,
 ) -> list[float]:
     """Call ``step`` ``warmup`` times untimed, then ``steps`` times; seconds of each timed call.
 
     ``record`` (when given) is called after every step, outside the timed region; then
     ``step`` (and ``record``) run untimed until ``run_steps`` steps have run in all.
+    ``cpu`` (when given) receives the process CPU seconds of each timed call.
     """
     for _ in range(warmup):
         step()
@@ -161,9 +165,12 @@ def time_steps(
             record()
     times = []
     for _ in range(steps):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         step()
         times.append(time.perf_counter() - t0)
+        if cpu is not None:
+            cpu.append(time.process_time() - c0)
         if record is not None:
             record()
     for _ in range(run_steps - warmup - steps):
@@ -178,16 +185,22 @@ def run_length(args: argparse.Namespace) -> int:
     return max(int(args.warmup) + int(args.steps), int(args.safety_steps))
 
 
-def row(simulator: str, version: str, n: int, times: Sequence[float]) -> dict[str, object]:
-    """One CSV row from the per-step wall times: the median, and robots moved per second."""
+def row(
+    simulator: str, version: str, n: int, times: Sequence[float], cpu: Sequence[float] = ()
+) -> dict[str, object]:
+    """One CSV row from the per-step wall times: the median, and robots moved per second;
+    with the per-step process CPU times ``cpu``, their median too."""
     ms = 1000.0 * float(np.median(times))
-    return {
+    out: dict[str, object] = {
         "simulator": simulator,
         "version": version,
         "n": n,
         "ms_per_step": round(ms, 4),
         "robot_steps_per_s": round(n / (ms / 1000.0), 1),
     }
+    if len(cpu):
+        out["cpu_ms_per_step"] = round(1000.0 * float(np.median(cpu)), 4)
+    return out
 
 
 def write_rows(path: str | Path | None, rows: Iterable[dict[str, object]]) -> None:
