@@ -8,7 +8,7 @@ TEST_STAMP := $(VENV)/.installed-test
 export MPLBACKEND := Agg
 
 .PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
-	bench-robustness figures
+	bench-robustness bench-peers figures
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -74,6 +74,18 @@ figures: $(STAMP)  ## the README's picture: Fig. 1 reproduced (default controlle
 	$(BIN)/python -c "import formation_control as fc, shutil, tempfile; \
 		d = tempfile.mkdtemp(); fc.run('simulation', seed=0).plot(d); \
 		shutil.copy(d + '/trajectory.png', 'docs/images/simulation_trajectory.png')"
+
+# The peers in their own venv, at the versions the committed table ran with.
+PEERS_VENV ?= /tmp/venv-peers
+PEERS_PINS := ir-sim==2.12.0 navground==0.7.0 pyrvo==0.4.3 numpy==2.4.6 scipy==1.17.1
+
+$(PEERS_VENV)/bin/python:
+	$(PY) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/python -m pip install --quiet $(PEERS_PINS)
+
+bench-peers: $(STAMP) $(PEERS_VENV)/bin/python  ## beside IR-SIM, navground, pyrvo (benchmarks/peers)
+	$(BIN)/python benchmarks/peers/compare.py --n 1000,10000 --steps 50 --warmup 5 \
+		--safety-steps 300 --peers-python $(PEERS_VENV)/bin/python
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
