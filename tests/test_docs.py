@@ -63,7 +63,7 @@ def test_command_lines_in_the_docs_parse() -> None:
 
 
 HISTORY = re.compile(
-    r"\bsessions?\b(?!\"\))|\b(this|that|development|feature|git|other|previous|earlier)"
+    r"(?<!test )\bsessions?\b(?!\"\))|\b(this|that|development|feature|git|other|previous|earlier)"
     r"\s+branch(es)?\b|\bbranch(es)?\s+names?\b",
     re.I,
 )
@@ -95,3 +95,4 @@ def test_the_history_pattern_catches_what_it_should() -> None:
     assert HISTORY.search("names of development branches")
     assert not HISTORY.search("a branch-free cut at P")
     assert not HISTORY.search("compacted without a branch")
+    assert not HISTORY.search("undone so that they do not leak into the test session")
