@@ -136,7 +136,7 @@ def report(out: Path) -> None:
             flipped = sum(int(rows[k]["success"]) != int(base[k]["success"]) for k in have)
             collisions += sum(int(rows[k]["collision"]) for k in have)
             rate = 100.0 * ok / len(have) if have else float("nan")
-            holds = "yes" if lo <= rate <= hi else "no"
+            holds = "yes" if lo - 1e-6 <= rate <= hi + 1e-6 else "no"  # printed bounds are rounded
             cells.append(f"{rate:.0f} ({flipped}, {holds})")
         print(
             f"| {fam} | {n} | {100.0 * k_base / n:.0f} [{lo:.0f}-{hi:.0f}] | "
