@@ -34,7 +34,9 @@ LAYERS: list[set[str]] = [
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
     {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench"},
-    # 7: the command line
+    # 7: the runtime (controller and robot processes over Zenoh)
+    {"runtime"},
+    # 8: the command line
     {"cli", "__main__"},
 ]
 # the numpy references of the equations and rules, used only by the tests' reference

@@ -1,0 +1,221 @@
+"""The message bus the runtime's nodes talk over: Zenoh in rmw_zenoh's format, or an
+in-process bus with the same bytes for tests.
+
+A node asks the bus for publishers (``publisher(topic, msgtype)``; each has its GID
+and sequence counter, and attaches rmw_zenoh's 33-byte attachment to every sample) and
+subscriptions (``subscribe(topic, msgtype, callback)``; the callback gets the payload
+and the attachment bytes). :class:`ZenohBus` opens a Zenoh session in peer mode
+(client mode to reach a router): it listens and connects only where
+:class:`TransportConfig` says (loopback by default), never scouts by multicast, and
+with a credentials file authenticates every link by Zenoh's user/password scheme, so
+a peer without them cannot exchange a single sample with the fleet.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from formation_control.runtime import wire
+from formation_control.runtime.clock import Clock
+
+Callback = Callable[[bytes, bytes | None], None]
+
+DEFAULT_PORT = 7447
+DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
+
+
+@dataclass(frozen=True)
+class TransportConfig:
+    """Where a node listens and connects, and how it proves who it is.
+
+    listen / connect: Zenoh endpoints (``tcp/127.0.0.1:7447``); mode ``peer`` (no router
+    needed) or ``client`` (through the router in ``connect``); credentials: a file with
+    one ``user:password`` line, used both as this node's login and as the list of logins
+    it accepts (None: no authentication); domain: the ROS domain id of the keys.
+    """
+
+    listen: tuple[str, ...] = ()
+    connect: tuple[str, ...] = ()
+    mode: str = "peer"
+    credentials: Path | None = None
+    domain: int = 0
+    distro: str = wire.DEFAULT_DISTRO
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("peer", "client"):
+            raise ValueError(f"transport mode {self.mode!r}; expected peer or client")
+        if not 0 <= self.domain <= 232:
+            raise ValueError(f"transport domain {self.domain}; expected 0-232")
+        wire.typestore(self.distro)  # an unknown distro is an error here
+
+
+def read_credentials(path: Path) -> tuple[str, str]:
+    """(user, password) from the first line ``user:password`` of a credentials file."""
+    try:
+        line = path.read_text().strip().splitlines()[0]
+    except (OSError, IndexError) as exc:
+        raise ValueError(f"credentials file {str(path)!r}: cannot read it ({exc})") from None
+    user, sep, password = line.partition(":")
+    if not sep or not user or not password:
+        raise ValueError(f"credentials file {str(path)!r}: expected one line user:password")
+    return user, password
+
+
+class Publisher:
+    """One topic's publisher: stamps each sample with its sequence number, the clock's
+    time and its GID."""
+
+    def __init__(self, put: Callable[[bytes, bytes], None], clock: Clock) -> None:
+        self._put = put
+        self._clock = clock
+        self.gid = wire.new_gid()
+        self.sequence = 0
+
+    def put(self, payload: bytes) -> None:
+        self.sequence += 1
+        stamp = int(self._clock.now() * 1e9)
+        self._put(payload, wire.Attachment(self.sequence, stamp, self.gid).encode())
+
+
+class Bus(Protocol):
+    distro: str
+
+    def publisher(self, topic: str, msgtype: str) -> Publisher: ...
+
+    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class Lossy:
+    """A callback that drops each sample with probability ``p`` (seeded), to test the
+    system under message loss; ``dropped`` counts them."""
+
+    def __init__(self, callback: Callback, p: float, rng: np.random.Generator) -> None:
+        self.callback, self.p, self.rng, self.dropped = callback, p, rng, 0
+        self._lock = threading.Lock()
+
+    def __call__(self, payload: bytes, attachment: bytes | None) -> None:
+        with self._lock:
+            drop = self.rng.random() < self.p
+            self.dropped += int(drop)
+        if not drop:
+            self.callback(payload, attachment)
+
+
+@dataclass
+class LocalBus:
+    """Every node of one process on one bus: delivery is immediate and synchronous,
+    through the same keys, attachments and CDR bytes as on Zenoh."""
+
+    clock: Clock
+    domain: int = 0
+    distro: str = wire.DEFAULT_DISTRO
+    _subs: dict[str, list[Callback]] = field(default_factory=lambda: defaultdict(list))
+
+    def _key(self, topic: str, msgtype: str) -> str:
+        return wire.topic_key(self.domain, topic, msgtype, self.distro)
+
+    def publisher(self, topic: str, msgtype: str) -> Publisher:
+        key = self._key(topic, msgtype)
+
+        def put(payload: bytes, attachment: bytes) -> None:
+            for cb in list(self._subs.get(key, ())):
+                cb(payload, attachment)
+
+        return Publisher(put, self.clock)
+
+    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+        self._subs[self._key(topic, msgtype)].append(callback)
+
+    def close(self) -> None:
+        self._subs.clear()
+
+
+def zenoh_config(cfg: TransportConfig) -> Any:
+    """The Zenoh session configuration of ``cfg``."""
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(cfg.mode))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen)))
+    conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
+    if cfg.credentials is not None:
+        user, password = read_credentials(cfg.credentials)
+        auth = {"user": user, "password": password, "dictionary_file": str(cfg.credentials)}
+        conf.insert_json5("transport/auth/usrpwd", json.dumps(auth))
+    return conf
+
+
+class ZenohBus:
+    """A Zenoh session speaking rmw_zenoh's format, visible as ROS 2 node ``node``."""
+
+    def __init__(self, cfg: TransportConfig, clock: Clock, node: str) -> None:
+        import zenoh
+
+        self.cfg, self.clock, self.node = cfg, clock, node
+        self.distro = cfg.distro
+        try:
+            self.session = zenoh.open(zenoh_config(cfg))
+        except zenoh.ZError as exc:
+            raise ValueError(f"cannot open the Zenoh session: {exc}") from None
+        self._zid = str(self.session.zid())
+        self._keep: list[Any] = []
+        self._ident = 0
+        self._token(wire.node_token(cfg.domain, self._zid, node))
+
+    def _token(self, key: str) -> None:
+        self._keep.append(self.session.liveliness().declare_token(key))
+
+    def _entity(self, kind: str, topic: str, msgtype: str) -> None:
+        self._ident += 1
+        c = self.cfg
+        self._token(
+            wire.entity_token(c.domain, self._zid, self._ident, kind, self.node, topic, msgtype,
+                              distro=c.distro)  # fmt: skip
+        )
+
+    def publisher(self, topic: str, msgtype: str) -> Publisher:
+        import zenoh
+
+        key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
+        pub = self.session.declare_publisher(
+            key, express=True, congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._keep.append(pub)
+        self._entity("MP", topic, msgtype)
+
+        def put(payload: bytes, attachment: bytes) -> None:
+            pub.put(payload, attachment=attachment)
+
+        return Publisher(put, self.clock)
+
+    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+        key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
+
+        def on_sample(sample: Any) -> None:
+            att = sample.attachment
+            callback(
+                bytes(sample.payload.to_bytes()), None if att is None else bytes(att.to_bytes())
+            )
+
+        self._keep.append(self.session.declare_subscriber(key, on_sample))
+        self._entity("MS", topic, msgtype)
+
+    def close(self) -> None:
+        for entity in reversed(self._keep):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001 - a session being torn down
+                pass
+        self._keep.clear()
+        self.session.close()

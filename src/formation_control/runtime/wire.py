@@ -1,0 +1,322 @@
+"""rmw_zenoh's wire format: key expressions, attachments, liveliness tokens and the CDR
+payloads of the stock messages the runtime exchanges.
+
+A ROS 2 node on rmw_zenoh publishes a message of type ``pkg/msg/Name`` on topic
+``/a/b`` in domain ``d`` under the key expression
+``d/a/b/pkg::msg::dds_::Name_/RIHS01_<sha256 of the type description>``; the payload is
+the message's CDR encoding (little-endian, 4-byte encapsulation header), and every
+sample carries a 33-byte attachment: the sequence number (int64), the source timestamp
+(int64, ns) and the 16-byte publisher GID as a sequence (one length byte, 16), in
+Zenoh's serializer format (little-endian, LEB128 length). Graph discovery
+(``ros2 node list``, ``ros2 topic list``) rests on liveliness tokens under
+``@ros2_lv/<domain>/...``. The type hashes and serialisers come from rosbags'
+typestore of the distro chosen (default: Kilted, whose ``sensor_msgs/Range`` has the
+``variance`` field).
+
+Every decoder here raises :class:`WireError` on a payload that is not a well-formed
+message of its type or that carries a non-finite number: the caller drops and counts it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+try:
+    from rosbags.typesys import Stores, get_typestore
+except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    raise ImportError(
+        "formation_control.runtime needs the 'runtime' extra: "
+        "pip install 'formation-control[runtime]'"
+    ) from exc
+
+ODOMETRY = "nav_msgs/msg/Odometry"
+TWIST = "geometry_msgs/msg/Twist"
+RANGE = "sensor_msgs/msg/Range"
+TF = "tf2_msgs/msg/TFMessage"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+
+DISTROS = {"humble": Stores.ROS2_HUMBLE, "jazzy": Stores.ROS2_JAZZY, "kilted": Stores.ROS2_KILTED}
+DEFAULT_DISTRO = "kilted"
+
+GID_SIZE = 16
+ATTACHMENT_SIZE = 8 + 8 + 1 + GID_SIZE  # seq, timestamp, LEB128 length 16, GID
+_ATTACHMENT = struct.Struct("<qqB16s")
+# rmw_zenoh's liveliness QoS field for the default profile (every policy at its default)
+DEFAULT_QOS = "::,:,:,:,,"
+_NS = 1_000_000_000
+
+
+class WireError(ValueError):
+    """A payload or attachment that is not a well-formed message of its type."""
+
+
+@cache
+def typestore(distro: str = DEFAULT_DISTRO) -> Any:
+    """rosbags' typestore of one ROS 2 distro (``humble``, ``jazzy``, ``kilted``)."""
+    try:
+        return get_typestore(DISTROS[distro])
+    except KeyError:
+        known = ", ".join(sorted(DISTROS))
+        raise ValueError(f"unknown ROS 2 distro {distro!r}; expected one of: {known}") from None
+
+
+def dds_type_name(msgtype: str) -> str:
+    """``pkg/msg/Name`` -> ``pkg::msg::dds_::Name_`` (the name rmw_zenoh puts in keys)."""
+    pkg, kind, name = msgtype.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+def type_hash(msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
+    """The RIHS01 hash of a message type (``RIHS01_<64 hex digits>``)."""
+    return str(typestore(distro).hash_rihs01(msgtype))
+
+
+def topic_key(domain: int, topic: str, msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
+    """The key expression rmw_zenoh publishes ``topic`` of ``msgtype`` under."""
+    return f"{domain}/{topic.strip('/')}/{dds_type_name(msgtype)}/{type_hash(msgtype, distro)}"
+
+
+def _mangle(name: str) -> str:
+    """rmw_zenoh's liveliness mangling: '/' -> '%' (an empty name is '%')."""
+    return name.replace("/", "%") or "%"
+
+
+def node_token(domain: int, zid: str, node: str, namespace: str = "/") -> str:
+    """The liveliness token that makes a node visible to ``ros2 node list``."""
+    return f"@ros2_lv/{domain}/{zid}/0/0/NN/%/{_mangle(namespace)}/{_mangle(node)}"
+
+
+def entity_token(
+    domain: int,
+    zid: str,
+    ident: int,
+    kind: str,
+    node: str,
+    topic: str,
+    msgtype: str,
+    namespace: str = "/",
+    distro: str = DEFAULT_DISTRO,
+) -> str:
+    """The liveliness token of a publisher (``kind`` MP) or subscription (MS)."""
+    if kind not in ("MP", "MS"):
+        raise ValueError(f"entity kind {kind!r}; expected MP or MS")
+    return (
+        f"@ros2_lv/{domain}/{zid}/0/{ident}/{kind}/%/{_mangle(namespace)}/{_mangle(node)}/"
+        f"{_mangle(topic)}/{dds_type_name(msgtype)}/{type_hash(msgtype, distro)}/{DEFAULT_QOS}"
+    )
+
+
+def new_gid() -> bytes:
+    """A fresh 16-byte publisher GID."""
+    return os.urandom(GID_SIZE)
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """What rmw_zenoh attaches to every sample."""
+
+    sequence: int
+    stamp_ns: int
+    gid: bytes
+
+    def encode(self) -> bytes:
+        return _ATTACHMENT.pack(self.sequence, self.stamp_ns, GID_SIZE, self.gid)
+
+    @staticmethod
+    def decode(data: bytes | None) -> Attachment:
+        if data is None or len(data) != ATTACHMENT_SIZE:
+            size = "none" if data is None else f"{len(data)} bytes"
+            raise WireError(f"attachment: expected {ATTACHMENT_SIZE} bytes, got {size}")
+        seq, stamp, length, gid = _ATTACHMENT.unpack(data)
+        if length != GID_SIZE:
+            raise WireError(f"attachment: GID length {length}, expected {GID_SIZE}")
+        return Attachment(seq, stamp, gid)
+
+
+# ------------------------------------------------------------------ messages
+
+
+def _decode(data: bytes, msgtype: str, distro: str) -> Any:
+    try:
+        return typestore(distro).deserialize_cdr(data, msgtype)
+    except Exception as exc:  # any malformed buffer: struct, index, unicode errors
+        raise WireError(f"{msgtype}: bad CDR ({type(exc).__name__})") from None
+
+
+def _finite(msgtype: str, *values: float) -> None:
+    if not all(math.isfinite(x) for x in values):
+        raise WireError(f"{msgtype}: non-finite field")
+
+
+def _stamp(ts: Any, ns: int) -> Any:
+    return ts.types["builtin_interfaces/msg/Time"](sec=ns // _NS, nanosec=ns % _NS)
+
+
+def _header(ts: Any, ns: int, frame: str) -> Any:
+    return ts.types["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id=frame)
+
+
+def _yaw(ts: Any, theta: float) -> Any:
+    half = 0.5 * theta
+    return ts.types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+
+
+def _theta(q: Any) -> float:
+    return 2.0 * math.atan2(float(q.z), float(q.w))
+
+
+def _ns(stamp: Any) -> int:
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def encode_twist(v: float, omega: float, distro: str = DEFAULT_DISTRO) -> bytes:
+    ts = typestore(distro)
+    vec = ts.types["geometry_msgs/msg/Vector3"]
+    msg = ts.types[TWIST](linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=omega))
+    return bytes(ts.serialize_cdr(msg, TWIST))
+
+
+def decode_twist(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[float, float]:
+    """(v, omega) of a Twist; only linear.x and angular.z are used."""
+    msg = _decode(data, TWIST, distro)
+    lin, ang = msg.linear, msg.angular
+    _finite(TWIST, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+    return float(lin.x), float(ang.z)
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A planar pose and body velocity at one instant (an Odometry message's content)."""
+
+    stamp_ns: int
+    x: float
+    y: float
+    theta: float
+    v: float
+    omega: float
+
+
+def encode_odometry(
+    pose: Pose2D,
+    frame: str,
+    child: str,
+    position_var: float = 0.0,
+    heading_var: float = 0.0,
+    distro: str = DEFAULT_DISTRO,
+) -> bytes:
+    """An Odometry message; the pose covariance carries the stated x, y and yaw variances."""
+    ts = typestore(distro)
+    t = ts.types
+    cov = np.zeros(36)
+    cov[0] = cov[7] = position_var
+    cov[35] = heading_var
+    vec = t["geometry_msgs/msg/Vector3"]
+    msg = t[ODOMETRY](
+        header=_header(ts, pose.stamp_ns, frame),
+        child_frame_id=child,
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](
+            pose=t["geometry_msgs/msg/Pose"](
+                position=t["geometry_msgs/msg/Point"](x=pose.x, y=pose.y, z=0.0),
+                orientation=_yaw(ts, pose.theta),
+            ),
+            covariance=cov,
+        ),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](
+            twist=t[TWIST](
+                linear=vec(x=pose.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=pose.omega)
+            ),
+            covariance=np.zeros(36),
+        ),
+    )
+    return bytes(ts.serialize_cdr(msg, ODOMETRY))
+
+
+def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
+    msg = _decode(data, ODOMETRY, distro)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    _finite(ODOMETRY, p.x, p.y, q.z, q.w, lin.x, ang.z)
+    if abs(float(q.z) ** 2 + float(q.w) ** 2 - 1.0) > 1e-6:
+        raise WireError(f"{ODOMETRY}: orientation is not a unit yaw quaternion")
+    return Pose2D(_ns(msg.header.stamp), float(p.x), float(p.y), _theta(q), float(lin.x),
+                  float(ang.z))  # fmt: skip
+
+
+def encode_range(
+    stamp_ns: int,
+    frame: str,
+    reading: float,
+    field_of_view: float,
+    min_range: float,
+    max_range: float,
+    variance: float = 0.0,
+    distro: str = DEFAULT_DISTRO,
+) -> bytes:
+    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field."""
+    ts = typestore(distro)
+    cls = ts.types[RANGE]
+    fields = {
+        "header": _header(ts, stamp_ns, frame),
+        "radiation_type": 0,
+        "field_of_view": field_of_view,
+        "min_range": min_range,
+        "max_range": max_range,
+        "range": reading,
+    }
+    if "variance" in cls.__dataclass_fields__:
+        fields["variance"] = variance
+    return bytes(ts.serialize_cdr(cls(**fields), RANGE))
+
+
+def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]:
+    """(stamp ns, range m) of a Range message."""
+    msg = _decode(data, RANGE, distro)
+    _finite(RANGE, msg.range)
+    return _ns(msg.header.stamp), float(msg.range)
+
+
+def encode_pose_stamped(
+    stamp_ns: int, frame: str, x: float, y: float, theta: float, distro: str = DEFAULT_DISTRO
+) -> bytes:
+    ts = typestore(distro)
+    t = ts.types
+    msg = t[POSE_STAMPED](
+        header=_header(ts, stamp_ns, frame),
+        pose=t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=_yaw(ts, theta)
+        ),
+    )
+    return bytes(ts.serialize_cdr(msg, POSE_STAMPED))
+
+
+def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float, float]:
+    """(stamp ns, x, y) of a PoseStamped."""
+    msg = _decode(data, POSE_STAMPED, distro)
+    p = msg.pose.position
+    _finite(POSE_STAMPED, p.x, p.y)
+    return _ns(msg.header.stamp), float(p.x), float(p.y)
+
+
+def encode_tf(
+    stamp_ns: int, parent: str, child: str, x: float, y: float, theta: float,
+    distro: str = DEFAULT_DISTRO,
+) -> bytes:  # fmt: skip
+    """A TFMessage with one planar transform parent -> child."""
+    ts = typestore(distro)
+    t = ts.types
+    tr = t["geometry_msgs/msg/TransformStamped"](
+        header=_header(ts, stamp_ns, parent),
+        child_frame_id=child,
+        transform=t["geometry_msgs/msg/Transform"](
+            translation=t["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
+            rotation=_yaw(ts, theta),
+        ),
+    )
+    return bytes(ts.serialize_cdr(t[TF](transforms=[tr]), TF))
