@@ -1,6 +1,7 @@
 """One run from set-up to files: simulate, score, write.
 
-The single path behind ``formation run FILE`` and ``formation reproduce``: the same
+The single path behind ``formation run FILE``, ``formation reproduce`` and (from a
+recorded run, :func:`write_run`) ``formation launch``: the same
 summary.json (:func:`formation_control.sim.metrics.summarize`), tables and figures
 (:func:`formation_control.report.write_outputs`), plus ``trajectory.parquet``
 (:mod:`formation_control.tidy`).
@@ -65,11 +66,8 @@ def simulate_and_write(
     ``controller`` is the preset name recorded in summary.json; ``progress`` sees the
     simulation (see :class:`Reporter`).  OSError from writing propagates.
     """
-    from formation_control import report, tidy
-    from formation_control.sim import metrics
     from formation_control.sim.simulator import simulate
 
-    want = outputs or Outputs()
     if progress is not None:
         progress.begin()
     try:
@@ -77,6 +75,25 @@ def simulate_and_write(
     finally:
         if progress is not None:
             progress.finish()
+    return write_run(setup, params, seed, result, outdir, controller=controller, outputs=outputs)
+
+
+def write_run(
+    setup: Setup,
+    params: ControllerParams,
+    seed: int,
+    result: SimResult,
+    outdir: str | Path,
+    *,
+    controller: str,
+    outputs: Outputs | None = None,
+) -> Run:
+    """Score ``result`` (a run of ``setup``, simulated or recorded) and write its outputs
+    into ``outdir``. OSError from writing propagates."""
+    from formation_control import report, tidy
+    from formation_control.sim import metrics
+
+    want = outputs or Outputs()
     summary = metrics.summarize(result, setup, setup.name, controller, seed)
     rows = metrics.table1(result.error, result.t, setup.table_times, setup.paper_table)
     out = Path(outdir)

@@ -46,6 +46,7 @@ def build_parser() -> Parser:
         params_cmd,
         reproduce,
         run,
+        runtime_cmd,
         scenarios,
         schema_cmd,
         validate,
@@ -66,6 +67,7 @@ def build_parser() -> Parser:
     schema_cmd.add_parser(sub)
     params_cmd.add_parser(sub)
     bench.add_parser(sub)
+    runtime_cmd.add_parser(sub)
     return parser
 
 
@@ -84,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         return _fail(
             "a command is required (run, validate, reproduce, scenarios, init, schema, params,"
-            " bench);"
+            " bench, control, robot, launch);"
             " see formation --help"
         )
     try:

@@ -47,6 +47,20 @@ class ScaledClock:
             time.sleep(min(left / self.rate, 0.5))
 
 
+class DeferredClock:
+    """A clock whose source is chosen later: a process reads the wall clock until the
+    start is agreed, then the run's clock (scaled or not) from that start."""
+
+    def __init__(self, source: Clock) -> None:
+        self.source = source
+
+    def now(self) -> float:
+        return self.source.now()
+
+    def sleep_until(self, t: float) -> None:
+        self.source.sleep_until(t)
+
+
 class ManualClock:
     """Time that moves only when told to (``sleep_until`` jumps there)."""
 
@@ -69,15 +83,16 @@ def run_ticks(
     *,
     phase: float = 0.0,
     catch_up: bool = True,
+    first: int = 0,
     stop: threading.Event | None = None,
 ) -> int:
-    """Call ``tick(k)`` at ``start + (k + phase) dt`` for k = 0 .. ticks - 1; stops early
+    """Call ``tick(k)`` at ``start + (k + phase) dt`` for k = first .. ticks - 1; stops early
     when ``stop`` is set. A tick more than a period late counts as missed; with
     ``catch_up`` it still runs (a plant integrates every period), without it the loop
     jumps to the current tick (a controller acts on the present). Returns the number of
     ticks missed."""
     missed = 0
-    k = 0
+    k = first
     while k < ticks:
         if stop is not None and stop.is_set():
             break

@@ -225,6 +225,20 @@ class ControllerNode:
                 self.diag[name][k, idx] = getattr(diag, name)
         self.compute_s.append(time.perf_counter() - t0)
 
+    def warm_up(self) -> None:
+        """Load the compiled step and the serialisers before the run (a throwaway
+        controller and stream: the run's own are left untouched)."""
+        setup = self.setup
+        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
+        state = setup.initial
+        ctrl.step(state, setup.slots(0.0, state), setup.obstacles, ctrl.initial_memory(state),
+                  np.random.default_rng(0))  # fmt: skip
+        pose = wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        wire.decode_odometry(wire.encode_odometry(pose, "a", "b", distro=self.bus.distro),
+                             self.bus.distro)  # fmt: skip
+        wire.encode_twist(0.0, 0.0, self.bus.distro)
+        wire.encode_pose_stamped(0, "a", 0.0, 0.0, 0.0, self.bus.distro)
+
     def stop_all(self) -> None:
         """Tell every robot to stop (at shutdown)."""
         stop = wire.encode_twist(0.0, 0.0, self.bus.distro)

@@ -6,7 +6,8 @@ message at ``k = round((stamp - start) / dt)``, a command (a Twist has no header
 the tick its publisher stamped it in, ``floor((stamp - start) / dt)`` (the controller
 publishes half a period after the robots). Gaps are filled as the physics has it: a
 robot that sent nothing (dead) stood where it was last seen, at rest; a missing
-command repeats the last one (zero before the first); a robot the controller did not
+command repeats the last one (the first command of a tick counts: a stop sent
+at shutdown does not replace it) (zero before the first); a robot the controller did not
 steer keeps the nominal slot. The controller's forces and flags come from its
 diagnostics (``ControllerNode.diag``), filed by tick.
 """
@@ -93,7 +94,8 @@ class Recorder:
             k = self._tick(att.stamp_ns, command=True)
             if k is not None:
                 with self._lock:
-                    self.cmd[k, i] = v, w
+                    if not np.isfinite(self.cmd[k, i, 0]):  # the tick's own, not a later stop
+                        self.cmd[k, i] = v, w
 
         return on
 
@@ -124,6 +126,17 @@ class Recorder:
                     self.sonar[k, i, kk] = reading
 
         return on
+
+    def last_pose(self, i: int) -> tuple[float, float, float]:
+        """Robot i's last recorded true pose (x, y, theta); its start without one."""
+        with self._lock:
+            rows = self.truth[:, i, :3]
+            ok = np.flatnonzero(np.isfinite(rows[:, 0]))
+            if ok.size:
+                x, y, th = rows[ok[-1]]
+                return float(x), float(y), float(th)
+        init = self.setup.initial
+        return float(init.xy[i, 0]), float(init.xy[i, 1]), float(init.theta[i])
 
     def result(self, diag: dict[str, np.ndarray] | None = None) -> SimResult:
         """The run as a SimResult (gaps filled as the module docstring says)."""

@@ -203,6 +203,19 @@ class RobotNode:
                                       0.02, ring.max_range, ring.noise**2, d)  # fmt: skip
                 )
 
+    def warm_up(self) -> None:
+        """Load the compiled plant and the serialisers before the run (throwaway
+        streams: the run's own are left untouched)."""
+        rng = np.random.default_rng(0)
+        z = np.zeros(1)
+        self.plant.step(self.state, z, z, z, z, self.dt, rng)
+        self.plant.measure(self.state, rng)
+        wire.encode_odometry(wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0), "a", "b", distro=self.distro)
+        wire.decode_twist(wire.encode_twist(0.0, 0.0, self.distro), self.distro)
+        wire.encode_tf(0, "a", "b", 0.0, 0.0, 0.0, self.distro)
+        if self.pub_sonar:
+            wire.encode_range(0, "a", 0.0, 0.1, 0.0, 1.0, 0.0, self.distro)
+
     def stats(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies)
         counts = dataclasses.asdict(self.counts)

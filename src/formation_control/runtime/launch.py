@@ -1,0 +1,247 @@
+"""The whole system on loopback: the controller and every robot as separate processes,
+a recorder in this one, and the run's outputs from what crossed the network.
+
+The launcher picks two free loopback ports (the controller's and its own), writes
+fresh credentials (a random password, in a private temporary directory, never in the
+repository) that every process must present, starts ``formation control`` and one
+``formation robot`` per robot, waits until each has said ``ready``, hands them all the
+same start time, and records. Faults can be injected for tests and benchmarks: message
+loss, a robot killed (and restarted) at a given time, the controller killed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from formation_control.runtime.clock import ScaledClock, WallClock
+from formation_control.runtime.recorder import Recorder
+from formation_control.runtime.transport import TransportConfig, ZenohBus
+from formation_control.sim.setup import Setup
+from formation_control.sim.simulator import SimResult
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What goes wrong during a launched run (times in run seconds)."""
+
+    loss: float = 0.0  # fraction of states and commands dropped at random on receipt
+    kill_robot: tuple[int, float] | None = None  # (robot, t): SIGKILL
+    restart_robot: float | None = None  # t: start the killed robot again where it stood
+    kill_controller: float | None = None  # t: SIGKILL the controller
+
+
+@dataclass
+class Launched:
+    """A finished launched run."""
+
+    result: SimResult
+    robots: list[dict[str, Any]]  # each robot process's statistics (the last one's)
+    controller: dict[str, Any]
+    events: dict[str, float] = field(default_factory=dict)  # fault -> run time it happened
+    start: float = 0.0
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def write_credentials(folder: Path) -> Path:
+    """A fresh ``user:password`` file readable by its owner only."""
+    path = folder / "credentials"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(f"formation:{secrets.token_urlsafe(24)}\n")
+    return path
+
+
+class _Child:
+    """One node process: its stdin for the start line, a thread reading its stdout."""
+
+    def __init__(self, name: str, argv: list[str], log: IO[str]) -> None:
+        self.name = name
+        self.proc = subprocess.Popen(
+            argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True
+        )
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            if line.strip() == "ready":
+                self.ready.set()
+
+    def start(self, t: float) -> None:
+        assert self.proc.stdin is not None
+        try:
+            self.proc.stdin.write(f"start {t!r}\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            pass
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+
+
+def launch(
+    scenario_file: Path,
+    setup: Setup,
+    dt: float,
+    seed: int,
+    workdir: Path,
+    *,
+    faults: Faults = Faults(),
+    rate: float = 1.0,
+    ready_timeout: float = 300.0,
+    extra: tuple[str, ...] = (),
+) -> Launched:
+    """Run the scenario in ``scenario_file`` (built as ``setup``) as processes; process
+    logs and statistics go into ``workdir``. ``rate`` > 1 runs faster than real time."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    steps = int(round(setup.duration / dt))
+    with tempfile.TemporaryDirectory(prefix="formation-") as secret:
+        creds = write_credentials(Path(secret))
+        p_ctl, p_rec = free_port(), free_port()
+        ctl, rec = f"tcp/127.0.0.1:{p_ctl}", f"tcp/127.0.0.1:{p_rec}"
+        clock = WallClock()
+        bus = ZenohBus(TransportConfig(listen=(rec,), credentials=creds), clock, "recorder")
+        log = (workdir / "processes.log").open("w")
+        children: dict[str, _Child] = {}
+        try:
+            recorder = Recorder(setup, dt, 0.0, steps + 1, bus)
+            base = [sys.executable, "-m", "formation_control"]
+            common = ["--seed", str(seed), "--credentials", str(creds), "--wait-start",
+                      "--rate", repr(rate), "--drop", repr(faults.loss), *extra]  # fmt: skip
+
+            def robot_argv(i: int, initial: str | None = None) -> list[str]:
+                argv = [*base, "robot", str(scenario_file), "--id", str(i), *common,
+                        "--connect", ctl, "--connect", rec,
+                        "--stats", str(workdir / f"robot_{i}.json")]  # fmt: skip
+                return argv + (["--initial", initial] if initial else [])
+
+            children["controller"] = _Child(
+                "controller",
+                [*base, "control", str(scenario_file), *common, "--listen", ctl, "--connect",
+                 rec, "--stats", str(workdir / "controller.json"),
+                 "--diagnostics", str(workdir / "diagnostics.npz")],
+                log,
+            )  # fmt: skip
+            for i in range(setup.n):
+                children[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
+            _wait_ready(children, ready_timeout)
+            start = time.time() + 1.0
+            recorder.start = start
+            for child in children.values():
+                child.start(start)
+            run_clock = ScaledClock(start, rate) if rate != 1.0 else clock
+            events = _run_faults(children, faults, run_clock, start, recorder, robot_argv,
+                                 ready_timeout, log)  # fmt: skip
+            run_clock.sleep_until(start + setup.duration + 4 * dt)
+            _finish(children, timeout=30.0 + 0.05 * setup.n)
+        finally:
+            for child in children.values():
+                child.kill()
+            bus.close()
+            log.close()
+    diag = _load_diag(workdir / "diagnostics.npz")
+    robots = [_load_json(workdir / f"robot_{i}.json") for i in range(setup.n)]
+    return Launched(recorder.result(diag), robots, _load_json(workdir / "controller.json"),
+                    events, start)  # fmt: skip
+
+
+def _wait_ready(children: dict[str, _Child], timeout: float) -> None:
+    deadline = time.time() + timeout
+    for child in children.values():
+        while not child.ready.wait(0.2):
+            if child.proc.poll() is not None:
+                raise RuntimeError(
+                    f"{child.name} exited with status {child.proc.returncode} before it was "
+                    "ready (see processes.log)"
+                )
+            if time.time() > deadline:
+                raise RuntimeError(f"{child.name} was not ready after {timeout:.0f} s")
+
+
+def _run_faults(
+    children: dict[str, _Child],
+    faults: Faults,
+    clock: Any,
+    start: float,
+    recorder: Recorder,
+    robot_argv: Any,
+    ready_timeout: float,
+    log: IO[str],
+) -> dict[str, float]:
+    """Inject the faults at their times; returns when each happened (run seconds)."""
+    plan: list[tuple[float, str]] = []
+    if faults.kill_robot is not None:
+        plan.append((faults.kill_robot[1], "kill_robot"))
+        if faults.restart_robot is not None:
+            plan.append((faults.restart_robot, "restart_robot"))
+    if faults.kill_controller is not None:
+        plan.append((faults.kill_controller, "kill_controller"))
+    events: dict[str, float] = {}
+    for when, what in sorted(plan):
+        clock.sleep_until(start + when)
+        if what == "kill_controller":
+            children["controller"].kill()
+        elif what == "kill_robot" and faults.kill_robot is not None:
+            children[f"robot_{faults.kill_robot[0]}"].kill()
+        elif what == "restart_robot" and faults.kill_robot is not None:
+            i = faults.kill_robot[0]
+            x, y, th = recorder.last_pose(i)
+            child = _Child(f"robot_{i}", robot_argv(i, f"{x!r},{y!r},{th!r}"), log)
+            children[f"robot_{i}"] = child
+            if not child.ready.wait(ready_timeout):
+                raise RuntimeError(f"restarted robot_{i} was not ready")
+            child.start(start)
+        events[what] = clock.now() - start
+    return events
+
+
+def _finish(children: dict[str, _Child], timeout: float) -> None:
+    """Wait for the processes to end by themselves; SIGTERM, then SIGKILL, stragglers."""
+    deadline = time.time() + timeout
+    for child in children.values():
+        try:
+            child.proc.wait(max(0.1, deadline - time.time()))
+        except subprocess.TimeoutExpired:
+            child.proc.send_signal(signal.SIGTERM)
+            try:
+                child.proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                child.kill()
+
+
+def _load_json(path: Path) -> dict[str, Any]:
+    try:
+        return dict(json.loads(path.read_text()))
+    except (OSError, ValueError):
+        return {}
+
+
+def _load_diag(path: Path) -> dict[str, np.ndarray] | None:
+    try:
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError):
+        return None

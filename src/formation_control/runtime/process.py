@@ -1,0 +1,157 @@
+"""A node as a process: open the bus, warm the compiled code, say ``ready``, wait for the
+start time, tick until the scenario's end or a signal, then stop cleanly.
+
+The start time is ``--start-at`` (Unix epoch seconds), or, under ``formation launch``,
+the line ``start <epoch>`` the launcher writes on the process's standard input once
+every process is ready; without either, the next whole second. SIGTERM and SIGINT end
+the loop after the current tick; the controller then tells every robot to stop. On the
+way out a node writes its statistics (and the controller its diagnostics) where asked.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formation_control.params import ControllerParams
+from formation_control.runtime.clock import (
+    Clock,
+    DeferredClock,
+    ScaledClock,
+    WallClock,
+    run_ticks,
+)
+from formation_control.runtime.controller import ControllerNode
+from formation_control.runtime.robot import RobotNode, RobotSafety
+from formation_control.runtime.transport import TransportConfig, ZenohBus
+from formation_control.sim.setup import Setup
+from formation_control.state import FleetState
+
+
+@dataclass(frozen=True)
+class Timing:
+    """When a process starts and how fast its time runs (``rate`` 1: real time)."""
+
+    start: float | None = None
+    wait_start: bool = False
+    rate: float = 1.0
+
+
+def _stop_event() -> threading.Event:
+    stop = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+    return stop
+
+
+def _start_time(timing: Timing, stop: threading.Event) -> float | None:
+    """The agreed start (None when stopped while waiting for it)."""
+    print("ready", flush=True)
+    if timing.start is not None:
+        return timing.start
+    if not timing.wait_start:
+        return float(math.ceil(time.time()) + 1)
+    line = sys.stdin.readline()
+    if stop.is_set() or not line.startswith("start "):
+        return None
+    return float(line.split()[1])
+
+
+def _clock(timing: Timing, start: float) -> Clock:
+    return WallClock() if timing.rate == 1.0 else ScaledClock(start, timing.rate)
+
+
+def _write_json(path: Path | None, data: dict[str, Any]) -> None:
+    if path is not None:
+        path.write_text(json.dumps(data))
+
+
+def serve_robot(
+    setup: Setup,
+    params: ControllerParams,
+    seed: int,
+    index: int,
+    cfg: TransportConfig,
+    timing: Timing,
+    *,
+    safety: RobotSafety = RobotSafety(),
+    initial: FleetState | None = None,
+    loss: float = 0.0,
+    stats: Path | None = None,
+) -> int:
+    """Run robot ``index`` until the scenario's end; returns the exit status."""
+    stop = _stop_event()
+    dt = params.dt
+    steps = int(round(setup.duration / dt))
+    clock = DeferredClock(WallClock())
+    bus = ZenohBus(cfg, clock, f"robot_{index}")
+    try:
+        node = RobotNode(setup, index, dt, seed, bus, clock, 0.0, safety=safety,
+                         initial=initial, loss=loss)  # fmt: skip
+        node.warm_up()
+        start = _start_time(timing, stop)
+        if start is None:
+            return 0
+        clock.source = _clock(timing, start)
+        node.start = start
+        first = max(0, math.ceil((clock.now() - start) / dt))
+        missed = run_ticks(clock, start, dt, steps + 1, node.tick, first=first, stop=stop)
+        _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
+    finally:
+        bus.close()
+    return 0
+
+
+def serve_controller(
+    setup: Setup,
+    params: ControllerParams,
+    seed: int,
+    cfg: TransportConfig,
+    timing: Timing,
+    *,
+    state_timeout: float = 0.3,
+    loss: float = 0.0,
+    stats: Path | None = None,
+    diagnostics: Path | None = None,
+) -> int:
+    """Run the fleet controller until the scenario's end; returns the exit status."""
+    stop = _stop_event()
+    dt = params.dt
+    steps = int(round(setup.duration / dt))
+    clock = DeferredClock(WallClock())
+    bus = ZenohBus(cfg, clock, "formation_controller")
+    try:
+        node = ControllerNode(setup, params, seed, bus, clock, 0.0, steps,
+                              state_timeout=state_timeout, loss=loss)  # fmt: skip
+        node.warm_up()
+        start = _start_time(timing, stop)
+        if start is None:
+            return 0
+        clock.source = _clock(timing, start)
+        node.start = start
+        first = max(0, math.ceil((clock.now() - start) / dt - 0.5))
+        missed = run_ticks(clock, start, dt, steps, node.tick, phase=0.5, catch_up=False,
+                           first=first, stop=stop)  # fmt: skip
+        if not stop.is_set():  # let the robots execute the last tick's commands first
+            clock.sleep_until(start + (steps + 0.5) * dt)
+        node.stop_all()
+        time.sleep(0.05)  # let the stop commands leave before the session closes
+        _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
+        if diagnostics is not None:
+            np.savez(diagnostics, steered=node.steered, **node.diag)
+    finally:
+        bus.close()
+    return 0
