@@ -50,53 +50,108 @@ def _common(p: Any, *, node: bool) -> None:
     p.add_argument(
         "--seed", type=nonnegative_int, default=None, metavar="N", help="seed (default: file's)"
     )
-    p.add_argument("--rate", type=_positive, default=1.0, metavar="X",
-                   help="run X times faster than real time (default 1)")  # fmt: skip
-    p.add_argument("--drop", type=_fraction, default=0.0, metavar="P",
-                   help="drop this fraction of received states/commands (loss testing)")  # fmt: skip
+    p.add_argument(
+        "--rate",
+        type=_positive,
+        default=1.0,
+        metavar="X",
+        help="run X times faster than real time (default 1)",
+    )
+    p.add_argument(
+        "--drop",
+        type=_fraction,
+        default=0.0,
+        metavar="P",
+        help="drop this fraction of received states/commands (loss testing)",
+    )
     if not node:
         return
-    p.add_argument("--credentials", type=Path, default=None, metavar="FILE",
-                   help="user:password file for Zenoh authentication")  # fmt: skip
+    p.add_argument(
+        "--credentials",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="user:password file for Zenoh authentication",
+    )
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")
     p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT")
     p.add_argument("--mode", choices=("peer", "client"), default=None)
     p.add_argument("--domain", type=int, default=None, metavar="ID", help="ROS domain id")
     p.add_argument("--distro", default=None, help="ROS 2 message definitions (default kilted)")
-    p.add_argument("--config", type=Path, default=None, metavar="FILE",
-                   help="YAML file with a transport: section")  # fmt: skip
-    p.add_argument("--start-at", type=float, default=None, metavar="EPOCH",
-                   help="start time, Unix seconds (default: the next whole second)")  # fmt: skip
+    p.add_argument(
+        "--config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="YAML file with a transport: section",
+    )
+    p.add_argument(
+        "--start-at",
+        type=float,
+        default=None,
+        metavar="EPOCH",
+        help="start time, Unix seconds (default: the next whole second)",
+    )
     p.add_argument("--wait-start", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--stats", type=Path, default=None, metavar="FILE",
-                   help="write the node's statistics (JSON) here on exit")  # fmt: skip
+    p.add_argument(
+        "--stats",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write the node's statistics (JSON) here on exit",
+    )
 
 
 def add_parser(sub: Any) -> None:
     """Register the ``control``, ``robot`` and ``launch`` verbs."""
-    c = sub.add_parser("control", help="run the fleet controller as a networked process",
-                       description="The upper computer: the scenario's fleet controller at "
-                       "20 Hz, fed by the robots' states over Zenoh.")  # fmt: skip
+    c = sub.add_parser(
+        "control",
+        help="run the fleet controller as a networked process",
+        description="The upper computer: the scenario's fleet controller at "
+        "20 Hz, fed by the robots' states over Zenoh.",
+    )
     _common(c, node=True)
-    c.add_argument("--state-timeout", type=_positive, default=0.3, metavar="S",
-                   help="a robot silent this long leaves the fleet (default 0.3 s)")  # fmt: skip
-    c.add_argument("--diagnostics", type=Path, default=None, metavar="FILE",
-                   help="write the controller's forces and flags (npz) here on exit")  # fmt: skip
+    c.add_argument(
+        "--state-timeout",
+        type=_positive,
+        default=0.3,
+        metavar="S",
+        help="a robot silent this long leaves the fleet (default 0.3 s)",
+    )
+    c.add_argument(
+        "--diagnostics",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write the controller's forces and flags (npz) here on exit",
+    )
     c.set_defaults(func=run_control)
-    r = sub.add_parser("robot", help="run one robot as a networked process",
-                       description="One lower computer: robot N's plant, encoders and sonar "
-                       "ring, driven by the commands it receives over Zenoh.")  # fmt: skip
+    r = sub.add_parser(
+        "robot",
+        help="run one robot as a networked process",
+        description="One lower computer: robot N's plant, encoders and sonar "
+        "ring, driven by the commands it receives over Zenoh.",
+    )
     _common(r, node=True)
     r.add_argument("--id", type=nonnegative_int, required=True, metavar="N", help="robot index")
-    r.add_argument("--cmd-timeout", type=_positive, default=0.25, metavar="S",
-                   help="stop the wheels after S s without a command (default 0.25)")  # fmt: skip
-    r.add_argument("--initial", default=None, metavar="X,Y,THETA",
-                   help="start pose instead of the scenario's")  # fmt: skip
+    r.add_argument(
+        "--cmd-timeout",
+        type=_positive,
+        default=0.25,
+        metavar="S",
+        help="stop the wheels after S s without a command (default 0.25)",
+    )
+    r.add_argument(
+        "--initial", default=None, metavar="X,Y,THETA", help="start pose instead of the scenario's"
+    )
     r.set_defaults(func=run_robot)
-    la = sub.add_parser("launch", help="run the controller and every robot as processes",
-                        description="Start the controller and one process per robot on "
-                        "loopback, run the scenario, stop them, and write the outputs of "
-                        "formation run from what crossed the network.")  # fmt: skip
+    la = sub.add_parser(
+        "launch",
+        help="run the controller and every robot as processes",
+        description="Start the controller and one process per robot on "
+        "loopback, run the scenario, stop them, and write the outputs of "
+        "formation run from what crossed the network.",
+    )
     _common(la, node=False)
     la.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
     la.add_argument("--record", action="store_true", help="also write a rosbag into DIR/rosbag")
@@ -114,8 +169,9 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any, int]:
     return scenario, setup, params, seed if args.seed is None else args.seed
 
 
-def _config(args: argparse.Namespace, default_listen: tuple[str, ...],
-            default_connect: tuple[str, ...]) -> Any:  # fmt: skip
+def _config(
+    args: argparse.Namespace, default_listen: tuple[str, ...], default_connect: tuple[str, ...]
+) -> Any:
     from formation_control.runtime.transport import TransportConfig
 
     conf: dict[str, Any] = {}
@@ -129,8 +185,10 @@ def _config(args: argparse.Namespace, default_listen: tuple[str, ...],
             raise CLIError(f"--config {str(args.config)!r}: expected a transport: mapping")
         unknown = set(section) - _CONFIG_KEYS
         if unknown:
-            raise CLIError(f"--config {str(args.config)!r}: unknown transport key "
-                           f"{sorted(unknown)[0]!r}; expected {sorted(_CONFIG_KEYS)}")  # fmt: skip
+            raise CLIError(
+                f"--config {str(args.config)!r}: unknown transport key "
+                f"{sorted(unknown)[0]!r}; expected {sorted(_CONFIG_KEYS)}"
+            )
         conf.update(section)
     for key in _CONFIG_KEYS:
         value = getattr(args, key, None)
@@ -141,10 +199,13 @@ def _config(args: argparse.Namespace, default_listen: tuple[str, ...],
     creds = conf.get("credentials")
     try:
         return TransportConfig(
-            listen=tuple(str(e) for e in listen), connect=tuple(str(e) for e in connect),
-            mode=str(conf.get("mode", "peer")), credentials=Path(creds) if creds else None,
-            domain=int(conf.get("domain", 0)), distro=str(conf.get("distro", "kilted")),
-        )  # fmt: skip
+            listen=tuple(str(e) for e in listen),
+            connect=tuple(str(e) for e in connect),
+            mode=str(conf.get("mode", "peer")),
+            credentials=Path(creds) if creds else None,
+            domain=int(conf.get("domain", 0)),
+            distro=str(conf.get("distro", "kilted")),
+        )
     except (ValueError, TypeError) as exc:
         raise CLIError(f"transport: {exc}") from None
 
@@ -168,9 +229,18 @@ def run_control(args: argparse.Namespace) -> int:
 
     _, setup, params, seed = _load(args)
     cfg = _config(args, (DEFAULT_ENDPOINT,), ())
-    return _serve(serve_controller, setup, params, seed, cfg, _timing(args),
-                  state_timeout=args.state_timeout, loss=args.drop, stats=args.stats,
-                  diagnostics=args.diagnostics)  # fmt: skip
+    return _serve(
+        serve_controller,
+        setup,
+        params,
+        seed,
+        cfg,
+        _timing(args),
+        state_timeout=args.state_timeout,
+        loss=args.drop,
+        stats=args.stats,
+        diagnostics=args.diagnostics,
+    )
 
 
 def _pose(text: str) -> Any:
@@ -195,9 +265,19 @@ def run_robot(args: argparse.Namespace) -> int:
         raise CLIError(f"--id {args.id}: the scenario has robots 0-{setup.n - 1}")
     cfg = _config(args, (), (DEFAULT_ENDPOINT,))
     initial = _pose(args.initial) if args.initial else None
-    return _serve(serve_robot, setup, params, seed, args.id, cfg, _timing(args),
-                  safety=RobotSafety(cmd_timeout=args.cmd_timeout), initial=initial,
-                  loss=args.drop, stats=args.stats)  # fmt: skip
+    return _serve(
+        serve_robot,
+        setup,
+        params,
+        seed,
+        args.id,
+        cfg,
+        _timing(args),
+        safety=RobotSafety(cmd_timeout=args.cmd_timeout),
+        initial=initial,
+        loss=args.drop,
+        stats=args.stats,
+    )
 
 
 def run_launch(args: argparse.Namespace) -> int:
@@ -209,16 +289,33 @@ def run_launch(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_writable(out)
     if not args.quiet:
-        print(f"launching {setup.name}: 1 controller and {setup.n} robot processes, "
-              f"{setup.duration:g} s at {args.rate:g}x", file=sys.stderr)  # fmt: skip
+        print(
+            f"launching {setup.name}: 1 controller and {setup.n} robot processes, "
+            f"{setup.duration:g} s at {args.rate:g}x",
+            file=sys.stderr,
+        )
     try:
-        done = launch(args.file.resolve(), setup, params.dt, seed, out / "runtime",
-                      faults=Faults(loss=args.drop), rate=args.rate)  # fmt: skip
+        done = launch(
+            args.file.resolve(),
+            setup,
+            params.dt,
+            seed,
+            out / "runtime",
+            faults=Faults(loss=args.drop),
+            rate=args.rate,
+        )
     except RuntimeError as exc:
         raise CLIError(f"launch: {exc}") from None
     try:
-        run = write_run(setup, params, seed, done.result, out, controller=scenario.controller.type,
-                        outputs=Outputs(**scenario.outputs.model_dump()))  # fmt: skip
+        run = write_run(
+            setup,
+            params,
+            seed,
+            done.result,
+            out,
+            controller=scenario.controller.type,
+            outputs=Outputs(**scenario.outputs.model_dump()),
+        )
     except OSError as exc:
         raise CLIError(f"cannot write outputs to {str(out)!r}: {exc}") from None
     from formation_control.runtime.report import runtime_summary

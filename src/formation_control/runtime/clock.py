@@ -100,7 +100,7 @@ def run_ticks(
         clock.sleep_until(due)
         late = clock.now() - due
         if late > dt:
-            skip = 0 if catch_up else int(late // dt)
+            skip = 0 if catch_up else int(late / dt + 1e-9)
             missed += max(skip, 1)
             k += skip
             if k >= ticks:

@@ -58,8 +58,9 @@ def footprint(setup: Setup, xy: np.ndarray, theta: float) -> geometry.Shapes:
 
 
 def take(slots: SlotTargets, idx: np.ndarray) -> SlotTargets:
-    return SlotTargets(slots.xy[idx], slots.vel[idx], slots.acc[idx], slots.heading[idx],
-                       slots.rate[idx])  # fmt: skip
+    return SlotTargets(
+        slots.xy[idx], slots.vel[idx], slots.acc[idx], slots.heading[idx], slots.rate[idx]
+    )
 
 
 @dataclass
@@ -184,8 +185,7 @@ class ControllerNode:
         setup = self.setup
         now = self.clock.now()
         with self._lock:
-            state = FleetState(self.xy.copy(), self.theta.copy(), self.v.copy(),
-                               self.omega.copy())  # fmt: skip
+            state = FleetState(self.xy.copy(), self.theta.copy(), self.v.copy(), self.omega.copy())
             seen = np.isfinite(self.rx)
             fresh = seen & (now - self.rx <= self.state_timeout)
         lost = seen & ~fresh
@@ -214,9 +214,15 @@ class ControllerNode:
         for j, i in enumerate(idx):  # one message per robot (I/O)
             self.pub_cmd[i].put(wire.encode_twist(float(v[j]), float(w[j]), d))
             self.pub_slot[i].put(
-                wire.encode_pose_stamped(stamp, names.WORLD, float(assigned[j, 0]),
-                                         float(assigned[j, 1]), float(slots.heading[j]), d)
-            )  # fmt: skip
+                wire.encode_pose_stamped(
+                    stamp,
+                    names.WORLD,
+                    float(assigned[j, 0]),
+                    float(assigned[j, 1]),
+                    float(slots.heading[j]),
+                    d,
+                )
+            )
         if k < self.ticks:
             self.steered[k, idx] = True
             for name in DIAGNOSTICS:
@@ -231,11 +237,17 @@ class ControllerNode:
         setup = self.setup
         ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
         state = setup.initial
-        ctrl.step(state, setup.slots(0.0, state), setup.obstacles, ctrl.initial_memory(state),
-                  np.random.default_rng(0))  # fmt: skip
+        ctrl.step(
+            state,
+            setup.slots(0.0, state),
+            setup.obstacles,
+            ctrl.initial_memory(state),
+            np.random.default_rng(0),
+        )
         pose = wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        wire.decode_odometry(wire.encode_odometry(pose, "a", "b", distro=self.bus.distro),
-                             self.bus.distro)  # fmt: skip
+        wire.decode_odometry(
+            wire.encode_odometry(pose, "a", "b", distro=self.bus.distro), self.bus.distro
+        )
         wire.encode_twist(0.0, 0.0, self.bus.distro)
         wire.encode_pose_stamped(0, "a", 0.0, 0.0, 0.0, self.bus.distro)
 

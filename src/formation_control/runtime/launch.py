@@ -84,9 +84,12 @@ class _Child:
 
     def _read(self) -> None:
         assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            if line.strip() == "ready":
-                self.ready.set()
+        try:
+            for line in self.proc.stdout:
+                if line.strip() == "ready":
+                    self.ready.set()
+        except (ValueError, OSError):  # the pipe was closed under the reader
+            pass
 
     def start(self, t: float) -> None:
         assert self.proc.stdin is not None
@@ -100,6 +103,12 @@ class _Child:
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait()
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            if pipe is not None:
+                try:
+                    pipe.close()
+                except OSError:
+                    pass
 
 
 def launch(
@@ -129,22 +138,54 @@ def launch(
         try:
             recorder = Recorder(setup, dt, 0.0, steps + 1, bus)
             base = [sys.executable, "-m", "formation_control"]
-            common = ["--seed", str(seed), "--credentials", str(creds), "--wait-start",
-                      "--rate", repr(rate), "--drop", repr(faults.loss), *extra]  # fmt: skip
+            common = [
+                "--seed",
+                str(seed),
+                "--credentials",
+                str(creds),
+                "--wait-start",
+                "--rate",
+                repr(rate),
+                "--drop",
+                repr(faults.loss),
+                *extra,
+            ]
 
             def robot_argv(i: int, initial: str | None = None) -> list[str]:
-                argv = [*base, "robot", str(scenario_file), "--id", str(i), *common,
-                        "--connect", ctl, "--connect", rec,
-                        "--stats", str(workdir / f"robot_{i}.json")]  # fmt: skip
+                argv = [
+                    *base,
+                    "robot",
+                    str(scenario_file),
+                    "--id",
+                    str(i),
+                    *common,
+                    "--connect",
+                    ctl,
+                    "--connect",
+                    rec,
+                    "--stats",
+                    str(workdir / f"robot_{i}.json"),
+                ]
                 return argv + (["--initial", initial] if initial else [])
 
             children["controller"] = _Child(
                 "controller",
-                [*base, "control", str(scenario_file), *common, "--listen", ctl, "--connect",
-                 rec, "--stats", str(workdir / "controller.json"),
-                 "--diagnostics", str(workdir / "diagnostics.npz")],
+                [
+                    *base,
+                    "control",
+                    str(scenario_file),
+                    *common,
+                    "--listen",
+                    ctl,
+                    "--connect",
+                    rec,
+                    "--stats",
+                    str(workdir / "controller.json"),
+                    "--diagnostics",
+                    str(workdir / "diagnostics.npz"),
+                ],
                 log,
-            )  # fmt: skip
+            )
             for i in range(setup.n):
                 children[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
             _wait_ready(children, ready_timeout)
@@ -153,8 +194,9 @@ def launch(
             for child in children.values():
                 child.start(start)
             run_clock = ScaledClock(start, rate) if rate != 1.0 else clock
-            events = _run_faults(children, faults, run_clock, start, recorder, robot_argv,
-                                 ready_timeout, log)  # fmt: skip
+            events = _run_faults(
+                children, faults, run_clock, start, recorder, robot_argv, ready_timeout, log
+            )
             run_clock.sleep_until(start + setup.duration + 4 * dt)
             _finish(children, timeout=30.0 + 0.05 * setup.n)
         finally:
@@ -164,8 +206,9 @@ def launch(
             log.close()
     diag = _load_diag(workdir / "diagnostics.npz")
     robots = [_load_json(workdir / f"robot_{i}.json") for i in range(setup.n)]
-    return Launched(recorder.result(diag), robots, _load_json(workdir / "controller.json"),
-                    events, start)  # fmt: skip
+    return Launched(
+        recorder.result(diag), robots, _load_json(workdir / "controller.json"), events, start
+    )
 
 
 def _wait_ready(children: dict[str, _Child], timeout: float) -> None:

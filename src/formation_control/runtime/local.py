@@ -13,7 +13,7 @@ from formation_control.params import ControllerParams
 from formation_control.runtime.clock import ManualClock
 from formation_control.runtime.controller import ControllerNode
 from formation_control.runtime.recorder import Recorder
-from formation_control.runtime.robot import RobotNode, RobotSafety
+from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
 from formation_control.runtime.transport import LocalBus
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
@@ -33,7 +33,7 @@ def run_local(
     seed: int,
     *,
     loss: float = 0.0,
-    safety: RobotSafety = RobotSafety(),
+    safety: RobotSafety = DEFAULT_SAFETY,
     start: float = 1_000_000.0,
     on_tick: Any = None,
 ) -> LocalRun:

@@ -31,7 +31,7 @@ from formation_control.runtime.clock import (
     run_ticks,
 )
 from formation_control.runtime.controller import ControllerNode
-from formation_control.runtime.robot import RobotNode, RobotSafety
+from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
 from formation_control.runtime.transport import TransportConfig, ZenohBus
 from formation_control.sim.setup import Setup
 from formation_control.state import FleetState
@@ -87,7 +87,7 @@ def serve_robot(
     cfg: TransportConfig,
     timing: Timing,
     *,
-    safety: RobotSafety = RobotSafety(),
+    safety: RobotSafety = DEFAULT_SAFETY,
     initial: FleetState | None = None,
     loss: float = 0.0,
     stats: Path | None = None,
@@ -99,8 +99,9 @@ def serve_robot(
     clock = DeferredClock(WallClock())
     bus = ZenohBus(cfg, clock, f"robot_{index}")
     try:
-        node = RobotNode(setup, index, dt, seed, bus, clock, 0.0, safety=safety,
-                         initial=initial, loss=loss)  # fmt: skip
+        node = RobotNode(
+            setup, index, dt, seed, bus, clock, 0.0, safety=safety, initial=initial, loss=loss
+        )
         node.warm_up()
         start = _start_time(timing, stop)
         if start is None:
@@ -134,8 +135,9 @@ def serve_controller(
     clock = DeferredClock(WallClock())
     bus = ZenohBus(cfg, clock, "formation_controller")
     try:
-        node = ControllerNode(setup, params, seed, bus, clock, 0.0, steps,
-                              state_timeout=state_timeout, loss=loss)  # fmt: skip
+        node = ControllerNode(
+            setup, params, seed, bus, clock, 0.0, steps, state_timeout=state_timeout, loss=loss
+        )
         node.warm_up()
         start = _start_time(timing, stop)
         if start is None:
@@ -143,15 +145,17 @@ def serve_controller(
         clock.source = _clock(timing, start)
         node.start = start
         first = max(0, math.ceil((clock.now() - start) / dt - 0.5))
-        missed = run_ticks(clock, start, dt, steps, node.tick, phase=0.5, catch_up=False,
-                           first=first, stop=stop)  # fmt: skip
+        missed = run_ticks(
+            clock, start, dt, steps, node.tick, phase=0.5, catch_up=False, first=first, stop=stop
+        )
         if not stop.is_set():  # let the robots execute the last tick's commands first
             clock.sleep_until(start + (steps + 0.5) * dt)
         node.stop_all()
         time.sleep(0.05)  # let the stop commands leave before the session closes
         _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
         if diagnostics is not None:
-            np.savez(diagnostics, steered=node.steered, **node.diag)
+            arrays: dict[str, Any] = {"steered": node.steered, **node.diag}
+            np.savez(diagnostics, **arrays)
     finally:
         bus.close()
     return 0

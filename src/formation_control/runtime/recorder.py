@@ -32,8 +32,9 @@ def forward_fill(a: np.ndarray, valid: np.ndarray, before: Any) -> np.ndarray:
     one before it, or by ``before`` where there is none."""
     t = np.arange(a.shape[0])[:, None]
     last = np.maximum.accumulate(np.where(valid, t, -1), axis=0)
-    out = np.take_along_axis(a, np.maximum(last, 0).reshape(last.shape + (1,) * (a.ndim - 2)),
-                             axis=0)  # fmt: skip
+    out = np.take_along_axis(
+        a, np.maximum(last, 0).reshape(last.shape + (1,) * (a.ndim - 2)), axis=0
+    )
     missing = (last < 0).reshape(last.shape + (1,) * (a.ndim - 2))
     return np.where(missing, before, out)
 
@@ -153,7 +154,7 @@ class Recorder:
         c = forward_fill(cmd, np.isfinite(cmd[..., 0]), 0.0)
         c[-1] = c[-2] if m > 1 else 0.0
         half = 0.5 * setup.robot.wheel_base * c[..., 1]
-        t = np.arange(m) * self.dt
+        t = np.arange(m, dtype=np.float64) * self.dt
         has_slot = np.isfinite(slot[..., 0])
         if not has_slot.all():
             for k in np.flatnonzero(~has_slot.all(axis=1)):  # nominal slots where unsteered

@@ -11,13 +11,18 @@ import numpy as np
 
 def latency_ms(robots: list[dict[str, Any]]) -> dict[str, float | int | None]:
     """p50 / p99 / max of the command latency over every robot, ms (stamp to receipt)."""
-    lat = np.concatenate([np.asarray(r.get("latency_s", []), dtype=float) for r in robots]
-                         or [np.zeros(0)])  # fmt: skip
+    lat = np.concatenate(
+        [np.asarray(r.get("latency_s", []), dtype=float) for r in robots] or [np.zeros(0)]
+    )
     if lat.size == 0:
         return {"count": 0, "p50": None, "p99": None, "max": None}
     p50, p99 = np.percentile(lat, [50, 99]) * 1e3
-    return {"count": int(lat.size), "p50": round(float(p50), 3), "p99": round(float(p99), 3),
-            "max": round(float(lat.max() * 1e3), 3)}  # fmt: skip
+    return {
+        "count": int(lat.size),
+        "p50": round(float(p50), 3),
+        "p99": round(float(p99), 3),
+        "max": round(float(lat.max() * 1e3), 3),
+    }
 
 
 def runtime_summary(done: Any) -> str:

@@ -50,6 +50,9 @@ class RobotSafety:
     max_age: float | None = 0.25  # None: no stamp check (clocks not synchronised)
 
 
+DEFAULT_SAFETY = RobotSafety()
+
+
 @dataclass
 class CommandCounts:
     received: int = 0
@@ -66,12 +69,16 @@ def one_robot_setup(setup: Setup, i: int, initial: FleetState | None = None) -> 
     if not 0 <= i < setup.n:
         raise ValueError(f"robot id {i}: the scenario has robots 0-{setup.n - 1}")
     s = setup.initial
-    start = initial or FleetState(s.xy[i : i + 1], s.theta[i : i + 1], s.v[i : i + 1],
-                                  s.omega[i : i + 1])  # fmt: skip
+    start = initial or FleetState(
+        s.xy[i : i + 1], s.theta[i : i + 1], s.v[i : i + 1], s.omega[i : i + 1]
+    )
     return dataclasses.replace(
-        setup, offsets=setup.offsets[i : i + 1], group=setup.group[i : i + 1], initial=start,
+        setup,
+        offsets=setup.offsets[i : i + 1],
+        group=setup.group[i : i + 1],
+        initial=start,
         leader_robots=(),
-    )  # fmt: skip
+    )
 
 
 @dataclass
@@ -85,7 +92,7 @@ class RobotNode:
     bus: Bus
     clock: Clock
     start: float
-    safety: RobotSafety = RobotSafety()
+    safety: RobotSafety = DEFAULT_SAFETY
     initial: FleetState | None = None
     loss: float = 0.0
     counts: CommandCounts = field(default_factory=CommandCounts)
@@ -179,28 +186,46 @@ class RobotNode:
         i, d = self.index, self.distro
         stamp = int(round((self.start + k * self.dt) * 1e9))
         nz = self.setup.noise
-        mine = wire.Pose2D(stamp, float(measured.xy[0, 0]), float(measured.xy[0, 1]),
-                           float(measured.theta[0]), float(measured.v[0]),
-                           float(measured.omega[0]))  # fmt: skip
+        mine = wire.Pose2D(
+            stamp,
+            float(measured.xy[0, 0]),
+            float(measured.xy[0, 1]),
+            float(measured.theta[0]),
+            float(measured.v[0]),
+            float(measured.omega[0]),
+        )
         base = names.base_link(i)
         self.pub_odom.put(
-            wire.encode_odometry(mine, names.WORLD, base, nz.position_sigma**2,
-                                 nz.heading_sigma**2, d)  # fmt: skip
+            wire.encode_odometry(
+                mine, names.WORLD, base, nz.position_sigma**2, nz.heading_sigma**2, d
+            )
         )
         s = self.state
-        truth = wire.Pose2D(stamp, float(s.xy[0, 0]), float(s.xy[0, 1]), float(s.theta[0]),
-                            float(s.v[0]), float(s.omega[0]))  # fmt: skip
-        self.pub_truth.put(wire.encode_odometry(truth, names.WORLD, base, distro=d))
-        self.pub_tf.put(
-            wire.encode_tf(stamp, names.WORLD, base, mine.x, mine.y, mine.theta, d)
+        truth = wire.Pose2D(
+            stamp,
+            float(s.xy[0, 0]),
+            float(s.xy[0, 1]),
+            float(s.theta[0]),
+            float(s.v[0]),
+            float(s.omega[0]),
         )
+        self.pub_truth.put(wire.encode_odometry(truth, names.WORLD, base, distro=d))
+        self.pub_tf.put(wire.encode_tf(stamp, names.WORLD, base, mine.x, mine.y, mine.theta, d))
         ring = self.sensing.ring
         if ring is not None and ranges is not None and k % self.sensing.every == 0:
             fov = math.radians(ring.cone_deg)
             for kk, pub in enumerate(self.pub_sonar):
                 pub.put(
-                    wire.encode_range(stamp, names.sonar_frame(i, kk), float(ranges[0, kk]), fov,
-                                      0.02, ring.max_range, ring.noise**2, d)  # fmt: skip
+                    wire.encode_range(
+                        stamp,
+                        names.sonar_frame(i, kk),
+                        float(ranges[0, kk]),
+                        fov,
+                        0.02,
+                        ring.max_range,
+                        ring.noise**2,
+                        d,
+                    )
                 )
 
     def warm_up(self) -> None:

@@ -180,8 +180,9 @@ class ZenohBus:
         self._ident += 1
         c = self.cfg
         self._token(
-            wire.entity_token(c.domain, self._zid, self._ident, kind, self.node, topic, msgtype,
-                              distro=c.distro)  # fmt: skip
+            wire.entity_token(
+                c.domain, self._zid, self._ident, kind, self.node, topic, msgtype, distro=c.distro
+            )
         )
 
     def publisher(self, topic: str, msgtype: str) -> Publisher:

@@ -165,7 +165,9 @@ def _header(ts: Any, ns: int, frame: str) -> Any:
 
 def _yaw(ts: Any, theta: float) -> Any:
     half = 0.5 * theta
-    return ts.types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+    return ts.types["geometry_msgs/msg/Quaternion"](
+        x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)
+    )
 
 
 def _theta(q: Any) -> float:
@@ -245,8 +247,9 @@ def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
     _finite(ODOMETRY, p.x, p.y, q.z, q.w, lin.x, ang.z)
     if abs(float(q.z) ** 2 + float(q.w) ** 2 - 1.0) > 1e-6:
         raise WireError(f"{ODOMETRY}: orientation is not a unit yaw quaternion")
-    return Pose2D(_ns(msg.header.stamp), float(p.x), float(p.y), _theta(q), float(lin.x),
-                  float(ang.z))  # fmt: skip
+    return Pose2D(
+        _ns(msg.header.stamp), float(p.x), float(p.y), _theta(q), float(lin.x), float(ang.z)
+    )
 
 
 def encode_range(
@@ -305,9 +308,14 @@ def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int,
 
 
 def encode_tf(
-    stamp_ns: int, parent: str, child: str, x: float, y: float, theta: float,
+    stamp_ns: int,
+    parent: str,
+    child: str,
+    x: float,
+    y: float,
+    theta: float,
     distro: str = DEFAULT_DISTRO,
-) -> bytes:  # fmt: skip
+) -> bytes:
     """A TFMessage with one planar transform parent -> child."""
     ts = typestore(distro)
     t = ts.types

@@ -1,0 +1,124 @@
+"""The runtime over real Zenoh sessions on loopback (ports chosen free at test time):
+authentication, ROS 2 graph tokens, and one short launched run against the simulator."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+zenoh = pytest.importorskip("zenoh")
+
+from formation_control.runtime import names, wire  # noqa: E402
+from formation_control.runtime.clock import WallClock  # noqa: E402
+from formation_control.runtime.launch import free_port, write_credentials  # noqa: E402
+from formation_control.runtime.transport import TransportConfig, ZenohBus  # noqa: E402
+
+
+def _wait(pred, timeout=10.0):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return pred()
+
+
+def test_a_peer_without_credentials_delivers_no_command_and_reads_no_state(tmp_path):
+    creds = write_credentials(tmp_path)
+    wrong = tmp_path / "wrong"
+    wrong.write_text("formation:not-the-password\n")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    clock = WallClock()
+    robot = ZenohBus(TransportConfig(listen=(endpoint,), credentials=creds), clock, "robot_0")
+    buses = [robot]
+    try:
+        commands: dict[str, list[bytes]] = {"friend": [], "intruder": []}
+        robot.subscribe(
+            names.cmd_vel(0),
+            wire.TWIST,
+            lambda p, a: commands["friend" if p == b"F" else "intruder"].append(p),
+        )
+        state = robot.publisher(names.odom(0), wire.ODOMETRY)
+        peers = {}
+        for name, cfg in {
+            "friend": TransportConfig(connect=(endpoint,), credentials=creds),
+            "anonymous": TransportConfig(connect=(endpoint,)),
+            "wrong": TransportConfig(connect=(endpoint,), credentials=wrong),
+        }.items():
+            bus = ZenohBus(cfg, clock, name)
+            buses.append(bus)
+            got: list[bytes] = []
+            bus.subscribe(names.odom(0), wire.ODOMETRY, lambda p, a, got=got: got.append(p))
+            peers[name] = (bus.publisher(names.cmd_vel(0), wire.TWIST), got)
+
+        def exchange():
+            state.put(b"S")
+            peers["friend"][0].put(b"F")
+            peers["anonymous"][0].put(b"X")
+            peers["wrong"][0].put(b"X")
+            return len(commands["friend"]) >= 5 and len(peers["friend"][1]) >= 5
+
+        assert _wait(exchange, timeout=20.0), "the authenticated peer never got through"
+        for _ in range(10):  # a little longer, for anything late from the others
+            exchange()
+            time.sleep(0.05)
+        assert commands["intruder"] == []
+        assert peers["anonymous"][1] == [] and peers["wrong"][1] == []
+    finally:
+        for bus in buses:
+            bus.close()
+
+
+def test_nodes_declare_ros2_liveliness_tokens(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    clock = WallClock()
+    node = ZenohBus(TransportConfig(listen=(endpoint,)), clock, "robot_3")
+    node.publisher(names.odom(3), wire.ODOMETRY)
+    viewer = zenoh.open(
+        __import__("formation_control.runtime.transport", fromlist=["zenoh_config"]).zenoh_config(
+            TransportConfig(connect=(endpoint,))
+        )
+    )
+    try:
+        keys: list[str] = []
+
+        def look():
+            keys[:] = [
+                str(r.ok.key_expr)
+                for r in viewer.liveliness().get("@ros2_lv/0/**")
+                if r.ok is not None
+            ]
+            return any("/MP/" in k for k in keys)
+
+        assert _wait(look, timeout=20.0)
+        assert any(k.endswith("/NN/%/%/robot_3") for k in keys)
+        assert any("%robot_3%odom/nav_msgs::msg::dds_::Odometry_/RIHS01_" in k for k in keys)
+    finally:
+        viewer.close()
+        node.close()
+
+
+@pytest.mark.slow
+def test_formation_launch_matches_formation_run(tmp_path):
+    from formation_control.cli.main import main
+
+    scenario = tmp_path / "sim.yaml"
+    assert main(["init", "simulation", str(scenario)]) == 0
+    text = scenario.read_text().replace("seed: 0", "seed: 0\nduration: 6.0")
+    scenario.write_text(text)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    assert main(["launch", str(scenario), "--out", str(tmp_path / "launch"), "--quiet"]) == 0
+    ran = json.loads((tmp_path / "run" / "summary.json").read_text())
+    launched = json.loads((tmp_path / "launch" / "summary.json").read_text())
+    assert launched["steps"] == ran["steps"] == 120
+    assert launched["collision_steps"] == {"robot_robot": 0, "robot_obstacle": 0}
+    assert launched["limit_violations"] == 0
+    for i in map(str, range(1, 6)):
+        a, b = ran["tracking_error_mm"][i]["rms"], launched["tracking_error_mm"][i]["rms"]
+        assert abs(b - a) <= 0.2 * a + 0.5  # within 20 % (and half a mm of rounding)
+    rt = json.loads((tmp_path / "launch" / "runtime.json").read_text())
+    assert rt["robots_reporting"] == 5
+    assert rt["commands"]["accepted"] >= 0.95 * 5 * 120
+    assert rt["commands"]["malformed"] == 0 and rt["states"]["malformed"] == 0
