@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper bench-runtime
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -56,6 +56,9 @@ bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: c
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
+
+bench-runtime: $(TEST_STAMP)  ## launched runs over Zenoh: agreement, loss, faults, 50 robots (~15 min)
+	$(BIN)/python benchmarks/runtime.py > docs/benchmarks/runtime.md
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

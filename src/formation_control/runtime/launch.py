@@ -252,6 +252,7 @@ def _run_faults(
         elif what == "restart_robot" and faults.kill_robot is not None:
             i = faults.kill_robot[0]
             x, y, th = recorder.last_pose(i)
+            events["restart_spawned"] = clock.now() - start
             child = _Child(f"robot_{i}", robot_argv(i, f"{x!r},{y!r},{th!r}"), log)
             children[f"robot_{i}"] = child
             if not child.ready.wait(ready_timeout):

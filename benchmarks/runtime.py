@@ -1,0 +1,214 @@
+"""The runtime's numbers: launched runs (controller and robots as processes over Zenoh on
+loopback, wall-clock 20 Hz) against ``formation run``, under message loss, a dead robot,
+a dead controller, a restarted robot, and 50 robot processes.
+
+Prints a Markdown report (``make bench-runtime`` writes docs/benchmarks/runtime.md).
+Takes about 15 minutes: every run is in real time. ``--only NAME`` runs one part.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from formation_control.bench.machine import describe_machine
+from formation_control.runtime.launch import Faults, launch
+from formation_control.runtime.report import latency_ms
+from formation_control.scenario import dump_scenario, load, load_builtin
+from formation_control.sim import metrics
+from formation_control.sim.simulator import simulate
+
+PARTS = ("agreement", "loss", "dead_robot", "dead_controller", "restart", "many")
+
+
+def _file(folder: Path, name: str, scenario: Any) -> Path:
+    path = folder / f"{name}.yaml"
+    path.write_text(dump_scenario(scenario))
+    return path
+
+
+def _launch(path: Path, folder: Path, faults: Faults | None = None) -> tuple[Any, Any, Any]:
+    _, setup, params, seed = load(path)
+    done = launch(path, setup, params.dt, seed, folder / path.stem, faults=faults or Faults())
+    return done, setup, seed
+
+
+def _row(summary: dict[str, Any]) -> dict[str, Any]:
+    errs = summary["tracking_error_mm"]
+    rms = [v["rms"] for v in errs.values()]
+    steady = [v["steady_mean"] for v in errs.values() if v["steady_mean"] is not None]
+    return {
+        "collisions": summary["collision_steps"]["robot_robot"]
+        + summary["collision_steps"]["robot_obstacle"],
+        "min_rr_m": summary["min_clearance_m"]["robot_robot"],
+        "rms_mm": round(float(np.mean(rms)), 1),
+        "steady_mm": round(float(np.mean(steady)), 1) if steady else None,
+        "max_mm": max(v["max"] for v in errs.values()),
+        "recovery_s": summary["recovery_s"],
+    }
+
+
+def _table(rows: list[tuple[str, dict[str, Any]]]) -> str:
+    keys = list(rows[0][1])
+    out = ["| run | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    out += ["| " + name + " | " + " | ".join(str(r[k]) for k in keys) + " |" for name, r in rows]
+    return "\n".join(out)
+
+
+def agreement(folder: Path) -> str:
+    lines = ["## Agreement with `formation run` (and 20 % message loss)", ""]
+    rows = []
+    for name in ("entity", "simulation"):
+        sc, setup, params, seed = load_builtin(name)
+        path = _file(folder, name, sc)
+        ref = metrics.summarize(simulate(setup, params, seed), setup, name, "default", seed)
+        done, _, _ = _launch(path, folder)
+        net = metrics.summarize(done.result, setup, name, "default", seed)
+        rows.append((f"{name}: formation run", _row(ref)))
+        rows.append((f"{name}: formation launch", _row(net) | {}))
+        lines.append(
+            f"- {name} launched: command latency {latency_ms(done.robots)} ms, "
+            f"missed ticks controller {done.controller.get('missed_ticks')}, "
+            f"robots max {max(r.get('missed_ticks', 0) for r in done.robots)}"
+        )
+        if name == "entity":
+            lossy, _, _ = _launch(path, folder / "loss", Faults(loss=0.2))
+            s = metrics.summarize(lossy.result, setup, name, "default", seed)
+            rows.append((f"{name}: launch, 20 % loss", _row(s)))
+            lost = lossy.controller.get("states", {}).get("lost")
+            cmd_lost = sum(r.get("commands", {}).get("lost", 0) for r in lossy.robots)
+            lines.append(f"- entity with 20 % loss: {lost} states and {cmd_lost} commands dropped")
+    return "\n".join([*lines, "", _table(rows), ""])
+
+
+def dead_robot(folder: Path) -> str:
+    sc, setup, params, seed = load_builtin("simulation")
+    path = _file(folder, "simulation_dead", sc)
+    done, setup, seed = _launch(path, folder, Faults(kill_robot=(2, 30.0)))
+    res = done.result
+    s = metrics.summarize(res, setup, "simulation", "default", seed)
+    err = metrics.tracking_error(res)
+    t = res.t
+    others = [i for i in range(setup.n) if i != 2]
+    late = (t >= 40.0) & (t <= 75.0)
+    return "\n".join([
+        "## A robot killed at 30 s (simulation, robot 2 of 0-4)", "",
+        f"- killed at run time {done.events.get('kill_robot')} s",
+        f"- collisions (robot-robot, robot-obstacle, the dead robot included): "
+        f"{s['collision_steps']}; min clearance {s['min_clearance_m']}",
+        f"- the others' tracking error 40-75 s: mean {1e3 * err[late][:, others].mean():.1f} mm,"
+        f" max {1e3 * err[late][:, others].max():.1f} mm",
+        "",
+    ])  # fmt: skip
+
+
+def dead_controller(folder: Path) -> str:
+    sc, setup, params, seed = load_builtin("entity")
+    sc = sc.model_copy(update={"duration": 20.0})
+    path = _file(folder, "entity_dead_controller", sc)
+    done, setup, _ = _launch(path, folder, Faults(kill_controller=10.0))
+    res = done.result
+    t_kill = done.events["kill_controller"]
+    moving = (np.abs(res.v) > 0) | (np.abs(res.omega) > 0)
+    after = res.t > t_kill
+    still = np.flatnonzero(after & ~moving.any(axis=1))
+    stop = float(res.t[still[0]] - t_kill) if still.size else None
+    stays = bool(still.size and not moving[still[0] :].any())
+    return "\n".join([
+        "## The controller killed at 10 s (entity, 3 robots)", "",
+        f"- killed at run time {t_kill:.3f} s; every robot at rest (executed v = omega = 0) "
+        f"{stop:.3f} s later and stayed so: {stays}" if stop is not None
+        else "- the robots did not all stop",
+        f"- watchdog ticks per robot: {[r['commands']['watchdog_ticks'] for r in done.robots]}",
+        "",
+    ])  # fmt: skip
+
+
+def restart(folder: Path) -> str:
+    sc, setup, params, seed = load_builtin("entity")
+    sc = sc.model_copy(update={"duration": 25.0})
+    path = _file(folder, "entity_restart", sc)
+    done, setup, seed = _launch(path, folder, Faults(kill_robot=(1, 8.0), restart_robot=12.0))
+    diag = np.load(folder / path.stem / "diagnostics.npz")
+    steered = diag["steered"][:, 1]
+    t = np.arange(steered.shape[0]) * params.dt
+    t_restart = done.events["restart_robot"]
+    back = np.flatnonzero(steered & (t > t_restart))
+    s = metrics.summarize(done.result, setup, "entity", "default", seed)
+    # the restarted process is ready (numba loaded) before the clock above is read
+    return "\n".join([
+        "## A robot killed at 8 s and restarted at 12 s (entity, robot 1)", "",
+        f"- restart: process started at run time {done.events['restart_spawned']:.2f} s, "
+        f"ready (compiled code loaded) at {t_restart:.2f} s; steered again at "
+        f"{t[back[0]]:.2f} s ({t[back[0]] - t_restart:.2f} s later)" if back.size
+        else "- never steered again",
+        f"- out of the fleet from {t[np.flatnonzero(~steered & (t > 8.0))[0]]:.2f} s; "
+        f"collisions {s['collision_steps']}",
+        "",
+    ])  # fmt: skip
+
+
+def many(folder: Path) -> str:
+    sc, _, _, _ = load_builtin("entity")
+    data = yaml.safe_load(dump_scenario(sc))
+    data["robots"]["count"] = 50
+    data["formation"] = {"type": "circle", "radius": 4.0}
+    data["obstacles"] = []
+    data["duration"] = 20.0
+    data["metrics"] = {"steady_windows": [[5.0, 20.0]]}
+    path = folder / "many.yaml"
+    path.write_text(yaml.safe_dump(data))
+    t0 = time.time()
+    done, setup, seed = _launch(path, folder)
+    wall = time.time() - t0
+    lat = latency_ms(done.robots)
+    s = metrics.summarize(done.result, setup, "many", "default", seed)
+    comp = np.asarray(done.controller.get("compute_s", [0.0])) * 1e3
+    missed = [r.get("missed_ticks", 0) for r in done.robots]
+    return "\n".join([
+        "## 50 robot processes at 20 Hz (circle of radius 4 m, no obstacle, 20 s)", "",
+        "| command latency | p50 ms | p99 ms | max ms | commands |",
+        "|---|---|---|---|---|",
+        f"| controller stamp -> robot receipt | {lat['p50']} | {lat['p99']} | {lat['max']} | "
+        f"{lat['count']} |",
+        "",
+        f"- controller tick (state snapshot, step, 100 messages out): p50 "
+        f"{np.percentile(comp, 50):.1f} ms, p99 {np.percentile(comp, 99):.1f} ms, "
+        f"max {comp.max():.1f} ms",
+        f"- ticks missed by more than a period: controller {done.controller.get('missed_ticks')}, "
+        f"robots max {max(missed)} (sum {sum(missed)})",
+        f"- collisions {s['collision_steps']}; {wall:.0f} s wall for the whole launch",
+        "",
+    ])  # fmt: skip
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--only", choices=PARTS, action="append")
+    args = parser.parse_args()
+    parts = args.only or list(PARTS)
+    print("# Runtime benchmarks\n")
+    print(f"Machine: {describe_machine()}; **2 cores shared** with other work while measured, ")
+    print("so every process of a launch (1 controller, N robots, the recorder) competes for them.")
+    print("Command: `make bench-runtime` (`python benchmarks/runtime.py`).\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for name, fn in (("agreement", agreement), ("loss", None), ("dead_robot", dead_robot),
+                         ("dead_controller", dead_controller), ("restart", restart),
+                         ("many", many)):  # fmt: skip
+            if fn is None or name not in parts:
+                continue
+            t0 = time.time()
+            print(fn(folder))
+            print(f"({time.time() - t0:.0f} s)\n", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
