@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper bench-runtime
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper bench-runtime test-ros2
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -57,8 +57,19 @@ bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: c
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
 
+# The runtime's CDR bytes against ROS 2's serialiser: the PyPI builds of ROS 2 Kilted in
+# a venv of their own (large; not part of make test).
+ROS2_VENV := .venv-ros2
+test-ros2: $(BIN)/python
+	$(PY) -m venv $(ROS2_VENV) || python3 -m venv $(ROS2_VENV)
+	$(ROS2_VENV)/bin/python -m pip install --quiet -r requirements-test.lock \
+		'ros-kilted-rclpy[fastrtps]' ros-kilted-geometry-msgs ros-kilted-nav-msgs \
+		ros-kilted-sensor-msgs ros-kilted-std-msgs ros-kilted-builtin-interfaces
+	$(ROS2_VENV)/bin/python -m pip install --quiet --no-deps -e .
+	$(ROS2_VENV)/bin/pytest tests/test_runtime_ros2.py -v
+
 bench-runtime: $(TEST_STAMP)  ## launched runs over Zenoh: agreement, loss, faults, 50 robots (~15 min)
 	$(BIN)/python benchmarks/runtime.py > docs/benchmarks/runtime.md
 
 clean:
-	rm -rf $(VENV) results build *.egg-info
+	rm -rf $(VENV) $(ROS2_VENV) results build *.egg-info
