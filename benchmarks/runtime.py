@@ -9,6 +9,7 @@ Takes about 15 minutes: every run is in real time. ``--only NAME`` runs one part
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -165,8 +166,10 @@ def many(folder: Path) -> str:
     path = folder / "many.yaml"
     path.write_text(yaml.safe_dump(data))
     t0 = time.time()
+    load0 = os.getloadavg()[0]
     done, setup, seed = _launch(path, folder)
     wall = time.time() - t0
+    load1 = os.getloadavg()[0]
     lat = latency_ms(done.robots)
     s = metrics.summarize(done.result, setup, "many", "default", seed)
     comp = np.asarray(done.controller.get("compute_s", [0.0])) * 1e3
@@ -183,7 +186,8 @@ def many(folder: Path) -> str:
         f"max {comp.max():.1f} ms",
         f"- ticks missed by more than a period: controller {done.controller.get('missed_ticks')}, "
         f"robots max {max(missed)} (sum {sum(missed)})",
-        f"- collisions {s['collision_steps']}; {wall:.0f} s wall for the whole launch",
+        f"- collisions {s['collision_steps']}; {wall:.0f} s wall for the whole launch; "
+        f"1-minute load average {load0:.1f} before, {load1:.1f} after (2 cores)",
         "",
     ])  # fmt: skip
 

@@ -3,10 +3,11 @@ a recorder in this one, and the run's outputs from what crossed the network.
 
 The launcher picks two free loopback ports (the controller's and its own), writes
 fresh credentials (a random password, in a private temporary directory, never in the
-repository) that every process must present, starts ``formation control`` and one
-``formation robot`` per robot, waits until each has said ``ready``, hands them all the
-same start time, and records. Faults can be injected for tests and benchmarks: message
-loss, a robot killed (and restarted) at a given time, the controller killed.
+repository) that every process must present, starts ``formation control`` and then one
+``formation robot`` per robot (a few at a time, each batch once the last has said
+``ready``), hands them all the same start time, and records. Faults can be injected
+for tests and benchmarks: message loss, a robot killed (and restarted) at a given time,
+the controller killed.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from formation_control.runtime.recorder import Recorder
 from formation_control.runtime.transport import TransportConfig, ZenohBus
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
+
+STARTUP_BATCH = 4  # robot processes started at once
 
 
 @dataclass(frozen=True)
@@ -186,9 +189,15 @@ def launch(
                 ],
                 log,
             )
-            for i in range(setup.n):
-                children[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
             _wait_ready(children, ready_timeout)
+            # robots in small batches: 50 processes loading compiled code at once would
+            # starve each other (and the controller) of the machine's cores
+            for first in range(0, setup.n, STARTUP_BATCH):
+                batch = {}
+                for i in range(first, min(first + STARTUP_BATCH, setup.n)):
+                    batch[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
+                children.update(batch)
+                _wait_ready(batch, ready_timeout)
             start = time.time() + 1.0
             recorder.start = start
             for child in children.values():

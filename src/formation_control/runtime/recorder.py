@@ -1,5 +1,7 @@
 """What crossed the network during a run, as the simulator's :class:`SimResult`.
 
+Samples are queued as bytes while the run goes on and decoded afterwards.
+
 The recorder subscribes, like any other node, to every robot's ground truth, odometry,
 sonar readings, commands and slots, and files each sample at its tick: a stamped
 message at ``k = round((stamp - start) / dt)``, a command (a Twist has no header) at
@@ -15,6 +17,7 @@ diagnostics (``ControllerNode.diag``), filed by tick.
 from __future__ import annotations
 
 import threading
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -56,13 +59,25 @@ class Recorder:
         self.sonar = np.full((m, n, s), np.nan)
         self.malformed = 0
         self.distro = bus.distro
+        self._queue: deque[tuple[Any, bytes, bytes | None]] = deque()
+
+        def later(handler: Any) -> Any:  # keep the bytes now, decode them in flush()
+            return lambda payload, att: self._queue.append((handler, payload, att))
+
         for i in range(n):
-            bus.subscribe(names.ground_truth(i), wire.ODOMETRY, self._pose(i, self.truth))
-            bus.subscribe(names.odom(i), wire.ODOMETRY, self._pose(i, self.measured))
-            bus.subscribe(names.cmd_vel(i), wire.TWIST, self._cmd(i))
-            bus.subscribe(names.slot(i), wire.POSE_STAMPED, self._slot(i))
+            bus.subscribe(names.ground_truth(i), wire.ODOMETRY, later(self._pose(i, self.truth)))
+            bus.subscribe(names.odom(i), wire.ODOMETRY, later(self._pose(i, self.measured)))
+            bus.subscribe(names.cmd_vel(i), wire.TWIST, later(self._cmd(i)))
+            bus.subscribe(names.slot(i), wire.POSE_STAMPED, later(self._slot(i)))
             for k in range(s):
-                bus.subscribe(names.sonar(i, k), wire.RANGE, self._range(i, k))
+                bus.subscribe(names.sonar(i, k), wire.RANGE, later(self._range(i, k)))
+
+    def flush(self) -> None:
+        """Decode and file every sample received so far (the recorder only queues bytes
+        while the run goes on, to leave the machine to the nodes)."""
+        while self._queue:
+            handler, payload, att = self._queue.popleft()
+            handler(payload, att)
 
     def _tick(self, stamp_ns: int, command: bool = False) -> int | None:
         x = (stamp_ns * 1e-9 - self.start) / self.dt
@@ -130,6 +145,7 @@ class Recorder:
 
     def last_pose(self, i: int) -> tuple[float, float, float]:
         """Robot i's last recorded true pose (x, y, theta); its start without one."""
+        self.flush()
         with self._lock:
             rows = self.truth[:, i, :3]
             ok = np.flatnonzero(np.isfinite(rows[:, 0]))
@@ -141,6 +157,7 @@ class Recorder:
 
     def result(self, diag: dict[str, np.ndarray] | None = None) -> SimResult:
         """The run as a SimResult (gaps filled as the module docstring says)."""
+        self.flush()
         setup, m, n = self.setup, self.samples, self.setup.n
         with self._lock:
             truth, measured = self.truth.copy(), self.measured.copy()
