@@ -98,13 +98,16 @@ def dead_robot(folder: Path) -> str:
     t = res.t
     others = [i for i in range(setup.n) if i != 2]
     late = (t >= 40.0) & (t <= 75.0)
+    _, _, params, _ = load(path)
+    ref = metrics.tracking_error(simulate(setup, params, seed))[late][:, others]
     return "\n".join([
         "## A robot killed at 30 s (simulation, robot 2 of 0-4)", "",
         f"- killed at run time {done.events.get('kill_robot')} s",
         f"- collisions (robot-robot, robot-obstacle, the dead robot included): "
         f"{s['collision_steps']}; min clearance {s['min_clearance_m']}",
         f"- the others' tracking error 40-75 s: mean {1e3 * err[late][:, others].mean():.1f} mm,"
-        f" max {1e3 * err[late][:, others].max():.1f} mm",
+        f" max {1e3 * err[late][:, others].max():.1f} mm (formation run, nobody killed: mean"
+        f" {1e3 * ref.mean():.1f} mm, max {1e3 * ref.max():.1f} mm)",
         "",
     ])  # fmt: skip
 

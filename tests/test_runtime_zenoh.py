@@ -122,3 +122,29 @@ def test_formation_launch_matches_formation_run(tmp_path):
     assert rt["robots_reporting"] == 5
     assert rt["commands"]["accepted"] >= 0.95 * 5 * 120
     assert rt["commands"]["malformed"] == 0 and rt["states"]["malformed"] == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["robot", "{file}", "--id", "7"], "--id 7: the scenario has robots 0-2"),
+        (["robot", "{file}", "--id", "0", "--initial", "1,2"], "--initial: expected X,Y,THETA"),
+        (["control", "{file}", "--credentials", "{missing}"], "credentials file"),
+        (["control", "{file}", "--config", "{config}"], "unknown transport key 'port'"),
+        (["control", "{file}", "--mode", "router"], "invalid choice"),
+        (["launch", "{file}", "--out", "{out}", "--drop", "1.5"], "expected a number in [0, 1)"),
+    ],
+)
+def test_runtime_verbs_report_user_errors_in_one_line(tmp_path, capsys, argv, message):
+    from formation_control.cli.main import main
+
+    scenario = tmp_path / "entity.yaml"
+    assert main(["init", "entity", str(scenario)]) == 0
+    config = tmp_path / "config.yaml"
+    config.write_text("transport:\n  port: 7447\n")
+    capsys.readouterr()
+    fill = {"file": scenario, "missing": tmp_path / "nope", "config": config,
+            "out": tmp_path / "out"}  # fmt: skip
+    assert main([a.format(**fill) for a in argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("formation: error: ") and message in err[0]

@@ -109,7 +109,9 @@ def serve_robot(
         clock.source = _clock(timing, start)
         node.start = start
         first = max(0, math.ceil((clock.now() - start) / dt))
-        missed = run_ticks(clock, start, dt, steps + 1, node.tick, first=first, stop=stop)
+        missed = run_ticks(
+            clock, start, dt, steps + 1, node.tick, catch_up=False, first=first, stop=stop
+        )
         _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
     finally:
         bus.close()

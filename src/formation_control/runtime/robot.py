@@ -2,12 +2,12 @@
 commands it receives.
 
 Each tick k (at ``start + k dt``) the robot first executes the command it holds over
-the last period (the plant of :mod:`formation_control.sim.plant`, through the noise
-model's latency), then publishes what it measures: ``/robot_i/odom`` (the measured pose
-with its covariance and the encoder velocity), ``/tf`` (map -> robot_i/base_link), the
-sonar readings ``/robot_i/sonar_k`` at the ring's rate, and, being a simulated robot,
-its true pose on ``/robot_i/ground_truth`` (for scoring only; the controller never
-reads it).
+the last period (over every period since its last tick when it fell behind; the plant
+of :mod:`formation_control.sim.plant`, through the noise model's latency), then
+publishes what it measures: ``/robot_i/odom`` (the measured pose with its covariance
+and the encoder velocity), ``/tf`` (map -> robot_i/base_link), the sonar readings
+``/robot_i/sonar_k`` at the ring's rate, and, being a simulated robot, its true pose on
+``/robot_i/ground_truth`` (for scoring only; the controller never reads it).
 
 Safety, as a ROS 2 base controller does it:
 
@@ -106,6 +106,7 @@ class RobotNode:
         seq = np.random.SeedSequence(self.seed, spawn_key=(1000 + i,))
         self.rng_sense, self.rng_act, rng_loss = (np.random.default_rng(s) for s in seq.spawn(3))
         self.state = self.own.initial
+        self.last_tick: int | None = None
         self.exec_l, self.exec_r = np.zeros(1), np.zeros(1)
         zero = (np.zeros(1), np.zeros(1))
         self.queue: deque[tuple[Any, Any]] = deque([zero] * setup.noise.latency_ticks)
@@ -169,18 +170,25 @@ class RobotNode:
     # ---------------------------------------------------------------------- tick
 
     def tick(self, k: int) -> None:
-        """Execute the held command over the last period (k > 0), then publish."""
-        if k > 0:
-            v, w = self.command()
-            left, right = wheel_speeds(np.array([v]), np.array([w]), self.setup.robot.wheel_base)
-            self.queue.append((left, right))
-            apply_l, apply_r = self.queue.popleft()
-            self.state, self.exec_l, self.exec_r = self.plant.step(
-                self.state, apply_l, apply_r, self.exec_l, self.exec_r, self.dt, self.rng_act
-            )
-            self.sensing.after_step(self.state, self.rng_sense)
+        """Execute the held command over every period since the last tick (none at the
+        first), then publish the state at tick k. A robot that fell behind integrates
+        the periods it missed but publishes only the present."""
+        if self.last_tick is not None:
+            for _ in range(self.last_tick, k):
+                self._step()
+        self.last_tick = k
         measured, _, ranges = self.sensing.observe(k, self.state, self.rng_sense)
         self.publish(k, measured, ranges)
+
+    def _step(self) -> None:
+        v, w = self.command()
+        left, right = wheel_speeds(np.array([v]), np.array([w]), self.setup.robot.wheel_base)
+        self.queue.append((left, right))
+        apply_l, apply_r = self.queue.popleft()
+        self.state, self.exec_l, self.exec_r = self.plant.step(
+            self.state, apply_l, apply_r, self.exec_l, self.exec_r, self.dt, self.rng_act
+        )
+        self.sensing.after_step(self.state, self.rng_sense)
 
     def publish(self, k: int, measured: FleetState, ranges: Any) -> None:
         i, d = self.index, self.distro
