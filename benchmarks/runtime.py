@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -158,41 +159,48 @@ def restart(folder: Path) -> str:
     ])  # fmt: skip
 
 
-def many(folder: Path) -> str:
+def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
+    lines = [
+        "## Many robot processes at 20 Hz (circle of radius 4 m, no obstacle, 20 s)", "",
+        "| robots | latency p50 ms | p99 ms | max ms | commands | controller tick p50 / p99 ms"
+        " | missed ticks: controller / robots (sum) | collisions | truth samples lost"
+        " | load before / after |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]  # fmt: skip
     sc, _, _, _ = load_builtin("entity")
-    data = yaml.safe_load(dump_scenario(sc))
-    data["robots"]["count"] = 50
-    data["formation"] = {"type": "circle", "radius": 4.0}
-    data["obstacles"] = []
-    data["duration"] = 20.0
-    data["metrics"] = {"steady_windows": [[5.0, 20.0]]}
-    path = folder / "many.yaml"
-    path.write_text(yaml.safe_dump(data))
-    t0 = time.time()
-    load0 = os.getloadavg()[0]
-    done, setup, seed = _launch(path, folder)
-    wall = time.time() - t0
-    load1 = os.getloadavg()[0]
-    lat = latency_ms(done.robots)
-    s = metrics.summarize(done.result, setup, "many", "default", seed)
-    comp = np.asarray(done.controller.get("compute_s", [0.0])) * 1e3
-    missed = [r.get("missed_ticks", 0) for r in done.robots]
-    return "\n".join([
-        "## 50 robot processes at 20 Hz (circle of radius 4 m, no obstacle, 20 s)", "",
-        "| command latency | p50 ms | p99 ms | max ms | commands |",
-        "|---|---|---|---|---|",
-        f"| controller stamp -> robot receipt | {lat['p50']} | {lat['p99']} | {lat['max']} | "
-        f"{lat['count']} |",
+    for n in counts:
+        data = yaml.safe_load(dump_scenario(sc))
+        data["robots"]["count"] = n
+        data["formation"] = {"type": "circle", "radius": 4.0}
+        data["obstacles"] = []
+        data["duration"] = 20.0
+        data["metrics"] = {"steady_windows": [[5.0, 20.0]]}
+        path = folder / f"many_{n}.yaml"
+        path.write_text(yaml.safe_dump(data))
+        load0 = os.getloadavg()[0]
+        done, setup, seed = _launch(path, folder)
+        load1 = os.getloadavg()[0]
+        lat = latency_ms(done.robots)
+        s = metrics.summarize(done.result, setup, "many", "default", seed)
+        comp = np.asarray(done.controller.get("compute_s", [0.0])) * 1e3
+        missed = [r.get("missed_ticks", 0) for r in done.robots]
+        coll = s["collision_steps"]["robot_robot"] + s["collision_steps"]["robot_obstacle"]
+        lines.append(
+            f"| {n} | {lat['p50']} | {lat['p99']} | {lat['max']} | {lat['count']} | "
+            f"{np.percentile(comp, 50):.1f} / {np.percentile(comp, 99):.1f} | "
+            f"{done.controller.get('missed_ticks')} / {max(missed)} ({sum(missed)}) | {coll} | "
+            f"{done.truth_missing} | "
+            f"{load0:.1f} / {load1:.1f} |"
+        )
+        print(lines[-1], file=sys.stderr, flush=True)
+    lines += [
         "",
-        f"- controller tick (state snapshot, step, 100 messages out): p50 "
-        f"{np.percentile(comp, 50):.1f} ms, p99 {np.percentile(comp, 99):.1f} ms, "
-        f"max {comp.max():.1f} ms",
-        f"- ticks missed by more than a period: controller {done.controller.get('missed_ticks')}, "
-        f"robots max {max(missed)} (sum {sum(missed)})",
-        f"- collisions {s['collision_steps']}; {wall:.0f} s wall for the whole launch; "
-        f"1-minute load average {load0:.1f} before, {load1:.1f} after (2 cores)",
+        "Latency: the controller's stamp (attachment) to the robot's receipt, over every",
+        "command; a tick counts as missed when it ran more than one period late. Load: the",
+        "machine's 1-minute load average (2 cores) before and after each launch.",
         "",
-    ])  # fmt: skip
+    ]
+    return "\n".join(lines)
 
 
 def main() -> int:

@@ -99,7 +99,9 @@ class ControllerNode:
         self._obstacles: tuple[tuple[int, ...], geometry.Shapes] | None = None
         rng_loss = np.random.default_rng(np.random.SeedSequence(self.seed).spawn(4)[3])
         self.pub_cmd = [self.bus.publisher(names.cmd_vel(i), wire.TWIST) for i in range(n)]
-        self.pub_slot = [self.bus.publisher(names.slot(i), wire.POSE_STAMPED) for i in range(n)]
+        self.pub_slot = [
+            self.bus.publisher(names.slot(i), wire.POSE_STAMPED, block=True) for i in range(n)
+        ]
         self.lossy = []
         for i in range(n):
             cb: Any = self._on_odom(i)

@@ -56,6 +56,7 @@ class Launched:
     controller: dict[str, Any]
     events: dict[str, float] = field(default_factory=dict)  # fault -> run time it happened
     start: float = 0.0
+    truth_missing: int = 0  # (tick, robot) samples of ground truth that never arrived
 
 
 def free_port() -> int:
@@ -215,8 +216,14 @@ def launch(
             log.close()
     diag = _load_diag(workdir / "diagnostics.npz")
     robots = [_load_json(workdir / f"robot_{i}.json") for i in range(setup.n)]
+    result = recorder.result(diag)
     return Launched(
-        recorder.result(diag), robots, _load_json(workdir / "controller.json"), events, start
+        result,
+        robots,
+        _load_json(workdir / "controller.json"),
+        events,
+        start,
+        recorder.truth_missing(),
     )
 
 

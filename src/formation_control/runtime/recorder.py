@@ -143,6 +143,12 @@ class Recorder:
 
         return on
 
+    def truth_missing(self) -> int:
+        """(tick, robot) samples of ground truth that never arrived."""
+        self.flush()
+        with self._lock:
+            return int(np.count_nonzero(~np.isfinite(self.truth[..., 0])))
+
     def last_pose(self, i: int) -> tuple[float, float, float]:
         """Robot i's last recorded true pose (x, y, theta); its start without one."""
         self.flush()

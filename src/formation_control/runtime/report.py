@@ -46,6 +46,7 @@ def runtime_summary(done: Any) -> str:
             "robots_max": max((int(r.get("missed_ticks", 0)) for r in robots), default=0),
         },
         "robots_reporting": sum(1 for r in robots if r),
+        "ground_truth_samples_missing": done.truth_missing,
         "events_s": done.events,
     }
     return json.dumps(data, indent=2) + "\n"

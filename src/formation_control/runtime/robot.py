@@ -116,7 +116,7 @@ class RobotNode:
         self._last_seq: dict[bytes, int] = {}
         self.distro = self.bus.distro
         self.pub_odom = self.bus.publisher(names.odom(i), wire.ODOMETRY)
-        self.pub_truth = self.bus.publisher(names.ground_truth(i), wire.ODOMETRY)
+        self.pub_truth = self.bus.publisher(names.ground_truth(i), wire.ODOMETRY, block=True)
         self.pub_tf = self.bus.publisher(names.TF, wire.TF)
         ring = self.sensing.ring
         count = ring.count if ring is not None else 0

@@ -88,7 +88,7 @@ class Publisher:
 class Bus(Protocol):
     distro: str
 
-    def publisher(self, topic: str, msgtype: str) -> Publisher: ...
+    def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher: ...
 
     def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None: ...
 
@@ -124,7 +124,7 @@ class LocalBus:
     def _key(self, topic: str, msgtype: str) -> str:
         return wire.topic_key(self.domain, topic, msgtype, self.distro)
 
-    def publisher(self, topic: str, msgtype: str) -> Publisher:
+    def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher:
         key = self._key(topic, msgtype)
 
         def put(payload: bytes, attachment: bytes) -> None:
@@ -185,13 +185,14 @@ class ZenohBus:
             )
         )
 
-    def publisher(self, topic: str, msgtype: str) -> Publisher:
+    def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher:
+        """A publisher that drops samples when the link is congested (fresh data matters
+        more than old), or with ``block`` waits (for samples that must all arrive)."""
         import zenoh
 
         key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
-        pub = self.session.declare_publisher(
-            key, express=True, congestion_control=zenoh.CongestionControl.DROP
-        )
+        cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        pub = self.session.declare_publisher(key, express=True, congestion_control=cc)
         self._keep.append(pub)
         self._entity("MP", topic, msgtype)
 
