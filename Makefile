@@ -66,7 +66,7 @@ test-ros2: $(BIN)/python
 		'ros-kilted-rclpy[fastrtps]' ros-kilted-geometry-msgs ros-kilted-nav-msgs \
 		ros-kilted-sensor-msgs ros-kilted-std-msgs ros-kilted-builtin-interfaces
 	$(ROS2_VENV)/bin/python -m pip install --quiet --no-deps -e .
-	$(ROS2_VENV)/bin/pytest tests/test_runtime_ros2.py -v
+	$(ROS2_VENV)/bin/pytest tests/test_runtime_ros2.py -v -W ignore::DeprecationWarning
 
 bench-runtime: $(TEST_STAMP)  ## launched runs over Zenoh: agreement, loss, faults, 50 robots (~15 min)
 	$(BIN)/python benchmarks/runtime.py > docs/benchmarks/runtime.md

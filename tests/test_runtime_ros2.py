@@ -75,17 +75,27 @@ def test_range_bytes_are_ros2s_with_variance():
         variance=1e-4,
     )
     ours = wire.encode_range(STAMP, "robot_0/sonar_3", 1.25, 0.5, 0.02, 2.0, 1e-4)
-    assert ours == serialization.serialize_message(msg)
+    theirs = serialization.serialize_message(msg)
+    # the same bytes but the 3 alignment bytes after radiation_type (offset 32), which
+    # ROS 2's serialiser leaves as they were in memory and rosbags writes as zeros
+    pad = slice(33, 36)
+    assert len(ours) == len(theirs) and ours[32] == theirs[32] == Range.ULTRASOUND
+    assert ours[:33] == theirs[:33] and ours[36:] == theirs[36:] and ours[pad] == bytes(3)
+    back = serialization.deserialize_message(ours, Range)
+    assert (back.range, back.field_of_view, back.header) == (1.25, 0.5, msg.header)
 
 
-def test_pose_stamped_and_tf_bytes_are_ros2s():
-    tf2 = pytest.importorskip("tf2_msgs.msg")
+def test_pose_stamped_bytes_are_ros2s():
     ps = PoseStamped(
         header=_header("map"), pose=Pose(position=Point(x=2.0, y=3.0), orientation=_yaw(-1.0))
     )
     assert wire.encode_pose_stamped(STAMP, "map", 2.0, 3.0, -1.0) == (
         serialization.serialize_message(ps)
     )
+
+
+def test_tf_bytes_are_ros2s():
+    tf2 = pytest.importorskip("tf2_msgs.msg")
     tf = tf2.TFMessage(
         transforms=[
             TransformStamped(
