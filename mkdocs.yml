@@ -36,12 +36,14 @@ nav:
   - The model: model.md
   - Trap families: traps.md
   - Recordings and sensors: recordings.md
+  - Runtime (Zenoh, ROS 2): runtime.md
   - Benchmarks:
       - Overview: benchmarks.md
       - Paper experiments over seeds: benchmarks/paper_quality.md
       - "Traps: default, trials 0-49": benchmarks/traps_default/summary.md
       - "Traps: default, trials 100-149": benchmarks/traps_default_test/summary.md
       - "Traps: paper and ORCA": benchmarks/traps_others/summary.md
+      - Runtime: benchmarks/runtime.md
   - Architecture: architecture.md
   - Reference:
       - Command line: reference/cli.md

@@ -33,7 +33,9 @@ LAYERS: list[set[str]] = [
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
     {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "api"},
-    # 7: the command line, and the package's face (its __init__ loads the API lazily)
+    # 7: the runtime (controller and robot processes over Zenoh)
+    {"runtime"},
+    # 8: the command line, and the package's face (its __init__ loads the API lazily)
     {"cli", "__main__", "__init__"},
 ]
 # the numpy references of the equations and rules, used only by the tests' reference
