@@ -13,10 +13,23 @@ from dataclasses import dataclass, replace
 
 Path_ = tuple[str | int, ...]
 
+KEY_CHARS = 40
+"""A key longer than this is shortened in messages (its first characters and "...")."""
+MESSAGE_CHARS = 300
+"""A message longer than this is shortened (a value echoed back, say)."""
+
+
+def clip(text: str, limit: int) -> str:
+    """``text`` with at most ``limit`` characters: the start and "..." when longer; line
+    breaks and other control characters shown escaped, so it stays on one line."""
+    one = text.encode("unicode_escape").decode("ascii") if not text.isprintable() else text
+    return one if len(one) <= limit else one[: max(limit - 3, 1)] + "..."
+
 
 def dotted(path: Path_) -> str:
-    """``("robots", "list", 1, "pose")`` -> ``"robots.list.1.pose"``."""
-    return ".".join(str(p) for p in path)
+    """``("robots", "list", 1, "pose")`` -> ``"robots.list.1.pose"`` (long keys shortened
+    to :data:`KEY_CHARS`)."""
+    return ".".join(clip(str(p), KEY_CHARS) for p in path)
 
 
 @dataclass(frozen=True)
@@ -41,7 +54,7 @@ class Problem:
         if self.line is not None:
             where = f"{where}:{self.line}" if where else f"line {self.line}"
         parts = [p for p in (where, dotted(self.path)) if p]
-        return ": ".join([*parts, self.message])
+        return ": ".join([*parts, clip(self.message, MESSAGE_CHARS)])
 
     def located(self, file: str | None, line: int | None) -> Problem:
         """A copy with the file and line filled in."""

@@ -18,8 +18,6 @@ from importlib import resources
 from importlib.abc import Traversable
 from typing import TYPE_CHECKING, Any
 
-import yaml
-
 if TYPE_CHECKING:
     from formation_control.params import ControllerParams
     from formation_control.scenario.schema import Scenario
@@ -97,9 +95,11 @@ def builtin_text(name: str) -> str:
 
 def describe_builtins() -> dict[str, str]:
     """``{name: first line of its description}`` of every built-in."""
+    from formation_control.scenario.yamlread import compose
+
     out = {}
     for name in builtin_names():
-        data = yaml.safe_load(builtin_text(name)) or {}
+        data = compose(builtin_text(name), name)[0] or {}
         lines = str(data.get("description") or "").strip().splitlines()
         out[name] = lines[0] if lines else ""
     return out

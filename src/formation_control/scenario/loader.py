@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Union, get_args, get_origin
 
-import yaml
 from pydantic import BaseModel, Tag, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails
@@ -30,10 +29,11 @@ from pydantic_core import ErrorDetails
 from formation_control.params import MOVED, ControllerParams
 from formation_control.scenario.build import assemble
 from formation_control.scenario.controllers import ControllerBase
-from formation_control.scenario.errors import Path_, Problem, ScenarioError, dotted
+from formation_control.scenario.errors import KEY_CHARS, Path_, Problem, ScenarioError, clip, dotted
 from formation_control.scenario.fields import unit_of
 from formation_control.scenario.registry import type_name
 from formation_control.scenario.schema import Scenario
+from formation_control.scenario.yamlread import CoreDumper, compose, read_source
 from formation_control.sim.setup import Setup
 
 __all__ = ["Source", "dump_scenario", "load", "load_scenario", "parse", "problems"]
@@ -64,75 +64,17 @@ class Source:
         return problem.located(self.file, line)
 
 
-def _read(source: str | Path) -> tuple[str, str | None]:
-    """(text, file name) of ``source`` (see the module docstring)."""
-    if isinstance(source, str) and "\n" in source:
-        return source, None
-    name = str(source)
-    try:
-        return Path(source).read_text(encoding="utf-8"), name
-    except UnicodeDecodeError:
-        raise ScenarioError([Problem((), "cannot read the file: not UTF-8 text", name)]) from None
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise ScenarioError([Problem((), f"cannot read the file: {reason}", name)]) from None
-
-
-def _index(node: yaml.Node, path: Path_, lines: dict[Path_, int], dups: list[Problem]) -> None:
-    """Record the line of every key path under ``node``, and duplicate keys."""
-    if isinstance(node, yaml.MappingNode):
-        for key, value in node.value:
-            if not isinstance(key, yaml.ScalarNode):
-                continue
-            sub = (*path, key.value)
-            line = key.start_mark.line + 1
-            if sub in lines:
-                dups.append(
-                    Problem(
-                        sub,
-                        f"expected each key once, got it again (first on line {lines[sub]})",
-                        line=line,
-                    )
-                )
-            else:
-                lines[sub] = line
-            _index(value, sub, lines, dups)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            lines.setdefault((*path, i), item.start_mark.line + 1)
-            _index(item, (*path, i), lines, dups)
-
-
 def parse(source: str | Path) -> tuple[Any, Source, list[Problem]]:
-    """``(data, source, duplicate-key problems)`` of a scenario file or text.
+    """``(data, source, duplicate-key problems)`` of a scenario file or text, read
+    strictly (:mod:`.yamlread`: YAML 1.2 core scalars, no aliases, bounded size, depth
+    and key length).
 
     Raises ScenarioError (located) for an unreadable file or a YAML syntax error.  A
     file without a ``name:`` gets its stem as the name.
     """
-    text, file = _read(source)
-    try:
-        loader = yaml.SafeLoader(text)
-        try:
-            node = loader.get_single_node()
-            data = loader.construct_document(node) if node is not None else None
-        finally:
-            loader.dispose()
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark is not None else None
-        column = f" (column {mark.column + 1})" if mark is not None else ""
-        what = exc.problem or exc.context or "syntax error"
-        if exc.problem and exc.context and exc.context_mark is not None:
-            what += f", {exc.context} that starts on line {exc.context_mark.line + 1}"
-        raise ScenarioError([Problem((), f"invalid YAML{column}: {what}", file, line)]) from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError([Problem((), f"invalid YAML: {exc}", file)]) from None
-    lines: dict[Path_, int] = {(): 1}
-    dups: list[Problem] = []
-    if node is not None:
-        lines[()] = node.start_mark.line + 1
-        _index(node, (), lines, dups)
-    src = Source(file, lines)
+    text, file = read_source(source)
+    data, lines, dups = compose(text, file)
+    src = Source(file, {(): 1, **lines})
     if isinstance(data, dict) and "name" not in data and file is not None:
         data["name"] = Path(file).stem
     return data, src, [src.locate(p) for p in dups]
@@ -228,16 +170,18 @@ def _show(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return repr(value)
+        return repr(clip(value, 60))
     if isinstance(value, dict):
         return "a mapping"
     if isinstance(value, list):
         text = json.dumps(value)
         return text if len(text) <= 40 else f"a list of {len(value)} items"
-    return repr(value)
+    return clip(repr(value), 60)
 
 
 def _suggest(word: object, choices: list[str]) -> str:
+    if len(str(word)) > KEY_CHARS:
+        return ""
     close = difflib.get_close_matches(str(word), choices, n=1, cutoff=0.6)
     return f"; did you mean {close[0]!r}?" if close else ""
 
@@ -257,6 +201,11 @@ _TYPES = {
     "model_type": "a mapping",
     "model_attributes_type": "a mapping",
 }
+# Strings a YAML 1.1 reader would have taken for a number or a boolean.
+_NUMBERISH = re.compile(
+    r"^[-+]?(0[0-9_]+|0[xob][0-9a-fA-F_]+|[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?)$"
+)
+_WORDS = {"yes", "no", "on", "off", "y", "n"}
 _BOUNDS = {
     "greater_than": ">",
     "greater_than_equal": ">=",
@@ -282,7 +231,7 @@ def _problem(err: ErrorDetails) -> Problem:
         hint = _suggest(word, allowed)
         if not hint and allowed:
             hint = "; expected one of: " + ", ".join(allowed)
-        return Problem(tuple(path), f"unknown key {str(word)!r}{hint}")
+        return Problem(tuple(path), f"unknown key {clip(str(word), KEY_CHARS)!r}{hint}")
     if kind == "missing":
         about = f" ({where.info.description})" if where.info and where.info.description else ""
         return Problem(tuple(path), f"missing required key{about}")
@@ -307,7 +256,12 @@ def _problem(err: ErrorDetails) -> Problem:
             f"expected {ctx.get('expected')}, got {_show(value)}{_suggest(value, options)}",
         )
     if kind in _TYPES:
-        return Problem(tuple(path), f"expected {_TYPES[kind]}, got {_show(value)}")
+        hint = ""
+        if isinstance(value, str) and kind.startswith(("int", "float")) and _NUMBERISH.match(value):
+            hint = " (numbers are read in decimal only: no octal, hex or base-60 forms)"
+        elif isinstance(value, str) and kind.startswith("bool") and value.lower() in _WORDS:
+            hint = " (only true and false are booleans)"
+        return Problem(tuple(path), f"expected {_TYPES[kind]}, got {_show(value)}{hint}")
     if kind in _BOUNDS:
         bound = next(iter(ctx.values()), "?")
         unit = unit_of(where.info)
@@ -408,4 +362,7 @@ def load(
 
 def dump_scenario(scenario: Scenario) -> str:
     """YAML text of a scenario, every field written out (loads back to an equal model)."""
-    return yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False, allow_unicode=True)
+    import yaml
+
+    dumped = scenario.model_dump(mode="json")
+    return yaml.dump(dumped, Dumper=CoreDumper, sort_keys=False, allow_unicode=True)
