@@ -413,3 +413,61 @@ def test_default_floor_on_the_antipodal_swaps(tmp_path):
     assert len(rows) == 3 and len(small) == 2
     assert all(r["collision"] == "0" and r["error"] == "" for r in rows), rows
     assert all(r["success"] == "1" for r in small), small
+
+
+def test_resume_drops_a_torn_last_row_and_reruns_it(stub, tmp_path, capsys):
+    out = runner.run_traps(["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub)
+    path = out / "results.csv"
+    whole = path.read_bytes()
+    fields, rows = _rows(path)
+    assert len(rows) == 2 and whole.endswith(b"\n")
+    # a kill while the last row was written: half of it, no line end
+    last = whole[whole.rstrip(b"\n").rfind(b"\n") + 1 :]
+    path.write_bytes(whole[: len(whole) - len(last)] + last[: len(last) // 2])
+    kept, dropped = runner.read_results(path)
+    assert dropped == 1 and kept == rows[:1]
+    err = io.StringIO()
+    runner.run_traps(
+        ["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub, resume=True,
+        stream=err,
+    )  # fmt: skip
+    assert "dropped 1 incomplete row" in err.getvalue()
+    _, again = _rows(path)
+    assert len(again) == 2 and again[0] == rows[0]
+    assert sorted(r["trial"] for r in again) == ["0", "1"]
+    assert all(runner._whole(r) for r in again)
+    # a resume that has nothing to do leaves the rows as they were
+    runner.run_traps(
+        ["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub, resume=True
+    )
+    assert _rows(path)[1] == again
+
+
+def test_a_row_with_a_bad_value_is_not_a_finished_trial(tmp_path):
+    path = tmp_path / "results.csv"
+    head = ",".join(runner.COLUMNS)
+    good = "pair,pair_a,default,0,0,1,0,0,1.250,0.1000,0.50,"
+    path.write_text(
+        f"{head}\n{good}\npair,pair_a,default,1,1,1,0\npair,pair_a,default,2,2,yes,0,0,,,1.0,\n"
+    )
+    rows, dropped = runner.read_results(path)
+    assert dropped == 2 and [r["trial"] for r in rows] == ["0"]
+
+
+def test_resume_replaces_the_file_and_never_truncates_it_in_place(stub, tmp_path, monkeypatch):
+    out = runner.run_traps(["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub)
+    path = out / "results.csv"
+    before = path.read_bytes()
+    # a kill just before the new file is renamed onto the old one
+    from formation_control import atomic
+
+    def killed(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atomic.os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run_traps(
+            ["pair"], ["default"], 3, tmp_path, jobs=1, progress=False, module=stub, resume=True
+        )
+    assert path.read_bytes() == before  # every finished row is still there
+    assert not list(tmp_path.glob(".results.csv.tmp-*"))  # and no temporary file is left

@@ -15,6 +15,7 @@ LAYERS: list[set[str]] = [
     # 0: data and geometry
     {
         "__init__",
+        "atomic",
         "params",
         "state",
         "geometry_kernels",

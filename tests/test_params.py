@@ -152,7 +152,7 @@ def test_non_finite_values_raise(cls, value: float) -> None:
 def test_error_message_states_the_bound_and_unit() -> None:
     with pytest.raises(ValueError, match=r"ControllerParams\.dt: expected a value <= 1\.0 s, "):
         ControllerParams(dt=1.5)
-    with pytest.raises(ValueError, match=r"RobotParams\.speed_max: expected a value > 0 m/s"):
+    with pytest.raises(ValueError, match=r"RobotParams\.speed_max: expected a value >= 0\.001 m/s"):
         RobotParams(speed_max=0.0)
     with pytest.raises(ValueError, match=r"^ControllerParams\.attraction\.I1: .* got -0\.1$"):
         params.Attraction(I1=-0.1)

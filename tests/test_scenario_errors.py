@@ -15,11 +15,11 @@ FIXTURES = Path(__file__).parent / "fixtures" / "scenarios"
 # fixture -> the message after "FILE:" (the line number first, when known)
 EXPECTED = {
     "missing.yaml": "cannot read the file: No such file or directory",
-    "yaml_syntax.yaml": "5: invalid YAML (column 7): expected ',' or '}', but got ':', while "
+    "yaml_syntax.yaml": "5: invalid YAML (column 7): did not find expected ',' or '}', while "
     "parsing a flow mapping that starts on line 4",
     "unknown_key.yaml": "4: robots.footprnt: unknown key 'footprnt'; did you mean 'footprint'?",
     "wrong_type.yaml": "3: robots.count: expected an integer, got 'three'",
-    "out_of_range.yaml": "4: robots.speed_max: expected a value > 0 m/s, got -0.5",
+    "out_of_range.yaml": "4: robots.speed_max: expected a value >= 0.001 m/s, got -0.5",
     "too_few_slots.yaml": "4: formation: expected one slot per robot (4 robots), got 3 slots "
     "(a triangle has 3)",
     "too_many_slots.yaml": "4: formation: expected one slot per robot (2 robots), got 3 offsets",
@@ -85,7 +85,7 @@ def test_validate_reports_every_problem(capsys) -> None:
     expected = [
         ["robots.count", "expected a value >= 1, got 0"],
         ["robots.whel_base", "unknown key 'whel_base'; did you mean 'wheel_base'?"],
-        ["robots.footprint.radius", "expected a value > 0 m, got -0.1"],
+        ["robots.footprint.radius", "expected a value >= 0.001 m, got -0.1"],
         [
             "formation.type",
             "expected one of triangle, quadrilateral, line, column, wedge, circle, custom, "

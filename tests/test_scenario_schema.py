@@ -97,7 +97,7 @@ def test_fields_follow_the_dataclass_declarations(model, cls, defaults, skip) ->
 
 
 def test_footprint_bounds_are_tightened_and_circle_needs_a_radius() -> None:
-    assert RectangleFootprint.model_fields["length"].metadata[0].gt == 0.0
+    assert RectangleFootprint.model_fields["length"].metadata[0].ge == 0.001
     assert CircleFootprint.model_fields["radius"].is_required()
 
 

@@ -5,7 +5,8 @@ line is blocked and every local rule (repulsion, vortex, random force) ends in a
 The default controller then aims each blocked robot along the shortest free path:
 
 1. a clearance field: the distance from every cell centre of a grid (``CELL`` m) over the
-   robots, their slots and a margin, to the nearest obstacle surface (exact, per cell);
+   obstacles and a margin (:func:`grid_box`), to the nearest obstacle surface (exact, per
+   cell);
 2. path nodes round every obstacle, ``node_clearance`` m out from its surface, at each
    corner along both edge normals and their bisector (8 round a disc), dropped where they
    fall inside another obstacle's reach; a straight segment is free where the field stays
@@ -72,24 +73,70 @@ class Roadmap:
         return np.asarray(np.min(self.lookup(pts), axis=-1) >= need - TOL)
 
 
-def clearance_field(obstacles: geometry.Shapes, lo: Array, hi: Array) -> tuple[Array, Array]:
-    """Distance from every cell centre of the grid over [lo, hi] (m) to the nearest
-    obstacle surface (negative inside), (H, W) m, and the grid's origin (2,)."""
+def grid_box(obstacles: geometry.Shapes) -> tuple[Array, Array]:
+    """Lower-left and upper-right corners (2,) m of the roadmap's grid over the obstacles:
+    their bounding box grown by :data:`MARGIN` (farther out every point is free)."""
+    b = obstacles.bounds()
+    return b[:, :2].min(axis=0) - MARGIN, b[:, 2:].max(axis=0) + MARGIN
+
+
+def grid_shape(lo: Array, hi: Array) -> tuple[int, int]:
+    """(H, W) cells of side :data:`CELL` covering [lo, hi] (m), at least one each way."""
     w = max(1, int(np.ceil((hi[0] - lo[0]) / CELL)))
     h = max(1, int(np.ceil((hi[1] - lo[1]) / CELL)))
-    xs = lo[0] + CELL * (np.arange(w) + 0.5)
-    ys = lo[1] + CELL * (np.arange(h) + 0.5)
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    k = len(obstacles)
-    if k == 0:
-        return np.full((h, w), np.inf), lo.copy()
-    d, _, _ = contacts.point_polygon_rows(  # compiled; once per obstacle set, not per tick
-        np.broadcast_to(pts, (k, *pts.shape)).copy(),
-        np.ascontiguousarray(obstacles.vertices, dtype=np.float64),
-        np.ascontiguousarray(obstacles.radius, dtype=np.float64),
-    )
-    return d.min(axis=0).reshape(h, w), lo.copy()
+    return h, w
+
+
+def windows(obstacles: geometry.Shapes, lo: Array, hi: Array, reach: float) -> NDArray[np.intp]:
+    """(K, 4) rows ``r0, r1, c0, c1``: the cells of the grid over [lo, hi] whose centres
+    lie within ``reach`` m of obstacle k's bounding box (r0 = r1 or c0 = c1: none). A
+    cell outside every window is farther than ``reach`` from every obstacle."""
+    h, w = grid_shape(lo, hi)
+    b = obstacles.bounds()
+    with np.errstate(invalid="ignore", over="ignore"):
+        c0 = np.ceil((b[:, 0] - reach - lo[0]) / CELL - 0.5)
+        c1 = np.floor((b[:, 2] + reach - lo[0]) / CELL - 0.5) + 1
+        r0 = np.ceil((b[:, 1] - reach - lo[1]) / CELL - 0.5)
+        r1 = np.floor((b[:, 3] + reach - lo[1]) / CELL - 0.5) + 1
+    out = np.stack([r0, r1, c0, c1], axis=1)
+    out = np.nan_to_num(out, nan=0.0, posinf=float(max(h, w)), neginf=0.0)
+    out[:, :2] = np.clip(out[:, :2], 0, h)
+    out[:, 2:] = np.clip(out[:, 2:], 0, w)
+    out[:, 1] = np.maximum(out[:, 1], out[:, 0])
+    out[:, 3] = np.maximum(out[:, 3], out[:, 2])
+    return out.astype(np.intp)
+
+
+def clearance_field(
+    obstacles: geometry.Shapes, lo: Array, hi: Array, reach: float = np.inf
+) -> tuple[Array, Array]:
+    """Distance from every cell centre of the grid over [lo, hi] (m) to the nearest
+    obstacle surface (negative inside), (H, W) m, and the grid's origin (2,).
+
+    Each obstacle is measured over its :func:`windows` only: a cell farther than
+    ``reach`` m from every obstacle holds +inf instead of its distance (> reach), so with
+    ``reach`` at least the clearance a roadmap asks for, every comparison it makes comes
+    out the same. Memory: a few arrays of the grid's size."""
+    h, w = grid_shape(lo, hi)
+    field = np.full((h, w), np.inf)
+    verts = np.ascontiguousarray(obstacles.vertices, dtype=np.float64)
+    radius = np.ascontiguousarray(obstacles.radius, dtype=np.float64)
+    for k, (r0, r1, c0, c1) in enumerate(windows(obstacles, lo, hi, reach)):
+        if r1 <= r0 or c1 <= c0:  # a loop over obstacles, once per obstacle set
+            continue
+        xs = lo[0] + CELL * (np.arange(c0, c1) + 0.5)
+        ys = lo[1] + CELL * (np.arange(r0, r1) + 0.5)
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=1)[None]
+        d, _, _ = contacts.point_polygon_rows(pts, verts[k : k + 1], radius[k : k + 1])
+        sub = field[r0:r1, c0:c1]
+        np.minimum(sub, d[0].reshape(sub.shape), out=sub)
+    return field, lo.copy()
+
+
+FIELD_REACH = 2 * CELL
+"""The roadmap's field is measured up to the required clearance plus this (m) from each
+obstacle (:func:`clearance_field`'s ``reach``); beyond, +inf (free, as it would be)."""
 
 
 def path_nodes(obstacles: geometry.Shapes, offset: float) -> Array:
@@ -126,10 +173,8 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
     obstacles plus :data:`MARGIN` (farther out every point is free), from the obstacles'
     lower-left corner: the field moves with the obstacles and does not depend on where
     the robots are."""
-    b = obstacles.bounds()
-    lo = b[:, :2].min(axis=0) - MARGIN
-    hi = b[:, 2:].max(axis=0) + MARGIN
-    field, origin = clearance_field(obstacles, lo, hi)
+    lo, hi = grid_box(obstacles)
+    field, origin = clearance_field(obstacles, lo, hi, clearance + FIELD_REACH)
     empty = Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
     nodes = path_nodes(obstacles, node_clearance)
     nodes = nodes[detours.lookup(nodes, origin, field, CELL) >= clearance]

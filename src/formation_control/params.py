@@ -130,24 +130,54 @@ def _check_bounds(obj: Any, name: str | None = None) -> None:
                 raise ValueError(f"{name}.{f.name}: expected a value {want}, got {value!r}")
 
 
+MAX_SIZE = 10.0
+"""m: the largest footprint dimension, wheel base and axle offset."""
+MAX_ROBOT_SPEED = 10.0
+"""m/s: the largest body and wheel speed limits."""
+MAX_ROBOT_ACCEL = 100.0
+"""m/s^2: the largest acceleration limit."""
+MIN_SIZE = 1e-3
+"""m: the smallest wheel base (and footprint dimension, in a scenario file)."""
+MIN_LIMIT = 1e-3
+"""m/s and m/s^2: the smallest speed and acceleration limits."""
+MIN_DT = 1e-4
+"""s: the shortest control period (10 kHz)."""
+MAX_ROWS = 256
+"""The most safety rows, ORCA rows and ORCA neighbours per robot."""
+
+
 @dataclass(frozen=True)
 class RobotParams:
     """Physical robot: footprint and the limits the lower computer enforces."""
 
-    length: float = param(0.30, "m", "footprint length along the heading", ge=0)
-    width: float = param(0.30, "m", "footprint width across the heading", ge=0)
+    length: float = param(0.30, "m", "footprint length along the heading", ge=0, le=MAX_SIZE)
+    width: float = param(0.30, "m", "footprint width across the heading", ge=0, le=MAX_SIZE)
     radius: float = param(
-        0.0, "m", "footprint rounding: a circle robot has length = width = 0 and this radius", ge=0
+        0.0,
+        "m",
+        "footprint rounding: a circle robot has length = width = 0 and this radius",
+        ge=0,
+        le=MAX_SIZE,
     )
-    wheel_base: float = param(0.25, "m", "distance D between the two wheels (eq. 8)", gt=0)
+    wheel_base: float = param(
+        0.25, "m", "distance D between the two wheels (eq. 8)", ge=MIN_SIZE, le=MAX_SIZE
+    )
     axle_offset: float = param(
-        0.10, "m", "the wheel axle's centre lies this far behind the body centre", ge=0
+        0.10, "m", "the wheel axle's centre lies this far behind the body centre", ge=0, le=MAX_SIZE
     )
-    speed_max: float = param(0.5, "m/s", "body linear speed limit (paper: 0.5 m/s)", gt=0)
+    speed_max: float = param(
+        0.5, "m/s", "body linear speed limit (paper: 0.5 m/s)", ge=MIN_LIMIT, le=MAX_ROBOT_SPEED
+    )
     accel_max: float = param(
-        1.5, "m/s^2", "acceleration limit of each wheel (paper: 1.5 m/s^2)", gt=0
+        1.5,
+        "m/s^2",
+        "acceleration limit of each wheel (paper: 1.5 m/s^2)",
+        ge=MIN_LIMIT,
+        le=MAX_ROBOT_ACCEL,
     )
-    wheel_speed_max: float = param(0.6, "m/s", "speed limit of each wheel", gt=0)
+    wheel_speed_max: float = param(
+        0.6, "m/s", "speed limit of each wheel", ge=MIN_LIMIT, le=MAX_ROBOT_SPEED
+    )
 
     def __post_init__(self) -> None:
         _check_bounds(self)
@@ -277,7 +307,7 @@ class Conflict(Group):
 
     tau: float = param(0.02, "N", "eq. 9 magnitude of the random disturbance", ge=0)
     kp: float = param(2.0, "1", "eq. 10 proportional factor of the repulsion feedback", ge=0)
-    window: float = param(2.0, "s", "eq. 9: window over which progress is measured", gt=0)
+    window: float = param(2.0, "s", "eq. 9: window over which progress is measured", gt=0, le=600.0)
     progress: float = param(
         0.05, "m", "eq. 9: a robot moving less than this over the window is stuck", ge=0
     )
@@ -402,7 +432,11 @@ class Safety(Group):
         ge=0,
     )
     max_rows: int = param(
-        32, "1", "safety rows a robot keeps (its tightest); more nearby is a pile-up", ge=1
+        32,
+        "1",
+        "safety rows a robot keeps (its tightest); more nearby is a pile-up",
+        ge=1,
+        le=MAX_ROWS,
     )
 
 
@@ -451,6 +485,7 @@ class Reciprocal(Group):
         "robots of other formations (the nearest) whose ORCA rows a robot meets (RVO2's"
         " maxNeighbors)",
         ge=1,
+        le=MAX_ROWS,
     )
     astray: float = param(
         0.25,
@@ -460,7 +495,9 @@ class Reciprocal(Group):
         ge=0,
     )
     margin: float = param(0.02, "m", "added to the half diagonal for ORCA's disc", ge=0)
-    max_rows: int = param(10, "1", "soft (ORCA) rows a robot keeps (its tightest)", ge=1)
+    max_rows: int = param(
+        10, "1", "soft (ORCA) rows a robot keeps (its tightest)", ge=1, le=MAX_ROWS
+    )
     # The body centre sits 0.10 m ahead of the axle, so a sideways ORCA velocity asks for
     # 10 rad/s per m/s; spinning that fast beside another body swings corners in faster than
     # the safety rows see (with discs 0.05 m over the half diagonal, 2 of 54 antipodal
@@ -576,7 +613,7 @@ class ControllerParams:
     """The controller's parameters: the control period and one group per rule (see the
     module docstring); the dataclass defaults are the ``paper`` preset."""
 
-    dt: float = param(0.05, "s", "control period (paper: 20 Hz)", gt=0, le=1.0)
+    dt: float = param(0.05, "s", "control period (paper: 20 Hz)", ge=MIN_DT, le=1.0)
     attraction: Attraction = _group(Attraction)
     neighbours: Neighbours = _group(Neighbours)
     obstacles: Obstacles = _group(Obstacles)

@@ -8,6 +8,7 @@ plotting module only when it draws.
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -15,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from formation_control import atomic
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
@@ -50,12 +52,12 @@ def _cell(value: Any, fmt: str) -> str:
 def write_table_csv(path: Path, n_robots: int, rows: Sequence[Mapping[str, Any]]) -> Path:
     """Table 1 as CSV (header + one line per row; errors in mm, empty cell = no value)."""
     cols = table_columns(n_robots, rows)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(cols)
-        for r in rows:
-            writer.writerow([_cell(r.get(c), "") for c in cols])
-    return path
+    buf = io.StringIO(newline="")
+    writer = csv.writer(buf)
+    writer.writerow(cols)
+    for r in rows:
+        writer.writerow([_cell(r.get(c), "") for c in cols])
+    return atomic.write_text(path, buf.getvalue())
 
 
 def write_table_md(
@@ -81,8 +83,7 @@ def write_table_md(
     if not rows:
         lines.append("")
         lines.append("(no table times inside the run)")
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    return atomic.write_text(path, "\n".join(lines) + "\n")
 
 
 def write_outputs(
@@ -96,7 +97,8 @@ def write_outputs(
     arrays: bool = True,
     plots: bool = True,
 ) -> list[Path]:
-    """Write every output file of one run into ``outdir`` (created if missing).
+    """Write every output file of one run into ``outdir`` (created if missing), each
+    under a temporary name first (:mod:`formation_control.atomic`): whole or absent.
 
     Files: ``summary.json`` (``summary``, indent 2), ``table1.csv`` and ``table1.md``
     (``table_rows`` from :func:`formation_control.sim.metrics.table1`), ``trajectory.npz``
@@ -112,9 +114,8 @@ def write_outputs(
     n = setup.n
     written: list[Path] = []
 
-    p = out / "summary.json"
-    p.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    written.append(p)
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    written.append(atomic.write_text(out / "summary.json", text))
 
     if tables:
         written.append(write_table_csv(out / "table1.csv", n, table_rows))
@@ -135,7 +136,8 @@ def write_outputs(
         data["group"] = np.asarray(setup.group)
         data["t"] = np.asarray(result.t)
         p = out / "trajectory.npz"
-        np.savez_compressed(p, **data)
+        with atomic.replacing(p) as tmp:
+            np.savez_compressed(tmp, **data)
         written.append(p)
 
     if plots:

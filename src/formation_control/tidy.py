@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formation_control import atomic
 from formation_control.sim.simulator import SimResult
 
 FORCES = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")
@@ -68,5 +69,6 @@ def write_parquet(path: str | Path, result: SimResult) -> Path:
         arrays.append(arr)
     table = pa.Table.from_arrays(arrays, schema=pa.schema(fields))
     out = Path(path)
-    pq.write_table(table, out, compression="zstd")
+    with atomic.replacing(out) as tmp:
+        pq.write_table(table, tmp, compression="zstd")
     return out

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import formation, geometry
+from formation_control import atomic, formation, geometry
 from formation_control.control.fleet import FleetController
 from formation_control.params import RobotParams, preset
 from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
@@ -201,7 +201,7 @@ def write_csv(rows: list[ScaleRow], path: Path) -> Path:
     """``scale.csv`` with the columns n, batch, controller, backend, density, ms_per_step,
     robot_steps_per_s, realtime_factor, peak_mem_mb."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
+    with atomic.replacing(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(list(ScaleRow.__dataclass_fields__))
         for r in rows:
@@ -248,7 +248,8 @@ def plot(rows: list[ScaleRow], path: Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic.replacing(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     return path
 
 

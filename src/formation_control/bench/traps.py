@@ -5,8 +5,10 @@
 :mod:`formation_control.bench.controllers` and writes into the output directory:
 
 ``results.csv``
-    one row per trial (:data:`COLUMNS`), appended and flushed as each trial finishes,
-    so an interrupted run keeps every finished trial (``resume=True`` continues it).
+    one row per trial (:data:`COLUMNS`), each appended whole (one write of the complete
+    line) as its trial finishes, so an interrupted run keeps every finished trial
+    (``resume=True`` continues it; a last row torn by a kill is dropped and run again,
+    and the kept rows go to a new file renamed onto the old one, never rewritten in place).
     ``success``, ``collision``, ``deadlock`` are 1/0; ``time_s`` (s, time to success)
     is empty for a failed trial; ``min_clearance_m`` (m) is the smallest body clearance
     to an obstacle or another robot over the trial; ``wall_s`` the trial's wall time;
@@ -27,8 +29,10 @@ from __future__ import annotations
 
 import csv
 import importlib
+import io
 import math
 import multiprocessing
+import os
 import sys
 import time
 from collections.abc import Generator, Iterable, Mapping, Sequence
@@ -38,6 +42,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import IO, Any
 
+from formation_control import atomic
 from formation_control.bench import controllers as registry
 
 TRAPS_MODULE = "formation_control.traps"
@@ -159,16 +164,63 @@ def plan(
     ]
 
 
-def _read_rows(path: Path) -> list[dict]:
-    if not path.is_file() or path.stat().st_size == 0:
-        return []
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        if tuple(reader.fieldnames or ()) != COLUMNS:
-            raise ValueError(
-                f"{path}: not a trap benchmark results file (columns {reader.fieldnames})"
-            )
-        return list(reader)
+_INTS = ("trial", "seed", "success", "collision", "deadlock")
+_FLOATS = ("time_s", "min_clearance_m", "wall_s")
+
+
+def _whole(row: dict) -> bool:
+    """Whether a results row has every column with a value of its type."""
+    if None in row or any(row.get(c) is None for c in COLUMNS):
+        return False
+    try:
+        for c in _INTS:
+            int(row[c])
+        for c in _FLOATS:
+            if row[c] != "" or c == "wall_s":
+                float(row[c])
+    except ValueError:
+        return False
+    return all(row[c] in ("0", "1") for c in ("success", "collision", "deadlock"))
+
+
+def read_results(path: Path) -> tuple[list[dict], int]:
+    """The whole rows of a results.csv and how many were dropped: a last row without its
+    line end (torn by a kill while it was written) and any row that lacks a column or
+    has a value of the wrong type. ValueError when the header is not :data:`COLUMNS`."""
+    if not path.is_file():
+        return [], 0
+    text = path.read_bytes().decode("utf-8", errors="replace")
+    if not text:
+        return [], 0
+    torn = 0
+    if not text.endswith("\n"):
+        text, torn = text[: text.rfind("\n") + 1], 1
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    if tuple(reader.fieldnames or ()) != COLUMNS:
+        raise ValueError(f"{path}: not a trap benchmark results file (columns {reader.fieldnames})")
+    rows = list(reader)
+    whole = [r for r in rows if _whole(r)]
+    return whole, torn + len(rows) - len(whole)
+
+
+def _line(row: dict) -> bytes:
+    """One results row as a complete CSV line."""
+    buf = io.StringIO(newline="")
+    csv.DictWriter(buf, fieldnames=COLUMNS).writerow(row)
+    return buf.getvalue().encode("utf-8")
+
+
+def _header() -> bytes:
+    buf = io.StringIO(newline="")
+    csv.DictWriter(buf, fieldnames=COLUMNS).writeheader()
+    return buf.getvalue().encode("utf-8")
+
+
+def _append(fd: int, data: bytes) -> None:
+    """Write all of ``data`` at the end of the file (O_APPEND), past partial writes."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
 
 
 def _row_key(row: dict) -> tuple[str, str, str, int]:
@@ -231,39 +283,46 @@ def run_traps(
 
     todo = plan(fams, ctrls, trials, table)
     wanted = {job.key for job in todo}
-    kept = [r for r in _read_rows(csv_path) if not r["error"]] if resume else []
-    kept = [r for r in kept if _row_key(r) in wanted]
+    kept: list[dict] = []
+    if resume:
+        found, dropped = read_results(csv_path)
+        if dropped:
+            print(
+                f"{csv_path}: dropped {dropped} incomplete row{'s' if dropped > 1 else ''} "
+                "(a run stopped while writing); those trials run again",
+                file=stream,
+                flush=True,
+            )
+        kept = [r for r in found if not r["error"] and _row_key(r) in wanted]
     done_keys = {_row_key(r) for r in kept}
     todo = [job for job in todo if job.key not in done_keys]
-    with csv_path.open("w", newline="") as fh:  # rewrite: header + the kept rows
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(kept)
+    # A new file (header + the kept rows) replaces the old one in one rename: a kill
+    # before it leaves the old file, after it the new one; rows are then appended whole.
+    atomic.write_bytes(csv_path, _header() + b"".join(_line(r) for r in kept))
 
     start = time.perf_counter()
     bar = _bar(len(todo) + len(kept), len(kept), progress, stream)
     successes = sum(int(r["success"]) for r in kept)
     interrupted = False
     results = _execute(todo, jobs, module, duration)
+    fd = os.open(csv_path, os.O_WRONLY | os.O_APPEND)
     try:
-        with csv_path.open("a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-            for row in results:
-                writer.writerow(row)
-                fh.flush()
-                successes += int(row["success"])
-                if bar is not None:
-                    bar.set_postfix_str(f"{successes} successes", refresh=False)
-                    bar.update(1)
+        for row in results:
+            _append(fd, _line(row))  # one write of the whole line, straight to the file
+            successes += int(row["success"])
+            if bar is not None:
+                bar.set_postfix_str(f"{successes} successes", refresh=False)
+                bar.update(1)
     except KeyboardInterrupt:
         interrupted = True
         raise
     finally:
+        os.close(fd)
         results.close()
         if bar is not None:
             bar.close()
         wall = time.perf_counter() - start
-        rows = _read_rows(csv_path)
+        rows = read_results(csv_path)[0]
         write_summary(rows, out, fams, ctrls, table, trials, skipped, wall, interrupted, len(kept))
     return out
 
@@ -472,8 +531,7 @@ def write_summary(
             lines.append(f"| {f} | {s} | " + " | ".join(vals) + " |")
     if any_errors:
         lines += ["", "Trials with an error count as failures; see the `error` column."]
-    md = out / "summary.md"
-    md.write_text("\n".join(lines) + "\n")
+    md = atomic.write_text(out / "summary.md", "\n".join(lines) + "\n")
     png = plot_summary(cells, families, controllers, out / "summary.png")
     return md, png
 
@@ -517,5 +575,6 @@ def plot_summary(
     axes[0].legend(ncols=max(1, len(controllers)), loc="lower center", bbox_to_anchor=(0.5, 1.0))
     axes[-1].set_xticks(x, list(families))
     axes[-1].set_xlabel("trap family")
-    fig.savefig(path, dpi=120)
+    with atomic.replacing(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     return path

@@ -14,23 +14,38 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import CLIError, Parser
-from formation_control.cli.reproduce import int_at_least
+from formation_control.cli.main import CLIError, Parser, RunFailure
+from formation_control.cli.reproduce import int_at_least, out_dir
+
+MAX_TRIALS = 100_000  # trials per scenario and controller
+MAX_JOBS = 64
+MAX_FLEET = 1_000_000  # robots of bench scale (sizes x batch)
+MAX_STEPS = 100_000
 
 _positive_int = int_at_least(1, "positive")
+_jobs = int_at_least(1, "positive", MAX_JOBS)
+_steps = int_at_least(1, "positive", MAX_STEPS)
+_size = int_at_least(1, "positive", MAX_FLEET)
 
 
 def _trials(text: str) -> range:
     """``N`` (seeds 0..N-1) or ``A:B`` (seeds A..B-1) for --trials."""
     if ":" not in text:
-        return range(_positive_int(text))
+        return range(int_at_least(1, "positive", MAX_TRIALS)(text))
     a, _, b = text.partition(":")
     try:
         lo, hi = int(a), int(b)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected N or A:B with integers, got {text!r}") from None
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise argparse.ArgumentTypeError(
+            f"expected N or A:B with integers, got {shown!r}"
+        ) from None
     if not 0 <= lo < hi:
         raise argparse.ArgumentTypeError(f"expected A:B with 0 <= A < B, got {text!r}")
+    if hi - lo > MAX_TRIALS or hi > 2**62:
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_TRIALS} trials below 2**62, got {text!r}"
+        )
     return range(lo, hi)
 
 
@@ -81,8 +96,10 @@ def add_parser(sub: Any) -> None:
         metavar="N|A:B",
         help="trials per scenario: N runs seeds 0..N-1, A:B runs seeds A..B-1 (default 100)",
     )
-    t.add_argument("--jobs", type=_positive_int, default=2, metavar="N", help="processes")
-    t.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    t.add_argument(
+        "--jobs", type=_jobs, default=2, metavar="N", help=f"processes (at most {MAX_JOBS})"
+    )
+    t.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     t.add_argument(
         "--resume",
         action="store_true",
@@ -107,7 +124,7 @@ def add_parser(sub: Any) -> None:
     sc.add_argument("--density", choices=["paper", "sparse"], default="paper")
     sc.add_argument(
         "--batch",
-        type=_positive_int,
+        type=_size,
         default=1,
         metavar="B",
         help="independent scenes of N robots stepped together (one kernel call)",
@@ -121,7 +138,7 @@ def add_parser(sub: Any) -> None:
     )
     sc.add_argument(
         "--steps",
-        type=_positive_int,
+        type=_steps,
         default=10,
         metavar="K",
         help="timed steps per size (after 2 warm-up steps)",
@@ -133,14 +150,14 @@ def add_parser(sub: Any) -> None:
         help="controller implementation: compiled (numba) where the preset allows (auto), "
         "or force one",
     )
-    sc.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    sc.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     sc.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     sc.set_defaults(func=run_scale_cmd)
 
 
 def _sizes(text: str) -> list[int]:
     """argparse type: comma-separated fleet sizes >= 1."""
-    return [_positive_int(t) for t in _names(text)]
+    return [_size(t) for t in _names(text)]
 
 
 def run_scale_cmd(args: argparse.Namespace) -> int:
@@ -153,6 +170,11 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
     if unknown:
         raise CLIError(
             f"unknown controller {unknown[0]!r}; expected one of: {', '.join(sorted(PRESETS))}"
+        )
+    big = max(args.n) * args.batch
+    if big > MAX_FLEET:
+        raise CLIError(
+            f"--n x --batch: expected at most {MAX_FLEET:,} robots stepped together, got {big:,}"
         )
     out: Path = args.out
     check_writable(out)
@@ -227,7 +249,7 @@ def run_traps_cmd(args: argparse.Namespace) -> int:
     except ValueError as exc:  # e.g. --resume on a file that is not ours
         raise CLIError(str(exc)) from None
     except OSError as exc:
-        raise CLIError(f"cannot write outputs to {str(out)!r}: {exc}") from None
+        raise RunFailure(f"cannot write outputs to {str(out)!r}: {exc}") from None
     head = (out / "summary.md").read_text().split("## Per family and controller")[0]
     print(head.strip())
     print(f"\nwrote {out / 'results.csv'}, {out / 'summary.md'}, {out / 'summary.png'}")

@@ -1,14 +1,19 @@
 """Entry point of the ``formation`` command: argument parsing and error handling.
 
 Every verb lives in its own module with ``add_parser(subparsers)`` (registering its
-arguments and setting ``func``) and a ``run(args) -> int``.  User errors print one line
-``formation: error: ...`` on stderr and exit with status 2, without a traceback.
+arguments and setting ``func``) and a ``run(args) -> int``.  Every failure prints one
+line ``formation: error: ...`` on stderr, without a traceback: a user's mistake
+(arguments, scenario files, an output directory that cannot be used: :class:`CLIError`)
+exits with status 2; a failure while running (:class:`RunFailure`: outputs that cannot be
+written, an exhausted machine, a bug) with status 1. ``--debug`` (anywhere on the line)
+adds the full traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -18,7 +23,17 @@ PROG = "formation"
 
 
 class CLIError(Exception):
-    """A user error found while running a verb (bad input, unwritable output, ...)."""
+    """A user error found while running a verb (bad input, unwritable output, ...):
+    exit status 2."""
+
+    status = 2
+
+
+class RunFailure(CLIError):
+    """A failure while running that is not the user's input (a write that failed half
+    way, ...): exit status 1."""
+
+    status = 1
 
 
 class _UsageError(Exception):
@@ -32,10 +47,22 @@ class Parser(argparse.ArgumentParser):
         raise _UsageError(message)
 
 
-def _fail(message: str) -> int:
+DEBUG = "--debug"
+
+
+def _fail(message: str, status: int = 2) -> int:
     first = message.strip().splitlines()[0] if message.strip() else "unknown error"
     print(f"{PROG}: error: {first}", file=sys.stderr)
-    return 2
+    return status
+
+
+def _unexpected(exc: BaseException) -> str:
+    """The one line for an exception no verb expected."""
+    if isinstance(exc, MemoryError):
+        return "out of memory (the run needs more than this machine has)"
+    text = str(exc).strip().splitlines()
+    what = f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
+    return f"internal error: {what} (run with {DEBUG} for the traceback)"
 
 
 def build_parser() -> Parser:
@@ -57,6 +84,9 @@ def build_parser() -> Parser:
         "(He & Lou's multi-input feedback controller): simulations and reports.",
     )
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    parser.add_argument(
+        DEBUG, action="store_true", help="print the full traceback of a failure (any position)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     run.add_parser(sub)
     validate.add_parser(sub)
@@ -74,9 +104,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from formation_control.control.heap import keep_freed_memory
 
     keep_freed_memory()  # an application's choice: a tick's arrays reuse the last's pages
+    words = list(sys.argv[1:] if argv is None else argv)
+    cut = words.index("--") if "--" in words else len(words)
+    debug = DEBUG in words[:cut]
+    words = [w for k, w in enumerate(words) if k >= cut or w != DEBUG]
     parser = build_parser()
     try:
-        args = parser.parse_args(list(argv) if argv is not None else None)
+        args = parser.parse_args(words)
     except _UsageError as exc:
         return _fail(str(exc))
     except SystemExit as exc:  # --help, --version
@@ -90,10 +124,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except CLIError as exc:
-        return _fail(str(exc))
+        if debug:
+            traceback.print_exc()
+        return _fail(str(exc), exc.status)
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a failure no verb expected: one line, or the traceback
+        if debug:
+            traceback.print_exc()
+        return _fail(_unexpected(exc), 1)
 
 
 if __name__ == "__main__":  # pragma: no cover

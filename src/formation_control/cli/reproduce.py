@@ -10,26 +10,40 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import CLIError
+from formation_control.cli.main import CLIError, RunFailure
 from formation_control.cli.progress import Progress
 
-__all__ = ["Progress", "add_parser", "check_writable", "int_at_least", "nonnegative_int", "run"]
+__all__ = [
+    "Progress",
+    "add_parser",
+    "check_writable",
+    "int_at_least",
+    "nonnegative_int",
+    "out_dir",
+    "run",
+]
 
 # Keep the parser cheap: the experiments and the simulator are imported only to run.
 EXPERIMENT_NAMES = ("entity", "simulation")
 CONTROLLERS = ("paper", "default")
 
 
-def int_at_least(low: int, word: str) -> Callable[[str], int]:
-    """An argparse type: an integer >= ``low``, described as ``word`` in the error."""
+def int_at_least(low: int, word: str, high: int | None = None) -> Callable[[str], int]:
+    """An argparse type: an integer >= ``low`` (and <= ``high``), described as ``word``
+    in the error."""
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = int(text) if len(text) <= 30 else None
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {text!r}") from None
+            value = None
+        if value is None:
+            shown = text if len(text) <= 40 else text[:37] + "..."
+            raise argparse.ArgumentTypeError(f"expected a {word} integer, got {shown!r}")
         if value < low:
             raise argparse.ArgumentTypeError(f"expected a {word} integer, got {value}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"expected an integer of at most {high}, got {value}")
         return value
 
     return parse
@@ -37,6 +51,14 @@ def int_at_least(low: int, word: str) -> Callable[[str], int]:
 
 nonnegative_int = int_at_least(0, "non-negative")
 """argparse type of a seed: an integer >= 0."""
+
+
+def out_dir(text: str) -> Path:
+    """argparse type of ``--out``: a directory name (an empty one is refused, not taken
+    for the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a directory name, got {text!r}")
+    return Path(text)
 
 
 def add_parser(sub: Any) -> None:
@@ -50,7 +72,7 @@ def add_parser(sub: Any) -> None:
         "built-in scenario files of the same names (see formation init).",
     )
     p.add_argument("experiment", choices=[*EXPERIMENT_NAMES, "all"], help="which experiment")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     p.add_argument("--controller", choices=CONTROLLERS, default="default", help="controller preset")
     p.add_argument(
         "--seed", type=nonnegative_int, default=0, metavar="N", help="random seed (>= 0)"
@@ -147,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
                 progress=prog,
             )
         except OSError as exc:
-            raise CLIError(f"cannot write outputs to {str(outdir)!r}: {exc}") from None
+            raise RunFailure(f"cannot write outputs to {str(outdir)!r}: {exc}") from None
         if i:
             print()
         print(summary_paragraph(done.summary, outdir))

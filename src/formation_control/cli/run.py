@@ -1,18 +1,28 @@
-"""``formation run FILE --out DIR [--seed N] [--animate] [--record] [--quiet]``: run a
-scenario file and write summary.json, table1.csv/.md, trajectory.npz/.parquet,
+"""``formation run FILE --out DIR [--seed N] [--animate] [--record] [--force] [--quiet]``:
+run a scenario file and write summary.json, table1.csv/.md, trajectory.npz/.parquet,
 trajectory.png and errors.png into DIR (what the file's ``outputs:`` asks for), then,
-on request, a rosbag and an animation."""
+on request, a rosbag and an animation.
+
+A DIR that holds the results of an earlier run (any of :func:`result_names`) is refused
+unless ``--force`` is given, which removes them first: the directory then holds this
+run's files only. Other files in DIR are left alone."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import PROG, CLIError
-from formation_control.cli.reproduce import check_writable, nonnegative_int, summary_paragraph
+from formation_control.cli.main import PROG, CLIError, RunFailure
+from formation_control.cli.reproduce import (
+    check_writable,
+    nonnegative_int,
+    out_dir,
+    summary_paragraph,
+)
 
 EXTRAS = {
     "record": ("formation_control.record.rosbag", "write_rosbag", "rosbag"),
@@ -30,14 +40,53 @@ def add_parser(sub: Any) -> None:
         "trajectory.png and errors.png into DIR.",
     )
     p.add_argument("file", type=Path, metavar="FILE", help="scenario file (YAML)")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
+    p.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     p.add_argument(
         "--seed", type=nonnegative_int, default=None, metavar="N", help="seed (default: file's)"
     )
     p.add_argument("--animate", action="store_true", help="also write DIR/animation.mp4")
     p.add_argument("--record", action="store_true", help="also write a rosbag into DIR/rosbag")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="DIR holds results of an earlier run: remove them, then write this run's",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     p.set_defaults(func=run)
+
+
+def result_names() -> tuple[str, ...]:
+    """Every file (and the rosbag directory) ``formation run`` may write into DIR."""
+    from formation_control.report import OUTPUT_FILES
+
+    extras = tuple(target for _, _, target in EXTRAS.values())
+    return (*OUTPUT_FILES, "trajectory.parquet", *extras, "animation.gif")
+
+
+def earlier_results(out: Path) -> list[str]:
+    """The names of :func:`result_names` present in ``out``."""
+    return [name for name in result_names() if (out / name).exists()]
+
+
+def clear_results(out: Path) -> None:
+    """Remove an earlier run's results from ``out`` (and temporary files a killed run left
+    beside them); OSError when one cannot be removed."""
+    from formation_control.atomic import TEMP_GLOB
+
+    names = result_names()
+    for name in names:
+        path = out / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+    for left in out.glob(TEMP_GLOB):
+        if not any(left.name.startswith(f".{name}.tmp-") for name in names):
+            continue
+        if left.is_dir():
+            shutil.rmtree(left)
+        else:
+            left.unlink()
 
 
 def stderr_is_tty() -> bool:
@@ -80,6 +129,18 @@ def run(args: argparse.Namespace) -> int:
         seed = args.seed
     out: Path = args.out
     check_writable(out)
+    found = earlier_results(out)
+    if found and not args.force:
+        shown = ", ".join(found[:3]) + (", ..." if len(found) > 3 else "")
+        raise CLIError(
+            f"{str(out)!r} holds the results of an earlier run ({shown}); pass --force to "
+            "replace them, or choose another --out"
+        )
+    if found:
+        try:
+            clear_results(out)
+        except OSError as exc:
+            raise CLIError(f"cannot remove the earlier results in {str(out)!r}: {exc}") from None
     prog = Progress(setup.name, setup.duration, sys.stderr, quiet=args.quiet, live=stderr_is_tty())
     try:
         done = simulate_and_write(
@@ -92,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
             progress=prog,
         )
     except OSError as exc:
-        raise CLIError(f"cannot write outputs to {str(out)!r}: {exc}") from None
+        raise RunFailure(f"cannot write outputs to {str(out)!r}: {exc}") from None
     print(summary_paragraph(done.summary, out))
     sys.stdout.flush()
     status = 0

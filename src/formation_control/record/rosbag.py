@@ -78,6 +78,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
         "pip install 'formation-control[record]'"
     ) from exc
 
+from formation_control import atomic
 from formation_control.formation import outline_order
 from formation_control.geometry import Shapes
 from formation_control.sim.setup import Setup
@@ -186,98 +187,99 @@ def write_rosbag(
     names = [f"robot_{i + 1}" for i in range(n)]
     outlines = _outlines(setup)
 
-    writer = Writer(out, version=_BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-    writer.set_custom_data("formation_control.setup", setup.name)
-    writer.set_custom_data("formation_control.time_base", "simulation time from 0 s")
-    if result.sonar_angles is not None and n_sonar:
-        angles = ",".join(repr(float(a)) for a in result.sonar_angles)
-        writer.set_custom_data("formation_control.sonar_angles_rad", angles)
-    created = False
-    try:
-        with writer:
-            created = True
-            mtype = "visualization_msgs/msg/MarkerArray"
-            c_obst = writer.add_connection("/obstacles", mtype, typestore=typestore)
-            c_form = writer.add_connection("/formation", mtype, typestore=typestore)
-            conns = []
-            for name in names:
-                conns.append(
-                    (
-                        writer.add_connection(
-                            f"/{name}/odom", "nav_msgs/msg/Odometry", typestore=typestore
-                        ),
-                        writer.add_connection(
-                            f"/{name}/cmd_vel", "geometry_msgs/msg/Twist", typestore=typestore
-                        ),
-                        writer.add_connection(
-                            f"/{name}/slot", "geometry_msgs/msg/PoseStamped", typestore=typestore
-                        ),
-                        [
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic.replacing_dir(out) as building:  # renamed onto out once complete
+        writer = Writer(building, version=_BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        writer.set_custom_data("formation_control.setup", setup.name)
+        writer.set_custom_data("formation_control.time_base", "simulation time from 0 s")
+        if result.sonar_angles is not None and n_sonar:
+            angles = ",".join(repr(float(a)) for a in result.sonar_angles)
+            writer.set_custom_data("formation_control.sonar_angles_rad", angles)
+        try:
+            with writer:
+                mtype = "visualization_msgs/msg/MarkerArray"
+                c_obst = writer.add_connection("/obstacles", mtype, typestore=typestore)
+                c_form = writer.add_connection("/formation", mtype, typestore=typestore)
+                conns = []
+                for name in names:
+                    conns.append(
+                        (
                             writer.add_connection(
-                                f"/{name}/sonar_{s + 1}",
-                                "sensor_msgs/msg/Range",
-                                typestore=typestore,
-                            )
-                            for s in range(n_sonar)
-                        ],
-                    )
-                )
-
-            for k in range(nt):
-                ts, stamp = t_ns[k], stamps[k]
-                if k % step == 0:
-                    header = Header(stamp=stamp, frame_id=frame_id)
-                    obst = MarkerArray(
-                        markers=_as_markers(_obstacle_markers(setup.obstacles, header))
-                    )
-                    writer.write(c_obst, ts, ser(obst, MarkerArray.__msgtype__))
-                    form = MarkerArray(
-                        markers=_as_markers(_formation_markers(outlines, slot[k], header))
-                    )
-                    writer.write(c_form, ts, ser(form, MarkerArray.__msgtype__))
-                world = Header(stamp=stamp, frame_id=frame_id)
-                for i, (c_odom, c_cmd, c_slot, c_sonar) in enumerate(conns):
-                    x, y = xy[k][i]
-                    odom = Odometry(
-                        header=world,
-                        child_frame_id=f"{names[i]}/base_link",
-                        pose=PoseWithCovariance(
-                            pose=Pose(
-                                position=Point(x=x, y=y, z=0.0), orientation=_yaw(theta[k][i])
+                                f"/{name}/odom", "nav_msgs/msg/Odometry", typestore=typestore
                             ),
-                            covariance=zeros36,
-                        ),
-                        twist=TwistWithCovariance(
-                            twist=_twist(v[k][i], omega[k][i]), covariance=zeros36
-                        ),
-                    )
-                    writer.write(c_odom, ts, ser(odom, Odometry.__msgtype__))
-                    cmd = _twist(cmd_v[k][i], cmd_w[k][i])
-                    writer.write(c_cmd, ts, ser(cmd, Twist.__msgtype__))
-                    sx, sy = slot[k][i]
-                    target = PoseStamped(
-                        header=world,
-                        pose=Pose(
-                            position=Point(x=sx, y=sy, z=0.0),
-                            orientation=_yaw(slot_heading[k][i]),
-                        ),
-                    )
-                    writer.write(c_slot, ts, ser(target, PoseStamped.__msgtype__))
-                    for s, c_range in enumerate(c_sonar):
-                        reading = Range(
-                            header=Header(stamp=stamp, frame_id=f"{names[i]}/sonar_{s + 1}"),
-                            radiation_type=Range.ULTRASOUND,
-                            field_of_view=fov,
-                            min_range=SONAR_MIN_RANGE,
-                            max_range=max_range,
-                            range=range_list[k][i][s],
+                            writer.add_connection(
+                                f"/{name}/cmd_vel", "geometry_msgs/msg/Twist", typestore=typestore
+                            ),
+                            writer.add_connection(
+                                f"/{name}/slot",
+                                "geometry_msgs/msg/PoseStamped",
+                                typestore=typestore,
+                            ),
+                            [
+                                writer.add_connection(
+                                    f"/{name}/sonar_{s + 1}",
+                                    "sensor_msgs/msg/Range",
+                                    typestore=typestore,
+                                )
+                                for s in range(n_sonar)
+                            ],
                         )
-                        writer.write(c_range, ts, ser(reading, Range.__msgtype__))
-    except BaseException:
-        if created:  # do not leave a half-written bag behind
-            shutil.rmtree(out, ignore_errors=True)
-        raise
+                    )
+
+                for k in range(nt):
+                    ts, stamp = t_ns[k], stamps[k]
+                    if k % step == 0:
+                        header = Header(stamp=stamp, frame_id=frame_id)
+                        obst = MarkerArray(
+                            markers=_as_markers(_obstacle_markers(setup.obstacles, header))
+                        )
+                        writer.write(c_obst, ts, ser(obst, MarkerArray.__msgtype__))
+                        form = MarkerArray(
+                            markers=_as_markers(_formation_markers(outlines, slot[k], header))
+                        )
+                        writer.write(c_form, ts, ser(form, MarkerArray.__msgtype__))
+                    world = Header(stamp=stamp, frame_id=frame_id)
+                    for i, (c_odom, c_cmd, c_slot, c_sonar) in enumerate(conns):
+                        x, y = xy[k][i]
+                        odom = Odometry(
+                            header=world,
+                            child_frame_id=f"{names[i]}/base_link",
+                            pose=PoseWithCovariance(
+                                pose=Pose(
+                                    position=Point(x=x, y=y, z=0.0), orientation=_yaw(theta[k][i])
+                                ),
+                                covariance=zeros36,
+                            ),
+                            twist=TwistWithCovariance(
+                                twist=_twist(v[k][i], omega[k][i]), covariance=zeros36
+                            ),
+                        )
+                        writer.write(c_odom, ts, ser(odom, Odometry.__msgtype__))
+                        cmd = _twist(cmd_v[k][i], cmd_w[k][i])
+                        writer.write(c_cmd, ts, ser(cmd, Twist.__msgtype__))
+                        sx, sy = slot[k][i]
+                        target = PoseStamped(
+                            header=world,
+                            pose=Pose(
+                                position=Point(x=sx, y=sy, z=0.0),
+                                orientation=_yaw(slot_heading[k][i]),
+                            ),
+                        )
+                        writer.write(c_slot, ts, ser(target, PoseStamped.__msgtype__))
+                        for s, c_range in enumerate(c_sonar):
+                            reading = Range(
+                                header=Header(stamp=stamp, frame_id=f"{names[i]}/sonar_{s + 1}"),
+                                radiation_type=Range.ULTRASOUND,
+                                field_of_view=fov,
+                                min_range=SONAR_MIN_RANGE,
+                                max_range=max_range,
+                                range=range_list[k][i][s],
+                            )
+                            writer.write(c_range, ts, ser(reading, Range.__msgtype__))
+        except BaseException:
+            shutil.rmtree(building, ignore_errors=True)  # no half-written bag is left
+            raise
     return out
 
 

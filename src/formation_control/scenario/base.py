@@ -6,6 +6,8 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
+from formation_control.scenario.limits import MAX_COORD
+
 STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
@@ -16,13 +18,16 @@ class Spec(BaseModel):
     model_config = STRICT
 
 
-Point = Annotated[list[float], Field(min_length=2, max_length=2)]
+Coordinate = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+"""A coordinate in metres (or an angle in degrees), at most ``MAX_COORD`` in size."""
+
+Point = Annotated[list[Coordinate], Field(min_length=2, max_length=2)]
 """``[x, y]`` in metres."""
 
-Pose = Annotated[list[float], Field(min_length=3, max_length=3)]
+Pose = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
 """``[x, y, theta_deg]``: metres and degrees (counter-clockwise from +x)."""
 
-Box = Annotated[list[float], Field(min_length=4, max_length=4)]
+Box = Annotated[list[Coordinate], Field(min_length=4, max_length=4)]
 """``[xmin, ymin, xmax, ymax]`` in metres."""
 
 

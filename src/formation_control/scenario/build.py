@@ -14,7 +14,7 @@ import numpy as np
 
 from formation_control import geometry
 from formation_control.params import ControllerParams
-from formation_control.scenario import checks
+from formation_control.scenario import checks, limits
 from formation_control.scenario.errors import Problem, ScenarioError
 from formation_control.scenario.formations import nearest_assignment
 from formation_control.scenario.jitter import apply_jitter
@@ -82,6 +82,8 @@ def assemble(
         msg = checks.slot_count(count, offsets_g.shape[0], form.type)
         if msg:
             bad(_group_path(scenario, g, "formation"), msg)
+        if form.assignment == "nearest" and (msg := limits.assignment(count)):
+            bad(_group_path(scenario, g, "formation", "assignment"), msg)
         offsets_of.append(offsets_g)
         lead_local.append(lead_spec.leader_robots())
         for index in lead_local[-1]:
@@ -106,6 +108,22 @@ def assemble(
     else:
         lead = ()
     obstacles = geometry.concat(*(o.shapes() for o in scenario.obstacles))
+    duration = scenario.duration
+    if duration is None:
+        longest = max(ld.duration for ld in leaders)
+        duration = float(math.ceil(longest)) + EXTRA_TIME if math.isfinite(longest) else math.inf
+    problems += limits.check_run(
+        n=n,
+        duration=duration,
+        duration_given=scenario.duration is not None,
+        params=params,
+        robot=robot,
+        obstacles=obstacles,
+        sensors=scenario.sensors.suite(),
+        anchors=np.concatenate([ld.waypoints for ld in leaders]),
+    )
+    if problems:
+        return None, problems
 
     # Start poses: the slots at t = 0 (as in experiments' on-slots start), or given, or drawn.
     slot_parts, psi_parts = [], []
@@ -159,9 +177,6 @@ def assemble(
         offsets_parts.append(offsets_g)
     offsets = np.concatenate(offsets_parts)
 
-    duration = scenario.duration
-    if duration is None:
-        duration = float(math.ceil(max(ld.duration for ld in leaders))) + EXTRA_TIME
     if duration < params.dt:
         bad(
             ("duration",),

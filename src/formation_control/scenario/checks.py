@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from formation_control import geometry
 from formation_control.params import RobotParams
@@ -32,30 +33,51 @@ def leader_index(n_robots: int, index: int) -> str | None:
     return f"expected a robot index from 0 to {n_robots - 1}, got {index}"
 
 
+MAX_REPORTED = 20
+"""Overlaps listed at most (the first, in robot order)."""
+
+
 def robot_overlaps(xy: Array, theta: Array, robot: RobotParams) -> list[tuple[int, int, float]]:
-    """Robot pairs (i < j) whose footprints at poses xy (N, 2) m, theta (N,) rad touch or
-    overlap, with their clearance (<= 0, m)."""
+    """Robot pairs (i < j, in that order) whose footprints at poses xy (N, 2) m, theta
+    (N,) rad touch or overlap, with their clearance (<= 0, m); the first MAX_REPORTED.
+
+    Only pairs whose enclosing circles meet are measured (a k-d tree finds them), so a
+    large fleet costs what its close pairs cost."""
     n = xy.shape[0]
     if n < 2:
         return []
+    pairs = cKDTree(xy).query_pairs(2.0 * robot.half_diagonal * (1 + 1e-9), output_type="ndarray")
+    if len(pairs) == 0:
+        return []
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
     body = geometry.rect_vertices(xy, theta, robot.length, robot.width)
-    clear = geometry.footprint_clearance_matrix(body, body, robot.radius, robot.radius)
-    i, j = np.triu_indices(n, 1)
-    bad = clear[i, j] <= 0.0
-    return [
-        (int(a), int(b), float(c)) for a, b, c in zip(i[bad], j[bad], clear[i, j][bad], strict=True)
-    ]
+    clear = geometry.pairwise_clearance(
+        (body, robot.radius), (body, robot.radius), pairs[:, 0], pairs[:, 1]
+    )[0]
+    bad = np.flatnonzero(clear <= 0.0)[:MAX_REPORTED]
+    return [(int(pairs[b, 0]), int(pairs[b, 1]), float(clear[b])) for b in bad]
 
 
 def obstacle_overlaps(
     xy: Array, theta: Array, robot: RobotParams, obstacles: geometry.Shapes
 ) -> list[tuple[int, int, float]]:
-    """(robot, obstacle, clearance <= 0 m) for every robot starting on an obstacle."""
+    """(robot, obstacle, clearance <= 0 m) for robots starting on an obstacle, in robot
+    then obstacle order; the first MAX_REPORTED. Only robots whose enclosing circle meets
+    an obstacle's bounding box are measured."""
     if len(obstacles) == 0 or xy.shape[0] == 0:
         return []
-    body = geometry.rect_vertices(xy, theta, robot.length, robot.width)
-    clear = geometry.footprint_clearance_matrix(
-        body, obstacles.vertices, robot.radius, obstacles.radius
+    box = obstacles.bounds()
+    r = robot.half_diagonal * (1 + 1e-9)
+    near = (
+        (xy[:, None, 0] >= box[None, :, 0] - r)
+        & (xy[:, None, 0] <= box[None, :, 2] + r)
+        & (xy[:, None, 1] >= box[None, :, 1] - r)
+        & (xy[:, None, 1] <= box[None, :, 3] + r)
     )
-    i, k = np.nonzero(clear <= 0.0)
-    return [(int(a), int(b), float(clear[a, b])) for a, b in zip(i, k, strict=True)]
+    i, k = np.nonzero(near)
+    if len(i) == 0:
+        return []
+    body = geometry.rect_vertices(xy, theta, robot.length, robot.width)
+    clear = geometry.pairwise_clearance((body, robot.radius), obstacles, i, k)[0]
+    bad = np.flatnonzero(clear <= 0.0)[:MAX_REPORTED]
+    return [(int(i[b]), int(k[b]), float(clear[b])) for b in bad]

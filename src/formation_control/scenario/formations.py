@@ -25,6 +25,7 @@ from scipy.optimize import linear_sum_assignment
 from formation_control import formation
 from formation_control.scenario.base import Point, Spec, generated
 from formation_control.scenario.fields import field
+from formation_control.scenario.limits import MAX_COORD
 from formation_control.scenario.registry import Registry
 
 Array = NDArray[np.float64]
@@ -33,9 +34,9 @@ FORMATIONS = Registry("formation")
 
 # Unit, description and bounds of the shape functions' keyword arguments.
 SHAPE_PARAMS: dict[str, tuple[str, str, dict[str, float]]] = {
-    "side": ("m", "edge length of the triangle", {"gt": 0.0}),
-    "spacing": ("m", "distance between neighbouring slots", {"gt": 0.0}),
-    "radius": ("m", "radius of the circle the slots lie on", {"gt": 0.0}),
+    "side": ("m", "edge length of the triangle", {"gt": 0.0, "le": MAX_COORD}),
+    "spacing": ("m", "distance between neighbouring slots", {"gt": 0.0, "le": MAX_COORD}),
+    "radius": ("m", "radius of the circle the slots lie on", {"gt": 0.0, "le": MAX_COORD}),
     "angle_deg": ("deg", "angle of each arm of the V from the axis", {"gt": 0.0, "le": 90.0}),
 }
 

@@ -19,9 +19,11 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
+from formation_control.params import MIN_LIMIT
 from formation_control.reference import PolylineLeader
 from formation_control.scenario.base import Point, Spec
 from formation_control.scenario.fields import field
+from formation_control.scenario.limits import MAX_ACCEL, MAX_COORD, MAX_SPEED, MAX_TIME
 from formation_control.scenario.registry import Registry
 
 LEADERS = Registry("leader")
@@ -40,16 +42,26 @@ class LeaderBase(Spec):
     waypoints: list[Point] = Field(
         min_length=2, description="corners of the path, [x, y] each, at least two [m]"
     )
-    speed: float = field(..., "m/s", "cruise speed", gt=0)
-    accel: float = field(_DEFAULTS["accel"], "m/s^2", "ramp acceleration from and to rest", gt=0)
+    speed: float = field(..., "m/s", "cruise speed", ge=MIN_LIMIT, le=MAX_SPEED)
+    accel: float = field(
+        _DEFAULTS["accel"],
+        "m/s^2",
+        "ramp acceleration from and to rest",
+        ge=MIN_LIMIT,
+        le=MAX_ACCEL,
+    )
     turn_radius: float = field(
-        _DEFAULTS["turn_radius"], "m", "radius of the arcs rounding the corners", ge=0
+        _DEFAULTS["turn_radius"], "m", "radius of the arcs rounding the corners", ge=0, le=MAX_COORD
     )
     stop_at_end: bool = field(
         _DEFAULTS["stop_at_end"], "", "slow down to stop on the last waypoint"
     )
     start_time: float = field(
-        _DEFAULTS["start_time"], "s", "the leader waits at the first waypoint until then", ge=0
+        _DEFAULTS["start_time"],
+        "s",
+        "the leader waits at the first waypoint until then",
+        ge=0,
+        le=MAX_TIME,
     )
 
     @field_validator("waypoints")

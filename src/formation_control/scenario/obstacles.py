@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from formation_control import geometry
 from formation_control.scenario.base import Point, Spec
 from formation_control.scenario.fields import field
+from formation_control.scenario.limits import MAX_COORD
 from formation_control.scenario.registry import Registry
 
 OBSTACLES = Registry("obstacle")
@@ -39,7 +40,7 @@ class CircleObstacle(ObstacleBase):
 
     type: Literal["circle"]
     center: Point = Field(description="centre [x, y] [m]")
-    radius: float = field(..., "m", "radius", gt=0)
+    radius: float = field(..., "m", "radius", gt=0, le=MAX_COORD)
 
     def shapes(self) -> geometry.Shapes:
         return geometry.circle(self.center, self.radius)
@@ -51,8 +52,8 @@ class RectangleObstacle(ObstacleBase):
 
     type: Literal["rectangle"]
     center: Point = Field(description="centre [x, y] [m]")
-    length: float = field(..., "m", "extent along its own x axis", gt=0)
-    width: float = field(..., "m", "extent along its own y axis", gt=0)
+    length: float = field(..., "m", "extent along its own x axis", gt=0, le=MAX_COORD)
+    width: float = field(..., "m", "extent along its own y axis", gt=0, le=MAX_COORD)
     angle_deg: float = field(0.0, "deg", "rotation of its x axis from +x, counter-clockwise")
 
     def shapes(self) -> geometry.Shapes:
@@ -90,7 +91,13 @@ class WallObstacle(ObstacleBase):
     type: Literal["wall"]
     a: Point = Field(description="one end [x, y] [m]")
     b: Point = Field(description="the other end [x, y] [m]")
-    thickness: float = field(..., "m", "wall thickness", gt=0)
+    thickness: float = field(..., "m", "wall thickness", gt=0, le=MAX_COORD)
+
+    @model_validator(mode="after")
+    def _ends(self) -> WallObstacle:
+        if math.dist(self.a, self.b) < 1e-9:
+            raise ValueError(f"expected two distinct ends a and b, got both at {self.a}")
+        return self
 
     def shapes(self) -> geometry.Shapes:
         return geometry.wall(self.a, self.b, self.thickness)

@@ -23,9 +23,10 @@ from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
 from formation_control import geometry
-from formation_control.params import RobotParams
+from formation_control.params import MIN_SIZE, RobotParams
 from formation_control.scenario.base import Box, Pose, Spec, generated
 from formation_control.scenario.fields import field, param_fields, values
+from formation_control.scenario.limits import MAX_COORD, MAX_ROBOTS, MAX_TRIES
 from formation_control.scenario.registry import Registry
 
 Array = NDArray[np.float64]
@@ -33,7 +34,7 @@ Array = NDArray[np.float64]
 FOOTPRINTS = Registry("footprint")
 INITIAL_POSES = Registry("initial")
 
-_POSITIVE = {"ge": None, "gt": 0.0}
+_POSITIVE = {"ge": MIN_SIZE, "gt": None}
 _FOOTPRINT_FIELDS = ("length", "width", "radius")  # the rest are limits, set on robots:
 
 
@@ -169,11 +170,15 @@ class RandomStart(InitialBase):
     type: Literal["random"]
     seed: int = Field(default=0, ge=0, description="seed of the placement (not of the run)")
     region: Box = Field(description="[xmin, ymin, xmax, ymax] the footprints stay inside [m]")
-    min_clearance: float = field(0.05, "m", "gap kept between footprints and obstacles", ge=0)
+    min_clearance: float = field(
+        0.05, "m", "gap kept between footprints and obstacles", ge=0, le=MAX_COORD
+    )
     heading_deg: float | None = field(
         None, "deg", "common initial heading (null: a random heading per robot)"
     )
-    tries: int = Field(default=2000, ge=1, description="attempts per robot before giving up")
+    tries: int = Field(
+        default=2000, ge=1, le=MAX_TRIES, description="attempts per robot before giving up"
+    )
 
     @field_validator("region")
     @classmethod
@@ -197,6 +202,11 @@ class RandomStart(InitialBase):
         xy = np.zeros((n, 2))
         theta = np.zeros(n)
         obs = ctx.obstacles
+        box = obs.bounds()
+        gap = self.min_clearance
+        # Only footprints and obstacles within reach of a candidate's enclosing circle are
+        # measured: anything farther is more than min_clearance away.
+        reach = 2.0 * r + gap
         for i in range(n):
             for _ in range(self.tries):
                 p = rng.uniform(lo, hi)
@@ -207,15 +217,22 @@ class RandomStart(InitialBase):
                 )
                 body = geometry.rect_vertices(p[None], np.array([th]), rb.length, rb.width)
                 ok = True
-                if i:
-                    others = geometry.rect_vertices(xy[:i], theta[:i], rb.length, rb.width)
+                near = np.flatnonzero(np.hypot(*(xy[:i] - p).T) <= reach)
+                if len(near):
+                    others = geometry.rect_vertices(xy[near], theta[near], rb.length, rb.width)
                     c = geometry.footprint_clearance_matrix(body, others, rb.radius, rb.radius)
-                    ok = bool(np.all(c > self.min_clearance))
-                if ok and len(obs):
+                    ok = bool(np.all(c > gap))
+                close = np.flatnonzero(
+                    (p[0] >= box[:, 0] - r - gap)
+                    & (p[0] <= box[:, 2] + r + gap)
+                    & (p[1] >= box[:, 1] - r - gap)
+                    & (p[1] <= box[:, 3] + r + gap)
+                )
+                if ok and len(close):
                     c = geometry.footprint_clearance_matrix(
-                        body, obs.vertices, rb.radius, obs.radius
+                        body, obs.vertices[close], rb.radius, obs.radius[close]
                     )
-                    ok = bool(np.all(c > self.min_clearance))
+                    ok = bool(np.all(c > gap))
                 if ok:
                     xy[i], theta[i] = p, th
                     break
@@ -249,9 +266,14 @@ else:
 
 
 class _Robots(Spec):
-    count: int | None = Field(default=None, ge=1, description="number of robots (or give list)")
+    count: int | None = Field(
+        default=None, ge=1, le=MAX_ROBOTS, description="number of robots (or give list)"
+    )
     list: builtins.list[RobotItem] | None = Field(
-        default=None, min_length=1, description="one entry per robot (or give count)"
+        default=None,
+        min_length=1,
+        max_length=MAX_ROBOTS,
+        description="one entry per robot (or give count)",
     )
     footprint: FootprintSpec = Field(
         default_factory=lambda: RectangleFootprint(type="rectangle"),

@@ -22,12 +22,14 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import Field, field_validator
 
+from formation_control.params import MIN_DT
 from formation_control.scenario.base import Spec
 from formation_control.scenario.controllers import CONTROLLERS, ControllerBase, controller_spec
 from formation_control.scenario.fields import field
 from formation_control.scenario.formations import FORMATIONS, FormationBase
 from formation_control.scenario.jitter import Jitter
 from formation_control.scenario.leaders import LEADERS, LeaderBase
+from formation_control.scenario.limits import MAX_COORD, MAX_OBSTACLES, MAX_ROBOTS, MAX_TIME
 from formation_control.scenario.noise import NoiseSpec
 from formation_control.scenario.obstacles import OBSTACLES, ObstacleBase
 from formation_control.scenario.robots import RobotsSpec
@@ -62,12 +64,14 @@ class Metrics(Spec):
         "m",
         "error under which the formation counts as restored after the obstacles",
         gt=0,
+        le=MAX_COORD,
     )
     passing_radius: float = field(
         _SETUP_DEFAULTS["passing_radius"],
         "m",
         "obstacles a robot came this close to count for the recovery time",
         gt=0,
+        le=MAX_COORD,
     )
     table_times: list[float] | None = field(
         None, "s", "times of the Table 1 rows (null: every 10 s to the end)"
@@ -109,7 +113,7 @@ class Group(Spec):
     """A further formation (``groups:`` entry): its robots (the next ``count`` robot
     indices), its shape and its own leader."""
 
-    count: int = Field(ge=1, description="number of robots in this formation")
+    count: int = Field(ge=1, le=MAX_ROBOTS, description="number of robots in this formation")
     formation: FormationSpec = Field(description="slots in the leader's frame")
     leader: LeaderSpec = Field(
         description="the path this formation follows (type robot: robot is the index "
@@ -129,11 +133,14 @@ class Scenario(Spec):
     leader: LeaderSpec = Field(description="the path the formation follows")
     groups: list[Group] = Field(
         default_factory=list,
+        max_length=MAX_ROBOTS,
         description="further formations, each with its own robots, shape and leader: "
         "formation and leader above are group 0 with the first robots, groups[k] is group "
         "k + 1 with the robots after",
     )
-    obstacles: list[ObstacleSpec] = Field(default_factory=list, description="static obstacles")
+    obstacles: list[ObstacleSpec] = Field(
+        default_factory=list, max_length=MAX_OBSTACLES, description="static obstacles"
+    )
     jitter: Jitter | None = Field(
         default=None,
         description="per-trial perturbation of start poses and obstacles (used by "
@@ -149,10 +156,10 @@ class Scenario(Spec):
     )
     noise: NoiseSpec = Field(default="ideal", description="a named noise model or its fields")
     duration: float | None = field(
-        None, "s", "simulated time (null: until the leader stops, plus 10 s)", gt=0
+        None, "s", "simulated time (null: until the leader stops, plus 10 s)", gt=0, le=MAX_TIME
     )
     dt: float | None = field(
-        None, "s", "control period; overrides controller.dt (null: keep it)", gt=0, le=1.0
+        None, "s", "control period; overrides controller.dt (null: keep it)", ge=MIN_DT, le=1.0
     )
     seed: int = Field(
         default=0, ge=0, description="random seed of the run (formation run --seed wins)"

@@ -370,9 +370,6 @@ def _yaml_problem(exc: yaml.YAMLError, file: str | None) -> Problem:
     return Problem((), f"invalid YAML: {clip(first, 200)}", file)
 
 
-_REPARSE_BYTES = 64 * 1024  # syntax errors of smaller texts get the pure parser's wording
-
-
 def compose(text: str, file: str | None) -> tuple[Any, dict[Path_, int], list[Problem]]:
     """``(data, lines, duplicate-key problems)`` of scenario text.
 
@@ -387,11 +384,4 @@ def compose(text: str, file: str | None) -> tuple[Any, dict[Path_, int], list[Pr
     except _Refused as stop:
         raise ScenarioError([stop.problem.located(file, stop.problem.line)]) from None
     except yaml.YAMLError as exc:
-        problem = _yaml_problem(exc, file)
-    if yaml.__with_libyaml__ and len(text) <= _REPARSE_BYTES:  # the same error, worded better
-        try:
-            for _ in yaml.parse(text, Loader=yaml.SafeLoader):
-                pass
-        except yaml.YAMLError as exc:
-            problem = _yaml_problem(exc, file)
-    raise ScenarioError([problem])
+        raise ScenarioError([_yaml_problem(exc, file)]) from None

@@ -25,7 +25,9 @@ class NoiseModel:
     position_sigma: float = param(0.0, "m", "std of measured x and y", ge=0)
     heading_sigma: float = param(0.0, "rad", "std of the measured heading", ge=0)
     wheel_sigma: float = param(0.0, "1", "relative std of each executed wheel speed", ge=0)
-    latency_ticks: int = param(0, "ticks", "control ticks between computing and executing", ge=0)
+    latency_ticks: int = param(
+        0, "ticks", "control ticks between computing and executing", ge=0, le=1000
+    )
 
     def __post_init__(self) -> None:
         _check_bounds(self)

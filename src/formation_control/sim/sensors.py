@@ -24,16 +24,21 @@ from numpy.typing import NDArray
 from formation_control.geometry import Shapes, clearance
 from formation_control.params import _check_bounds, param
 
+RAYS_PER_CONE = 5
+"""Rays that sample each sonar cone (:func:`sonar_ranges`)."""
+
 
 @dataclass(frozen=True)
 class SonarRing:
     """A ring of ultrasonic range finders around each robot."""
 
-    count: int = param(8, "1", "number of range finders, evenly spaced from the heading", ge=1)
+    count: int = param(
+        8, "1", "number of range finders, evenly spaced from the heading", ge=1, le=360
+    )
     cone_deg: float = param(30.0, "deg", "full opening angle of each cone", gt=0, le=180)
-    max_range: float = param(2.0, "m", "readings beyond this report max_range", gt=0)
+    max_range: float = param(2.0, "m", "readings beyond this report max_range", gt=0, le=100.0)
     noise: float = param(0.01, "m", "std of each reading", ge=0)
-    rate_hz: float = param(10.0, "Hz", "update rate of the readings", gt=0)
+    rate_hz: float = param(10.0, "Hz", "update rate of the readings", gt=0, le=10_000.0)
 
     def __post_init__(self) -> None:
         _check_bounds(self)
@@ -94,7 +99,7 @@ def sonar_ranges(
     obstacles: Shapes,
     ring: SonarRing,
     rng: np.random.Generator | None = None,
-    rays: int = 5,
+    rays: int = RAYS_PER_CONE,
     iterations: int = 40,
 ) -> NDArray[np.float64]:
     """Readings (N, S) of every robot's sonar ring, m.

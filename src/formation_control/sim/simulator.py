@@ -86,6 +86,11 @@ class Controller(Protocol):
     ) -> tuple[WheelCommand, Any, Diagnostics]: ...
 
 
+def tick_count(duration: float, dt: float) -> int:
+    """Control ticks of a run of ``duration`` s at period ``dt`` s (T; T + 1 samples)."""
+    return int(round(duration / dt))
+
+
 def simulate(
     setup: Setup,
     params: ControllerParams,
@@ -97,7 +102,7 @@ def simulate(
     given seed. ``controller`` replaces the fleet controller built from ``params``
     (by default the compiled :class:`formation_control.control.FleetController`)."""
     dt = params.dt
-    steps = int(round(setup.duration / dt))
+    steps = tick_count(setup.duration, dt)
     n = setup.n
     ss = np.random.SeedSequence(seed)
     rng_ctrl, rng_sense, rng_act = (np.random.default_rng(s) for s in ss.spawn(3))

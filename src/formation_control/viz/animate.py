@@ -35,7 +35,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from numpy.typing import NDArray
 
-from formation_control import formation
+from formation_control import atomic, formation
 from formation_control.control.pairs import neighbour_pairs
 from formation_control.geometry import rect_vertices
 from formation_control.sim.sensors import SonarRing
@@ -499,10 +499,11 @@ def animate(
     if out.suffix.lower() != ".gif":
         try:
             frames = (renderer.render(int(k)) for k in ks)
-            _write_mp4(frames, (renderer.width, renderer.height), fps, out)
+            with atomic.replacing(out) as tmp:
+                _write_mp4(frames, (renderer.width, renderer.height), fps, tmp)
             return out
         except EncoderUnavailable as err:
-            out.unlink(missing_ok=True)
             warnings.warn(f"{err}; writing a GIF instead: {gif}", RuntimeWarning, stacklevel=2)
-    _write_gif(renderer, ks, fps, gif)
+    with atomic.replacing(gif) as tmp:
+        _write_gif(renderer, ks, fps, tmp)
     return gif

@@ -18,7 +18,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon
 from numpy.typing import NDArray
 
-from formation_control import formation
+from formation_control import atomic, formation
 from formation_control.geometry import Shapes, rect_vertices
 from formation_control.sim import metrics
 from formation_control.sim.setup import Setup
@@ -45,7 +45,8 @@ def _colours(n: int) -> list[tuple[float, float, float, float]]:
 def _save(fig: Figure, path: str | Path) -> Path:
     out = Path(path)
     FigureCanvasAgg(fig)
-    fig.savefig(out, dpi=_DPI)
+    with atomic.replacing(out) as tmp:
+        fig.savefig(tmp, dpi=_DPI)
     return out
 
 
