@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper fuzz wheel-check
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -57,5 +57,19 @@ bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: c
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
 
+fuzz: $(TEST_STAMP)  ## 100,000 mutants of the built-in scenarios through the validate path
+	$(BIN)/python tests/scenario_fuzz.py --mutants $(or $(MUTANTS),100000) --jobs 2
+
+# The wheel in a clean venv (versions from requirements.lock), then the paper's experiments
+# from an empty directory: the first run compiles every numba kernel (minutes).
+wheel-check: $(TEST_STAMP)
+	rm -rf dist .wheel-venv .wheel-run
+	$(BIN)/python -m build --wheel --outdir dist
+	$(PY) -m venv .wheel-venv
+	.wheel-venv/bin/python -m pip install --quiet -c requirements.lock dist/*.whl
+	mkdir .wheel-run && cd .wheel-run && ../.wheel-venv/bin/formation reproduce all --out out
+	test -s .wheel-run/out/entity/summary.json && test -s .wheel-run/out/simulation/errors.png
+	rm -rf .wheel-venv .wheel-run
+
 clean:
-	rm -rf $(VENV) results build *.egg-info
+	rm -rf $(VENV) results build dist .wheel-venv .wheel-run *.egg-info

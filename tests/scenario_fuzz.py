@@ -12,7 +12,7 @@ by its number.
 Every mutant must be either accepted by :func:`formation_control.scenario.problems` (and
 then built by ``load``) or rejected with problems that each format to one line naming
 the file, with a line number (except a file that cannot be read at all). Never an
-exception, never more than ``TIME_LIMIT`` s, never more than ``MEMORY_LIMIT`` bytes
+exception, never more than ``TIME_LIMIT`` s of CPU time, never more than ``MEMORY_LIMIT`` bytes
 above the worker's baseline (an address-space limit: a larger allocation fails). A
 sample of the accepted mutants is simulated for ``TICKS`` ticks: every wheel command
 must be finite.
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-TIME_LIMIT = 10.0  # s per mutant
+TIME_LIMIT = 10.0  # s of CPU time per mutant (the worker's; wall time varies with load)
 MEMORY_LIMIT = 1 << 30  # bytes above the worker's baseline address space
 TICKS = 3  # ticks simulated for each sampled accepted mutant
 MAX_LINE = 500  # characters of one error line
@@ -247,7 +247,7 @@ def _start_worker(seed: int) -> None:
     _STATE["dir"] = tempfile.mkdtemp(prefix="fuzz-")
     limit = _address_space() + MEMORY_LIMIT
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    signal.signal(signal.SIGALRM, _alarm)
+    signal.signal(signal.SIGPROF, _alarm)
 
 
 def _check_one(k: int, path: Path, text: str, simulate_it: bool, tally: Tally) -> None:
@@ -304,23 +304,26 @@ def run_chunk(ks: list[int], sample_every: int) -> Tally:
     for k in ks:
         _, text = mutant(_STATE["seed"], k, _STATE["bases"])
         tally.mutants += 1
-        start = time.perf_counter()
-        signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT)
+        start = time.process_time()
+        signal.setitimer(signal.ITIMER_PROF, TIME_LIMIT)  # CPU time of this process
         try:
             _check_one(k, path, text, k % sample_every == 0, tally)
-        except _Timeout:
-            tally.classes[f"over {TIME_LIMIT:g} s"] += 1
-            tally.failures.append((k, "slow", ""))
-        except MemoryError:
-            tally.classes["over 1 GB"] += 1
-            tally.failures.append((k, "memory", ""))
         except BaseException as exc:  # noqa: BLE001 - every escape is a finding
-            name = type(exc).__name__
-            tally.classes[f"traceback ({name})"] += 1
-            tally.failures.append((k, name, str(exc).splitlines()[0][:300] if str(exc) else ""))
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            if isinstance(exc, _Timeout) or time.process_time() - start >= TIME_LIMIT:
+                tally.classes[f"over {TIME_LIMIT:g} s"] += 1  # (a kernel interrupted by the
+                tally.failures.append((k, "slow", type(exc).__name__))  # timer: SystemError)
+            elif isinstance(exc, MemoryError):
+                tally.classes["over 1 GB"] += 1
+                tally.failures.append((k, "memory", ""))
+            else:
+                name = type(exc).__name__
+                tally.classes[f"traceback ({name})"] += 1
+                detail = str(exc).splitlines()[0][:300] if str(exc) else ""
+                tally.failures.append((k, name, detail))
         finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-        spent = time.perf_counter() - start
+            signal.setitimer(signal.ITIMER_PROF, 0)
+        spent = time.process_time() - start
         tally.seconds += spent
         if spent > tally.slowest:
             tally.slowest, tally.slowest_k = spent, k
@@ -343,7 +346,7 @@ def report(t: Tally, wall: float) -> str:
     lines = [
         f"{t.mutants} mutants in {wall:.0f} s: {t.accepted} accepted ({t.simulated} simulated "
         f"{TICKS} ticks), {t.rejected} rejected with one-line errors, "
-        f"{len(t.failures)} failures; slowest {t.slowest:.2f} s (mutant {t.slowest_k})",
+        f"{len(t.failures)} failures; slowest {t.slowest:.2f} s of CPU (mutant {t.slowest_k})",
     ]
     lines += [f"  {n:5d}  {c}" for c, n in t.classes.most_common()]
     lines += [f"  mutant {k}: {c}: {d}" for k, c, d in t.failures[:20]]

@@ -189,3 +189,27 @@ def test_replacing_keeps_the_old_file_until_the_new_one_is_whole(tmp_path):
         assert not (tmp_path / "bag").exists()
     assert (tmp_path / "bag" / "bag.mcap").read_text() == "data"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bag", "x.json"]
+
+
+def test_parquet_without_pyarrow(scenario, tmp_path, capsys, monkeypatch):
+    from formation_control import tidy
+
+    monkeypatch.setattr(tidy, "available", lambda: False)
+    out = tmp_path / "o"
+    assert main(["run", str(scenario), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert (
+        "formation: note: not writing trajectory.parquet needs the optional 'parquet' "
+        "dependencies (pyarrow): pip install 'formation-control[parquet]'"
+    ) in err
+    assert (out / "trajectory.npz").is_file() and not (out / "trajectory.parquet").exists()
+    wants = tmp_path / "wants.yaml"
+    data = compose(scenario.read_text(), None)[0]
+    data["outputs"]["parquet"] = True
+    wants.write_text(yaml.dump(data, Dumper=CoreDumper))
+    assert main(["run", str(wants), "--out", str(tmp_path / "p"), "--quiet"]) == 2
+    assert _one_line(capsys.readouterr().err) == (
+        "formation: error: outputs.parquet: trajectory.parquet needs the optional 'parquet' "
+        "dependencies (pyarrow): pip install 'formation-control[parquet]'"
+    )
+    assert not (tmp_path / "p").exists()

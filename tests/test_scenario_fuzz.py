@@ -24,8 +24,8 @@ def test_ten_thousand_mutants_are_accepted_or_refused_on_one_line() -> None:
     tally = campaign(MUTANTS, seed=0, jobs=2)
     print("\n" + report(tally, time.perf_counter() - start))
     assert tally.mutants == MUTANTS
-    assert tally.accepted + tally.rejected == MUTANTS - len(tally.failures)
     assert tally.failures == []
+    assert tally.accepted + tally.rejected == MUTANTS
     # both paths are exercised: many refusals, and accepted files simulated TICKS ticks
     assert tally.rejected > MUTANTS // 2
     assert tally.accepted > MUTANTS // 20

@@ -26,6 +26,7 @@ from formation_control.scenario import (
 )
 from formation_control.scenario.checks import obstacle_overlaps, robot_overlaps
 from formation_control.scenario.library import trap_names
+from formation_control.scenario.yamlread import CoreDumper
 from formation_control.sim.simulator import simulate
 from formation_control.traps import FAMILIES, TrialOutcome, evaluate, trial_setup
 
@@ -187,7 +188,7 @@ def test_group_and_jitter_problems(extra, expected) -> None:
     data: dict[str, Any] = {"robots": {"count": 3}, "formation": {"type": "triangle"}}
     data["leader"] = LEADER
     data.update(extra)
-    text = yaml.safe_dump(data, default_flow_style=True, width=10000)
+    text = yaml.dump(data, Dumper=CoreDumper, default_flow_style=True, width=10000)
     assert [p.format() for p in problems(text)][:1] == [expected]
 
 

@@ -35,7 +35,7 @@ class Outputs:
     table: bool = True
     plots: bool = True
     arrays: bool = True
-    parquet: bool = True
+    parquet: bool | None = None  # None: when pyarrow is installed (tidy.available())
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,6 @@ def simulate_and_write(
     files = report.write_outputs(
         out, setup, result, summary, rows, tables=want.table, arrays=want.arrays, plots=want.plots
     )
-    if want.parquet:
+    if want.parquet or (want.parquet is None and tidy.available()):
         files.append(tidy.write_parquet(out / "trajectory.parquet", result))
     return Run(setup, params, seed, result, summary, files)

@@ -19,10 +19,16 @@ f_<name>_x, f_<name>_y             N        force components: attraction, neighb
 =================================  =======  ===========================================
 
 Rows are ordered by time, then robot: N * (T+1) rows.
+
+Writing Parquet needs pyarrow, the optional ``parquet`` dependencies
+(``pip install 'formation-control[parquet]'``): :func:`available` tells whether it is
+installed, and :func:`write_parquet` without it raises :class:`ParquetUnavailable`
+with that one line.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +37,20 @@ from formation_control import atomic
 from formation_control.sim.simulator import SimResult
 
 FORCES = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")
+
+MISSING = (
+    "trajectory.parquet needs the optional 'parquet' dependencies (pyarrow): "
+    "pip install 'formation-control[parquet]'"
+)
+
+
+class ParquetUnavailable(ImportError):
+    """pyarrow is not installed (the message says how to install it)."""
+
+
+def available() -> bool:
+    """Whether pyarrow (the ``parquet`` extra) is installed."""
+    return importlib.util.find_spec("pyarrow") is not None
 
 
 def columns(result: SimResult) -> dict[str, tuple[np.ndarray, str]]:
@@ -58,9 +78,13 @@ def columns(result: SimResult) -> dict[str, tuple[np.ndarray, str]]:
 
 
 def write_parquet(path: str | Path, result: SimResult) -> Path:
-    """Write the tidy table of ``result`` to ``path`` (Parquet, zstd); returns the path."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    """Write the tidy table of ``result`` to ``path`` (Parquet, zstd); returns the path.
+    :class:`ParquetUnavailable` without pyarrow."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise ParquetUnavailable(MISSING) from None
 
     fields, arrays = [], []
     for name, (values, unit) in columns(result).items():

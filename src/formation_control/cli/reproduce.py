@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import CLIError, RunFailure
+from formation_control.cli.main import PROG, CLIError, RunFailure
 from formation_control.cli.progress import Progress
 
 __all__ = [
@@ -92,6 +92,19 @@ def check_writable(path: Path) -> None:
         raise CLIError(f"cannot write to output directory {str(path)!r}: {reason}") from None
 
 
+def check_parquet(wanted: bool | None, quiet: bool) -> None:
+    """Before a run: CLIError when ``outputs.parquet: true`` asks for Parquet without
+    pyarrow; a one-line note on stderr (unless ``quiet``) when the default leaves it out."""
+    from formation_control import tidy
+
+    if wanted is False or tidy.available():
+        return
+    if wanted:
+        raise CLIError(f"outputs.parquet: {tidy.MISSING}")
+    if not quiet:
+        print(f"{PROG}: note: not writing {tidy.MISSING}", file=sys.stderr)
+
+
 def _fmt_m(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3f} m"
 
@@ -149,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
         check_writable(out_root / name)
 
     live = bool(getattr(sys.stderr, "isatty", lambda: False)())
+    check_parquet(None, args.quiet)
     for i, name in enumerate(names):
         try:
             scenario, setup, params, _ = load_builtin(

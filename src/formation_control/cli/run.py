@@ -18,6 +18,7 @@ from typing import Any
 
 from formation_control.cli.main import PROG, CLIError, RunFailure
 from formation_control.cli.reproduce import (
+    check_parquet,
     check_writable,
     nonnegative_int,
     out_dir,
@@ -127,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(exc.summary()) from None
     if args.seed is not None:
         seed = args.seed
+    check_parquet(scenario.outputs.parquet, args.quiet)
     out: Path = args.out
     check_writable(out)
     found = earlier_results(out)

@@ -12,7 +12,9 @@ Modules: :mod:`.schema` (the model), :mod:`.registry` (``type:`` names), :mod:`.
 :mod:`.sensing`, :mod:`.noise`), :mod:`.loader` (files, line numbers, messages),
 :mod:`.checks` and :mod:`.build` (consistency, Setup), :mod:`.jitter` (per-trial
 perturbations), :mod:`.library` (built-ins, the trap files included),
-:mod:`.errors`.
+:mod:`.errors`, :mod:`.yamlread` (the strict YAML reading: YAML 1.2 core scalars, no
+aliases, bounded size and depth), :mod:`.limits` (what a run may allocate, checked at
+validation).
 """
 
 from __future__ import annotations

@@ -104,8 +104,11 @@ class Outputs(Spec):
     table: bool = Field(default=True, description="table1.csv and table1.md")
     plots: bool = Field(default=True, description="trajectory.png and errors.png")
     arrays: bool = Field(default=True, description="trajectory.npz (every recorded array)")
-    parquet: bool = Field(
-        default=True, description="trajectory.parquet (one row per robot per tick)"
+    parquet: bool | None = Field(
+        default=None,
+        description="trajectory.parquet (one row per robot per tick; needs the parquet extra, "
+        "pyarrow): true writes it, false does not, null (the default) writes it when pyarrow "
+        "is installed",
     )
 
 

@@ -89,37 +89,15 @@ CoreResolver.add_implicit_resolver(
 _RESOLVER = CoreResolver()
 
 
-class CoreDumper(
-    yaml.emitter.Emitter,
-    yaml.serializer.Serializer,
-    yaml.representer.SafeRepresenter,
-    CoreResolver,
-):
+class CoreDumper(yaml.SafeDumper):
     """``yaml.dump(..., Dumper=CoreDumper)``: safe YAML whose strings are quoted wherever
-    :func:`compose` would read them as something else."""
+    :func:`compose` would read them as something else, and without aliases (a value
+    that appears twice is written out twice)."""
 
-    def __init__(self, stream: Any, **kw: Any) -> None:
-        yaml.emitter.Emitter.__init__(
-            self,
-            stream,
-            canonical=kw.get("canonical"),
-            indent=kw.get("indent"),
-            width=kw.get("width"),
-            allow_unicode=kw.get("allow_unicode"),
-            line_break=kw.get("line_break"),
-        )
-        yaml.serializer.Serializer.__init__(
-            self,
-            encoding=kw.get("encoding"),
-            explicit_start=kw.get("explicit_start"),
-            explicit_end=kw.get("explicit_end"),
-            version=kw.get("version"),
-            tags=kw.get("tags"),
-        )
-        yaml.representer.SafeRepresenter.__init__(
-            self, default_style=kw.get("default_style"), sort_keys=kw.get("sort_keys", True)
-        )
-        CoreResolver.__init__(self)
+    yaml_implicit_resolvers = CoreResolver.yaml_implicit_resolvers
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
 
 
 # ------------------------------------------------------------------------- the text
