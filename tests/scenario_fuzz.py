@@ -344,8 +344,9 @@ def campaign(mutants: int, seed: int = 0, jobs: int = 2, sample_every: int = 5) 
 
 def report(t: Tally, wall: float) -> str:
     lines = [
-        f"{t.mutants} mutants in {wall:.0f} s: {t.accepted} accepted ({t.simulated} simulated "
-        f"{TICKS} ticks), {t.rejected} rejected with one-line errors, "
+        f"{t.mutants} mutants in {wall:.0f} s ({t.seconds:.0f} s of worker CPU): "
+        f"{t.accepted} accepted ({t.simulated} simulated {TICKS} ticks), {t.rejected} rejected "
+        "with one-line errors, "
         f"{len(t.failures)} failures; slowest {t.slowest:.2f} s of CPU (mutant {t.slowest_k})",
     ]
     lines += [f"  {n:5d}  {c}" for c, n in t.classes.most_common()]
