@@ -199,8 +199,8 @@ def test_parquet_without_pyarrow(scenario, tmp_path, capsys, monkeypatch):
     assert main(["run", str(scenario), "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert (
-        "formation: note: not writing trajectory.parquet needs the optional 'parquet' "
-        "dependencies (pyarrow): pip install 'formation-control[parquet]'"
+        "formation: note: no trajectory.parquet (pyarrow is not installed: pip install "
+        "'formation-control[parquet]')"
     ) in err
     assert (out / "trajectory.npz").is_file() and not (out / "trajectory.parquet").exists()
     wants = tmp_path / "wants.yaml"

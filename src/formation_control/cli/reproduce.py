@@ -102,7 +102,11 @@ def check_parquet(wanted: bool | None, quiet: bool) -> None:
     if wanted:
         raise CLIError(f"outputs.parquet: {tidy.MISSING}")
     if not quiet:
-        print(f"{PROG}: note: not writing {tidy.MISSING}", file=sys.stderr)
+        print(
+            f"{PROG}: note: no trajectory.parquet (pyarrow is not installed: pip install "
+            "'formation-control[parquet]')",
+            file=sys.stderr,
+        )
 
 
 def _fmt_m(x: float | None) -> str:
