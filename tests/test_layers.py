@@ -14,6 +14,7 @@ import formation_control
 LAYERS: list[set[str]] = [
     # 0: data and geometry
     {
+        "atomic",
         "params",
         "state",
         "geometry_kernels",

@@ -130,13 +130,14 @@ class RunResult:
 
     def save(self, out_dir: str | Path) -> list[Path]:
         """Write what ``formation run`` writes (summary.json, table1.csv/.md,
-        trajectory.npz, trajectory.png, errors.png, trajectory.parquet) into
-        ``out_dir``; the paths written."""
+        trajectory.npz, trajectory.png, errors.png, and trajectory.parquet when the
+        ``parquet`` extra is installed) into ``out_dir``; the paths written."""
         from formation_control import report, tidy
 
         out = Path(out_dir)
         files = report.write_outputs(out, self.setup, self.sim, self.summary.data, self.table)
-        files.append(tidy.write_parquet(out / "trajectory.parquet", self.sim))
+        if tidy.available():
+            files.append(tidy.write_parquet(out / "trajectory.parquet", self.sim))
         return files
 
     def plot(self, out_dir: str | Path) -> list[Path]:
@@ -151,7 +152,9 @@ class RunResult:
         ]
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Write the run as one tidy Parquet table (a row per robot and sample)."""
+        """Write the run as one tidy Parquet table (a row per robot and sample; needs
+        the ``parquet`` extra, :class:`~formation_control.tidy.ParquetUnavailable`
+        without it)."""
         from formation_control import tidy
 
         return tidy.write_parquet(path, self.sim)

@@ -86,6 +86,11 @@ class Controller(Protocol):
     ) -> tuple[WheelCommand, Any, Diagnostics]: ...
 
 
+def tick_count(duration: float, dt: float) -> int:
+    """Control ticks of a run of ``duration`` s at period ``dt`` s (T; T + 1 samples)."""
+    return int(round(duration / dt))
+
+
 class Simulation:
     """A run that advances one tick at a time: ``reset(seed)``, then ``step()`` until
     ``done``, then ``result()``. What :func:`simulate` does in one call, for users who
@@ -105,7 +110,7 @@ class Simulation:
             params, setup.robot, setup.offsets, setup.group
         )
         self.dt = params.dt
-        self.steps = int(round(setup.duration / self.dt))
+        self.steps = tick_count(setup.duration, self.dt)
         self._rec: dict[str, np.ndarray] | None = None
 
     # -- state ------------------------------------------------------------------------
