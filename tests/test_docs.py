@@ -63,8 +63,9 @@ def test_command_lines_in_the_docs_parse() -> None:
 
 
 HISTORY = re.compile(
-    r"(?<!test )\bsessions?\b(?!\"\))|\b(this|that|development|feature|git|other|previous|earlier)"
-    r"\s+branch(es)?\b|\bbranch(es)?\s+names?\b",
+    r"\b(this|that|previous|earlier|next|other|last)\s+(session|branch)(e?s)?\b"
+    r"|\bsessions?\s+\d+|\bsession's\b|\b(development|feature|git)\s+branch(es)?\b"
+    r"|\bbranch(es)?\s+names?\b",
     re.I,
 )
 """Words of the project's history: a session, this / a development branch."""
@@ -84,7 +85,7 @@ def test_no_file_tells_the_development_story() -> None:
     found = []
     for path in _texts():
         for k, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-            if HISTORY.search(line) and 'scope="session"' not in line:
+            if HISTORY.search(line):
                 found.append(f"{path.relative_to(ROOT)}:{k}: {line.strip()[:80]}")
     assert not found, "\n".join(found)
 
@@ -95,4 +96,6 @@ def test_the_history_pattern_catches_what_it_should() -> None:
     assert HISTORY.search("names of development branches")
     assert not HISTORY.search("a branch-free cut at P")
     assert not HISTORY.search("compacted without a branch")
+    assert HISTORY.search("Other sessions shared the machine")
     assert not HISTORY.search("undone so that they do not leak into the test session")
+    assert not HISTORY.search("the Zenoh session configuration")
