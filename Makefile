@@ -47,11 +47,11 @@ test: lint
 
 # Benchmark tables committed under docs/benchmarks/ (each names its target).
 bench-traps: $(STAMP)  ## the default on trap trials 0-49 (the trials rules were tuned on)
-	$(BIN)/formation bench traps --controllers default --trials 50 --jobs 2 --quiet \
+	$(BIN)/formation bench traps --controllers default --trials 50 --quiet \
 		--out docs/benchmarks/traps_default
 
 bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: chooses nothing)
-	$(BIN)/formation bench traps --controllers default --trials 100:150 --jobs 2 --quiet \
+	$(BIN)/formation bench traps --controllers default --trials 100:150 --quiet \
 		--out docs/benchmarks/traps_default_test
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)

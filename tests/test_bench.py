@@ -208,7 +208,7 @@ def test_orca_skipped_without_pyrvo(stub, tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "pyrvo_available", lambda: False)
     err = io.StringIO()
     out = runner.run_traps(
-        ["pair"], ["default", "orca"], 1, tmp_path, jobs=1, progress=False, module=stub,
+        ["pair"], ["default", "orca"], 1, tmp_path, workers=0, progress=False, module=stub,
         stream=err,
     )  # fmt: skip
     line = "orca: pyrvo is not installed (pip install 'formation-control[orca]'); skipped"
@@ -225,7 +225,7 @@ def test_runner_writes_results_summary_and_plot(stub, tmp_path):
     ctrls = ["paper-no-escape", "default"]
     err = io.StringIO()
     out = runner.run_traps(
-        ["line", "pair"], ctrls, 2, tmp_path / "b", jobs=2, progress=True, module=stub,
+        ["line", "pair"], ctrls, 2, tmp_path / "b", workers=2, progress=True, module=stub,
         stream=err,
     )  # fmt: skip
     header, rows = _rows(out / "results.csv")
@@ -246,7 +246,7 @@ def test_runner_writes_results_summary_and_plot(stub, tmp_path):
 
 def test_runner_keeps_going_after_a_broken_trial_and_resumes(stub, tmp_path):
     out = runner.run_traps(
-        ["pair", "broken"], ["default"], 1, tmp_path, jobs=1, progress=False, module=stub
+        ["pair", "broken"], ["default"], 1, tmp_path, workers=0, progress=False, module=stub
     )
     _, rows = _rows(out / "results.csv")
     assert len(rows) == 2
@@ -256,7 +256,7 @@ def test_runner_keeps_going_after_a_broken_trial_and_resumes(stub, tmp_path):
     # resume: the finished trial is kept (same wall time), trial 1 is added, the error re-run
     first = [r for r in rows if r["family"] == "pair"][0]
     runner.run_traps(
-        ["pair", "broken"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub,
+        ["pair", "broken"], ["default"], 2, tmp_path, workers=0, progress=False, module=stub,
         resume=True,
     )  # fmt: skip
     _, again = _rows(out / "results.csv")
@@ -270,7 +270,7 @@ def test_runner_keeps_going_after_a_broken_trial_and_resumes(stub, tmp_path):
 def test_runner_runs_a_range_of_trials(stub, tmp_path):
     """range(3, 5): a test set of seeds apart from the tuning seeds; trial = seed."""
     out = runner.run_traps(
-        ["pair"], ["default"], range(3, 5), tmp_path, jobs=1, progress=False, module=stub
+        ["pair"], ["default"], range(3, 5), tmp_path, workers=0, progress=False, module=stub
     )
     _, rows = _rows(out / "results.csv")
     assert sorted(int(r["trial"]) for r in rows) == [3, 4]
@@ -316,7 +316,7 @@ def stub_as_traps(stub, monkeypatch):
         (["--trials", "0"], "expected a positive integer"),
         (["--trials", "5:5"], "expected A:B with 0 <= A < B, got '5:5'"),
         (["--trials", "a:9"], "expected N or A:B with integers, got 'a:9'"),
-        (["--jobs", "x"], "expected a positive integer"),
+        (["--workers", "x"], "expected a non-negative integer"),
     ],
 )
 def test_cli_errors(stub_as_traps, tmp_path, capsys, argv, needle):
@@ -326,7 +326,7 @@ def test_cli_errors(stub_as_traps, tmp_path, capsys, argv, needle):
 
 def test_cli_runs_a_range_of_trials(stub_as_traps, tmp_path, capsys):
     argv = ["bench", "traps", "--families", "pair", "--controllers", "default"]
-    assert main([*argv, "--trials", "7:9", "--jobs", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    assert main([*argv, "--trials", "7:9", "--workers", "0", "--out", str(tmp_path), "--quiet"]) == 0
     _, rows = _rows(tmp_path / "results.csv")
     assert sorted(int(r["trial"]) for r in rows) == [7, 8]
     assert "(seeds 7-8)" in capsys.readouterr().out
@@ -339,7 +339,7 @@ def test_cli_needs_a_benchmark(capsys):
 
 def test_cli_runs_the_stub(stub_as_traps, tmp_path, capsys):
     argv = ["bench", "traps", "--families", "pair", "--controllers", "default", "--trials"]
-    assert main([*argv, "1", "--jobs", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    assert main([*argv, "1", "--workers", "0", "--out", str(tmp_path), "--quiet"]) == 0
     cap = capsys.readouterr()
     assert cap.err == ""
     assert "| pair | 100 |" in cap.out
@@ -361,7 +361,7 @@ def test_real_reduced_benchmark(tmp_path):
     ctrls = list(registry.DEFAULT_CONTROLLERS)
     if importlib.util.find_spec("pyrvo") is None:
         ctrls.remove("orca")
-    out = runner.run_traps(fams, ctrls, 2, tmp_path, jobs=2, progress=False, duration=4.0)
+    out = runner.run_traps(fams, ctrls, 2, tmp_path, workers=2, progress=False, duration=4.0)
     header, rows = _rows(out / "results.csv")
     assert REQUIRED <= set(header or ())
     n_scen = sum(len(traps.FAMILIES[f]) for f in fams)
@@ -382,7 +382,7 @@ def test_default_success_floor_on_collinear(tmp_path):
     reduced trials (measured over the full 90 s: 10 of 10 with 5 trials per scenario,
     arriving at 67.9 s, when the leader stops; the runs are cut at 75 s to save time)."""
     out = runner.run_traps(
-        ["collinear"], ["default"], 2, tmp_path, jobs=2, progress=False, duration=75.0
+        ["collinear"], ["default"], 2, tmp_path, workers=2, progress=False, duration=75.0
     )
     _, rows = _rows(out / "results.csv")
     ok = [int(r["success"]) for r in rows]
@@ -395,7 +395,7 @@ def test_default_floor_on_the_hard_traps(tmp_path):
     formations head-on, without a collision (trial 0 of each scenario; the full benchmark
     runs 50 trials per scenario, see the README)."""
     out = runner.run_traps(
-        ["u_trap", "gnron", "head_on"], ["default"], 1, tmp_path, jobs=2, progress=False
+        ["u_trap", "gnron", "head_on"], ["default"], 1, tmp_path, workers=2, progress=False
     )
     _, rows = _rows(out / "results.csv")
     assert len(rows) == 6
@@ -407,7 +407,7 @@ def test_default_floor_on_the_hard_traps(tmp_path):
 def test_default_floor_on_the_antipodal_swaps(tmp_path):
     """8 and 16 single robots swap across a circle (trial 0; the knot back-off and the
     ORCA rows at work) without a collision, both arriving."""
-    out = runner.run_traps(["antipodal"], ["default"], 1, tmp_path, jobs=2, progress=False)
+    out = runner.run_traps(["antipodal"], ["default"], 1, tmp_path, workers=2, progress=False)
     _, rows = _rows(out / "results.csv")
     small = [r for r in rows if r["scenario"] in ("antipodal_8", "antipodal_16")]
     assert len(rows) == 3 and len(small) == 2

@@ -33,7 +33,7 @@ LAYERS: list[set[str]] = [
     # 5: scenarios, the fused kernel for large fleets of the paper preset
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
-    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench"},
+    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "sweep"},
     # 7: the command line
     {"cli", "__main__"},
 ]

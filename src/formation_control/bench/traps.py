@@ -1,4 +1,4 @@
-"""The trap benchmark: every family x scenario x controller x trial, in parallel.
+"""The trap benchmark: every family x scenario x controller x trial, on dask.distributed.
 
 :func:`run_traps` runs the trap scenarios of :mod:`formation_control.traps`
 (``FAMILIES``, ``trial_setup``, ``evaluate``) with the controllers of
@@ -19,8 +19,11 @@
     grouped bars: success, collision and deadlock rate per family and controller.
 
 Trial k of every scenario uses ``trial_setup(name, k)`` and simulation seed k. The
-trials are submitted trial by trial (trial 0 of everything first), so a run stopped
-early holds a balanced sample.
+trials run on the sweep's engine (:mod:`formation_control.sweep.engine`: a LocalCluster
+of one worker process per core, an existing cluster by its scheduler's address, or this
+process), each trial a task, submitted trial by trial (trial 0 of everything first), so
+a run stopped early holds a balanced sample; a trial whose worker dies is rerun on
+another.
 """
 
 from __future__ import annotations
@@ -28,17 +31,17 @@ from __future__ import annotations
 import csv
 import importlib
 import math
-import multiprocessing
 import sys
 import time
 from collections.abc import Generator, Iterable, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import IO, Any
 
 from formation_control.bench import controllers as registry
+from formation_control.sweep.stats import wilson
 
 TRAPS_MODULE = "formation_control.traps"
 
@@ -180,9 +183,10 @@ def run_traps(
     controllers: Sequence[str] | None,
     trials: int | range,
     out_dir: str | Path,
-    jobs: int = 2,
+    workers: int | None = None,
     progress: bool = True,
     *,
+    scheduler: str | None = None,
     resume: bool = False,
     duration: float | None = None,
     module: str = TRAPS_MODULE,
@@ -198,7 +202,9 @@ def run_traps(
     trials : trials per scenario and controller: n (seeds 0 .. n-1, n >= 1) or a range of
         seeds (``range(100, 150)``: a test set apart from the seeds 0-49 tuned on).
     out_dir : output directory (created); results.csv, summary.md, summary.png.
-    jobs : worker processes (``spawn``); 1 runs the trials in this process.
+    workers : local dask worker processes (None: one per core; 0: no dask, the trials
+        run in this process). Ignored with ``scheduler``.
+    scheduler : address of an existing dask scheduler (``tcp://host:8786``).
     progress : a tqdm bar on ``stream`` (trials done / total, ETA, successes).
     resume : keep the finished rows of an existing results.csv (error rows are re-run)
         and run only the missing trials; otherwise results.csv is started afresh.
@@ -206,14 +212,14 @@ def run_traps(
     module : the trap scenario module (tests use a stub).
     stream : where progress and notices go (default stderr).
 
-    ValueError on an unknown family or controller, or trials / jobs < 1; ImportError
+    ValueError on an unknown family or controller, trials < 1 or workers < 0; ImportError
     when the trap module is missing. On KeyboardInterrupt the summary of the finished
     trials is written, then the interrupt propagates.
     """
     stream = sys.stderr if stream is None else stream
     trials = trial_range(trials)
-    if jobs < 1:
-        raise ValueError(f"jobs: expected >= 1, got {jobs}")
+    if workers is not None and workers < 0:
+        raise ValueError(f"workers: expected >= 0, got {workers}")
     traps = load_traps(module)
     table: dict[str, tuple[str, ...]] = {k: tuple(v) for k, v in traps.FAMILIES.items()}
     fams = check_families(table if families is None else families, table)
@@ -244,7 +250,7 @@ def run_traps(
     bar = _bar(len(todo) + len(kept), len(kept), progress, stream)
     successes = sum(int(r["success"]) for r in kept)
     interrupted = False
-    results = _execute(todo, jobs, module, duration)
+    results = _execute(todo, workers, scheduler, module, duration, out, stream, progress)
     try:
         with csv_path.open("a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=COLUMNS)
@@ -289,31 +295,29 @@ def _bar(total: int, initial: int, progress: bool, stream: IO[str]) -> Any:
 
 
 def _execute(
-    todo: list[Job], jobs: int, module: str, duration: float | None
+    todo: list[Job],
+    workers: int | None,
+    scheduler: str | None,
+    module: str,
+    duration: float | None,
+    out: Path,
+    stream: IO[str],
+    progress: bool,
 ) -> Generator[dict, None, None]:
-    """Rows of the trials in ``todo`` as they finish (an exception in a trial becomes an
-    error row; the other trials go on)."""
-    if jobs == 1 or len(todo) <= 1:
-        for job in todo:
-            try:
-                yield run_trial(job, module, duration)
-            except Exception as exc:  # one broken trial must not lose the others
-                yield _error_row(job, exc)
+    """Rows of the trials in ``todo`` as they finish, each trial a task on the sweep's
+    engine (an exception in a trial, or a task whose workers kept dying, becomes an error
+    row; the other trials go on). Worker logs go to ``out/logs``."""
+    from formation_control.sweep.engine import engine
+
+    if not todo:
         return
-    # spawn: fresh interpreters, no state inherited from threads of this process
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
-    try:
-        futures: dict[Future, Job] = {
-            pool.submit(run_trial, job, module, duration): job for job in todo
-        }
-        for fut in as_completed(futures):
-            failure = fut.exception()
-            yield _error_row(futures[fut], failure) if failure is not None else fut.result()
-    except BaseException:  # interrupted or closed early: do not wait for running trials
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+    inline = workers == 0 or (scheduler is None and len(todo) == 1)
+    with engine(scheduler, 0 if inline else workers, None if inline else out / "logs") as eng:
+        if eng.dashboard and progress:
+            print(f"dask dashboard: {eng.dashboard}", file=stream, flush=True)
+        trial = partial(run_trial, module=module, duration=duration)
+        for job, row, error in eng.run(trial, todo, name="trap-trial"):
+            yield _error_row(job, error) if error is not None else row
 
 
 # ----------------------------------------------------------------------------- summary
@@ -355,17 +359,6 @@ def aggregate(rows: Sequence[dict]) -> Cell:
         min_clearance_m=clear[0] if clear else None,
         median_clearance_m=median,
     )
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a rate k / n, in %."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = k / n
-    den = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return (100.0 * max(0.0, centre - half), 100.0 * min(1.0, centre + half))
 
 
 def _pct(x: float) -> str:

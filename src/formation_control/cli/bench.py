@@ -1,7 +1,7 @@
 """``formation bench BENCHMARK ...``: benchmarks over many simulations.
 
-``formation bench traps [--families a,b] [--controllers c,d] [--trials 100] [--jobs 2]
---out DIR [--resume] [--quiet]`` runs the trap scenarios (see
+``formation bench traps [--families a,b] [--controllers c,d] [--trials 100]
+[--scheduler ADDRESS | --workers N] --out DIR [--resume] [--quiet]`` runs the trap scenarios (see
 :mod:`formation_control.bench.traps`) and writes results.csv, summary.md and
 summary.png into DIR. Each benchmark is a sub-command registered in :func:`add_parser`
 (room for ``bench scale`` next to ``traps``).
@@ -18,6 +18,7 @@ from formation_control.cli.main import CLIError, Parser
 from formation_control.cli.reproduce import int_at_least
 
 _positive_int = int_at_least(1, "positive")
+_nonnegative_int = int_at_least(0, "non-negative")
 
 
 def _trials(text: str) -> range:
@@ -57,7 +58,8 @@ def add_parser(sub: Any) -> None:
         "traps",
         help="success, collision and deadlock rates of the controllers in trap scenarios",
         description="Run every trap family x scenario x controller x trial (seed = trial) "
-        "in parallel and write DIR/results.csv (one row per trial, appended as trials "
+        "on dask.distributed (a local cluster of one worker per core, or --scheduler) and "
+        "write DIR/results.csv (one row per trial, appended as trials "
         "finish), DIR/summary.md and DIR/summary.png.",
     )
     t.add_argument(
@@ -81,7 +83,17 @@ def add_parser(sub: Any) -> None:
         metavar="N|A:B",
         help="trials per scenario: N runs seeds 0..N-1, A:B runs seeds A..B-1 (default 100)",
     )
-    t.add_argument("--jobs", type=_positive_int, default=2, metavar="N", help="processes")
+    where = t.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler"
+    )
+    where.add_argument(
+        "--workers",
+        type=_nonnegative_int,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per core; 0: no dask, in this process)",
+    )
     t.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
     t.add_argument(
         "--resume",
@@ -220,11 +232,12 @@ def run_traps_cmd(args: argparse.Namespace) -> int:
             ctrls,
             args.trials,
             out,
-            jobs=args.jobs,
+            workers=args.workers,
             progress=not args.quiet,
+            scheduler=args.scheduler,
             resume=args.resume,
         )
-    except ValueError as exc:  # e.g. --resume on a file that is not ours
+    except ValueError as exc:  # e.g. --resume on a file that is not ours, no scheduler
         raise CLIError(str(exc)) from None
     except OSError as exc:
         raise CLIError(f"cannot write outputs to {str(out)!r}: {exc}") from None

@@ -48,6 +48,7 @@ def build_parser() -> Parser:
         run,
         scenarios,
         schema_cmd,
+        sweep,
         validate,
     )
 
@@ -66,6 +67,7 @@ def build_parser() -> Parser:
     schema_cmd.add_parser(sub)
     params_cmd.add_parser(sub)
     bench.add_parser(sub)
+    sweep.add_parser(sub)
     return parser
 
 
@@ -84,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         return _fail(
             "a command is required (run, validate, reproduce, scenarios, init, schema, params,"
-            " bench);"
+            " bench, sweep);"
             " see formation --help"
         )
     try:
