@@ -326,7 +326,8 @@ def test_cli_errors(stub_as_traps, tmp_path, capsys, argv, needle):
 
 def test_cli_runs_a_range_of_trials(stub_as_traps, tmp_path, capsys):
     argv = ["bench", "traps", "--families", "pair", "--controllers", "default"]
-    assert main([*argv, "--trials", "7:9", "--workers", "0", "--out", str(tmp_path), "--quiet"]) == 0
+    argv += ["--trials", "7:9", "--workers", "0", "--quiet"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
     _, rows = _rows(tmp_path / "results.csv")
     assert sorted(int(r["trial"]) for r in rows) == [7, 8]
     assert "(seeds 7-8)" in capsys.readouterr().out
