@@ -158,6 +158,7 @@ def run_task(task: TaskSpec) -> list[dict[str, Any]]:
     from formation_control.sim.simulator import simulate
 
     start = time.perf_counter()
+    log.info("task %d: start", task.index)
     rows: list[dict[str, Any]] = []
     try:
         scenario = load_changed(task.text, dict(task.changes), task.label)
@@ -179,7 +180,7 @@ def run_task(task: TaskSpec) -> list[dict[str, Any]]:
         row["seed"] = seed
         rows.append(row)
     log.info(
-        "task %d: %s point %d seeds %s: %d trials in %.2f s",
+        "task %d: done: %s point %d seeds %s: %d trials in %.2f s",
         task.index,
         task.label,
         task.point,
