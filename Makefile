@@ -7,7 +7,8 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper
+.PHONY: demo test lint clean lock bench-traps bench-traps-test bench-paper bench-sweep-overhead \
+	bench-sweep-kp-tau
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -56,6 +57,18 @@ bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: c
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md
+
+SWEEP_TRIALS ?= 10000
+bench-sweep-overhead: $(STAMP)  ## the sweep engine: SWEEP_TRIALS entity trials, one process vs LocalCluster
+	$(BIN)/python benchmarks/sweep_overhead.py --trials $(SWEEP_TRIALS) > docs/benchmarks/sweep_overhead.md
+
+KP_TAU := docs/benchmarks/sweep_kp_tau
+bench-sweep-kp-tau: $(STAMP)  ## eqs. 9-10 of the default: kp x tau over every trap scenario, seeds 0-2
+	$(BIN)/formation sweep traps --param controller.conflict.kp=0,1,2,4 \
+		--param controller.conflict.tau=0,0.01,0.02,0.04 --seeds 3 --quiet --out build/sweep_kp_tau
+	mkdir -p $(KP_TAU)
+	cp build/sweep_kp_tau/summary.md build/sweep_kp_tau/manifest.json \
+		build/sweep_kp_tau/results.parquet build/sweep_kp_tau/*.png $(KP_TAU)/
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

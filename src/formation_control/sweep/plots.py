@@ -101,8 +101,7 @@ def response_curve(table: pa.Table, key: str, path: Path, title: str) -> Path:
         ax.grid(alpha=0.3)
     for xi, g in zip(x, groups, strict=True):
         axes[0].annotate(f"n={g.trials}", (xi, 103), ha="center", fontsize="x-small")
-    if xs is None or len(labels) != len(set(labels)) or any("-" in t[1:] for t in labels):
-        axes[-1].set_xticks(x, labels, rotation=30 if len(labels) > 6 else 0)
+    axes[-1].set_xticks(x, labels, rotation=30 if len(labels) > 6 else 0)
     axes[-1].set_xlabel(key)
     axes[0].set_title(title, fontsize="medium")
     fig.savefig(path, dpi=_DPI)
@@ -204,9 +203,8 @@ def write_plots(out: Path, plan: Plan, table: pa.Table) -> list[Path]:
         return []
     varied = [k for k in plan.keys if len(set(map(repr, table[k].to_pylist()))) > 1]
     n = table.num_rows
-    title = (
-        f"{n} trials, {len(plan.sources)} scenarios, seeds {plan.seeds.start}-{plan.seeds.stop - 1}"
-    )
+    scen = f"{len(plan.sources)} scenario" + ("s" if len(plan.sources) > 1 else "")
+    title = f"{n} trials, {scen}, seeds {plan.seeds.start}-{plan.seeds.stop - 1}"
     paths = [response_curve(table, k, out / f"response_{_slug(k)}.png", title) for k in varied]
     if len(varied) == 2:
         k1, k2 = varied

@@ -91,6 +91,10 @@ def _num(x: float, fmt: str = ".3f") -> str:
     return "n/a" if math.isnan(x) else format(x, fmt)
 
 
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
+
+
 def _value(v: Any) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
@@ -150,8 +154,8 @@ def summary_lines(plan: Plan, table: pa.Table, run: Any) -> list[str]:
     lines = [
         "# Sweep",
         "",
-        f"{table.num_rows} of {plan.trials} trials: {len(plan.sources)} scenarios "
-        f"({', '.join(s.label for s in plan.sources)}) x {len(plan.points)} points x "
+        f"{table.num_rows} of {plan.trials} trials: {_n(len(plan.sources), 'scenario')} "
+        f"({', '.join(s.label for s in plan.sources)}) x {_n(len(plan.points), 'point')} x "
         f"{len(plan.seeds)} {seeds}. Design {design}; parameters {params}"
         + (f"; fixed {fixed}" if fixed else "")
         + ".",

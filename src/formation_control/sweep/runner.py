@@ -90,7 +90,15 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     tasks = plan.tasks()
     if resume:
-        results.check_resume(out, plan)
+        old = results.check_resume(out, plan)
+        now = results.code_version()
+        if old is not None and old.get("code") != now:
+            print(
+                f"note: the finished tasks were run by code {_code(old.get('code'))}, the "
+                f"others run on {_code(now)}",
+                file=stream,
+                flush=True,
+            )
     else:
         results.clear_tasks(out)
     results.remove_partial(out)
@@ -122,6 +130,16 @@ def run_sweep(
                 if bar is not None:
                     bar.set_postfix_str(f"tasks {len(done)}/{len(tasks)}", refresh=False)
                     bar.update(len(rows))
+        except KeyboardInterrupt:
+            if bar is not None:
+                bar.close()
+                bar = None
+            print(
+                f"{len(done)} of {len(tasks)} tasks finished in {out}; --resume runs the others",
+                file=stream,
+                flush=True,
+            )
+            raise
         finally:
             if bar is not None:
                 bar.close()
@@ -143,6 +161,12 @@ def run_sweep(
 
         write_report(out, plan, run)
     return run
+
+
+def _code(code: Any) -> str:
+    if not isinstance(code, dict):
+        return "of an unknown version"
+    return ", ".join(f"{k} {v}" for k, v in code.items())
 
 
 def _what(task: TaskSpec) -> str:

@@ -1,0 +1,94 @@
+"""The sweep engine's overhead: the same entity trials in one process and on a LocalCluster.
+
+    python benchmarks/sweep_overhead.py [--trials 10000] [--batch 10] > table.md
+
+Runs ``--trials`` seeds of the built-in ``entity`` scenario (80 s simulated, the
+compiled default controller), in tasks of ``--batch`` trials, three ways through the
+same :func:`formation_control.sweep.runner.run_sweep` (every task file written as in a
+real sweep, no report):
+
+* in this process (``workers=0``, no dask), after one warm-up trial;
+* on a LocalCluster of 1 worker: overhead = its wall time / the in-process one - 1
+  (cluster start-up and shut-down, the worker's imports and warm-up, scheduling,
+  moving the tasks and rows);
+* on a LocalCluster of 2 workers: overhead = 2 x its wall time / the in-process one - 1
+  (the core-seconds spent beyond the in-process run's, on 2 cores).
+
+Also, for each run: the sum of the trials' own wall times (``wall_s``), so one sees how
+much of a difference is the trials running slower (a loaded machine) rather than the
+engine.  The tables of the three runs are checked equal, bit for bit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from formation_control.bench.machine import describe_machine
+from formation_control.sweep import make_plan, resolve_all
+from formation_control.sweep.results import read_table
+from formation_control.sweep.runner import run_sweep
+from formation_control.sweep.trial import run_task
+
+
+def _run(plan, workers: int, root: Path) -> tuple[float, float, object]:
+    out = root / f"w{workers}"
+    start = time.perf_counter()
+    run_sweep(plan, out, workers=workers, progress=False, report=False, dashboard_address=None)
+    wall = time.perf_counter() - start
+    table = read_table(out, plan)
+    return wall, float(np.sum(table["wall_s"].to_numpy())), table.drop_columns(["wall_s"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=10000, help="entity seeds 0..N-1")
+    ap.add_argument("--batch", type=int, default=10, help="trials per task")
+    args = ap.parse_args()
+    plan = make_plan(resolve_all(["entity"]), [], range(args.trials), batch=args.batch)
+    run_task(dataclasses.replace(plan.tasks()[0], seeds=(0,)))  # compile and warm up
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        ref = None
+        for workers in (0, 1, 2):
+            wall, trial_s, table = _run(plan, workers, root)
+            if ref is None:
+                ref, base = table, wall
+            same = "yes" if _same(table, ref) else "NO"
+            over = (max(workers, 1) * wall / base - 1.0) * 100.0
+            rows.append((workers, wall, trial_s, over, same))
+    print(f"Machine: {describe_machine()} (shared with other work while measured).\n")
+    print(f"{args.trials} entity trials (80 s simulated each), tasks of {args.batch} trials.\n")
+    print("| engine | wall s | trials/s | sum of trial wall times s | overhead % | same table |")
+    print("|---|---:|---:|---:|---:|---|")
+    names = {0: "one process (no dask)", 1: "LocalCluster, 1 worker", 2: "LocalCluster, 2 workers"}
+    for workers, wall, trial_s, over, same in rows:
+        shown = "-" if workers == 0 else f"{over:+.1f}"
+        print(
+            f"| {names[workers]} | {wall:.1f} | {args.trials / wall:.2f} | {trial_s:.1f} | "
+            f"{shown} | {same} |"
+        )
+
+
+def _same(a, b) -> bool:
+    """Equal bit for bit, NaN included."""
+    if a.schema != b.schema or a.num_rows != b.num_rows:
+        return False
+    for name in a.column_names:
+        x, y = a[name].to_numpy(zero_copy_only=False), b[name].to_numpy(zero_copy_only=False)
+        if x.dtype.kind == "f":
+            if not np.array_equal(x.view(np.uint64), y.view(np.uint64)):
+                return False
+        elif not np.array_equal(x, y):
+            return False
+    return True
+
+
+if __name__ == "__main__":
+    main()
