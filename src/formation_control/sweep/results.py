@@ -47,6 +47,7 @@ __all__ = [
 
 TASKS = "tasks"
 MANIFEST = "manifest.json"
+FILE_MODE = 0o644  # what a plain open() would give (mkstemp's files are 0o600)
 _ARROW = {"bool": pa.bool_(), "int": pa.int64(), "float": pa.float64(), "str": pa.string()}
 
 
@@ -113,6 +114,7 @@ def write_atomic(path: Path, table: pa.Table) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, "wb") as fh:
             pq.write_table(table, fh)
             fh.flush()
@@ -220,6 +222,7 @@ def write_manifest(out: Path, plan: Plan, extra: dict[str, Any] | None = None) -
     }
     path = out / MANIFEST
     fd, tmp = tempfile.mkstemp(prefix=MANIFEST + ".", suffix=".tmp", dir=out)
+    os.fchmod(fd, FILE_MODE)
     with os.fdopen(fd, "w") as fh:
         json.dump(body, fh, indent=1, default=str)
         fh.write("\n")
