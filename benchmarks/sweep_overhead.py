@@ -14,9 +14,12 @@ real sweep, no report):
 * on a LocalCluster of 2 workers: overhead = 2 x its wall time / the in-process one - 1
   (the core-seconds spent beyond the in-process run's, on 2 cores).
 
-Also, for each run: the sum of the trials' own wall times (``wall_s``), so one sees how
-much of a difference is the trials running slower (a loaded machine) rather than the
-engine.  The tables of the three runs are checked equal, bit for bit.
+Also, for each run, the sum of the trials' own wall times (``wall_s``) and the engine's
+time, workers x wall time - that sum (start-up, imports and warm-up of the workers,
+scheduling, moving tasks and rows, writing the task files, idle workers at the end):
+on a machine shared with other work the trials themselves run slower or faster from
+one run to the next, and the engine's share of its own run is the figure that load
+does not swamp.  The tables of the three runs are checked equal, bit for bit.
 """
 
 from __future__ import annotations
@@ -65,14 +68,18 @@ def main() -> None:
             rows.append((workers, wall, trial_s, over, same))
     print(f"Machine: {describe_machine()} (shared with other work while measured).\n")
     print(f"{args.trials} entity trials (80 s simulated each), tasks of {args.batch} trials.\n")
-    print("| engine | wall s | trials/s | sum of trial wall times s | overhead % | same table |")
-    print("|---|---:|---:|---:|---:|---|")
+    print(
+        "| engine | wall s | trials/s | sum of trial wall times s | overhead % | engine s "
+        "(% of the trials' time) | same table |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---|")
     names = {0: "one process (no dask)", 1: "LocalCluster, 1 worker", 2: "LocalCluster, 2 workers"}
     for workers, wall, trial_s, over, same in rows:
         shown = "-" if workers == 0 else f"{over:+.1f}"
+        engine_s = max(workers, 1) * wall - trial_s
         print(
             f"| {names[workers]} | {wall:.1f} | {args.trials / wall:.2f} | {trial_s:.1f} | "
-            f"{shown} | {same} |"
+            f"{shown} | {engine_s:.1f} ({100.0 * engine_s / trial_s:.1f} %) | {same} |"
         )
 
 
