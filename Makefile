@@ -8,7 +8,8 @@ TEST_STAMP := $(VENV)/.installed-test
 export MPLBACKEND := Agg
 
 .PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
-	bench-robustness bench-peers bench-runtime test-ros2 figures fuzz wheel-check
+	bench-robustness bench-peers bench-runtime test-ros2 figures fuzz wheel-check \
+	bench-sweep-overhead bench-sweep-kp-tau
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -52,15 +53,15 @@ docs: $(TEST_STAMP)
 
 # Benchmark tables committed under docs/benchmarks/ (each names its target).
 bench-traps: $(STAMP)  ## the default on trap trials 0-49 (the trials rules were tuned on)
-	$(BIN)/formation bench traps --controllers default --trials 50 --jobs 2 --quiet \
+	$(BIN)/formation bench traps --controllers default --trials 50 --quiet \
 		--out docs/benchmarks/traps_default
 
 bench-traps-test: $(STAMP)  ## the default on trap trials 100-149 (a test set: chooses nothing)
-	$(BIN)/formation bench traps --controllers default --trials 100:150 --jobs 2 --quiet \
+	$(BIN)/formation bench traps --controllers default --trials 100:150 --quiet \
 		--out docs/benchmarks/traps_default_test
 
 bench-traps-others: $(STAMP)  ## paper-no-escape, paper and ORCA on trap trials 0-49
-	$(BIN)/formation bench traps --controllers paper-no-escape,paper,orca --trials 50 --jobs 2 \
+	$(BIN)/formation bench traps --controllers paper-no-escape,paper,orca --trials 50 \
 		--quiet --out docs/benchmarks/traps_others
 
 bench-robustness: $(STAMP)  ## default trap rates with 1 mm more start jitter and generic CPU code
@@ -117,6 +118,18 @@ wheel-check: $(TEST_STAMP)
 	mkdir .wheel-run && cd .wheel-run && ../.wheel-venv/bin/formation reproduce all --out out
 	test -s .wheel-run/out/entity/summary.json && test -s .wheel-run/out/simulation/errors.png
 	rm -rf .wheel-venv .wheel-run
+
+SWEEP_TRIALS ?= 10000
+bench-sweep-overhead: $(STAMP)  ## the sweep engine: SWEEP_TRIALS entity trials, one process vs LocalCluster
+	$(BIN)/python benchmarks/sweep_overhead.py --trials $(SWEEP_TRIALS) > docs/benchmarks/sweep_overhead.md
+
+KP_TAU := docs/benchmarks/sweep_kp_tau
+bench-sweep-kp-tau: $(STAMP)  ## eqs. 9-10 of the default: kp x tau over every trap scenario, seeds 0-2
+	$(BIN)/formation sweep traps --param controller.conflict.kp=0,1,2,4 \
+		--param controller.conflict.tau=0,0.01,0.02,0.04 --seeds 3 --quiet --out build/sweep_kp_tau
+	mkdir -p $(KP_TAU)
+	cp build/sweep_kp_tau/summary.md build/sweep_kp_tau/manifest.json \
+		build/sweep_kp_tau/results.parquet build/sweep_kp_tau/*.png $(KP_TAU)/
 
 clean:
 	rm -rf $(VENV) $(ROS2_VENV) results build dist .wheel-venv .wheel-run *.egg-info

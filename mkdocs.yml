@@ -37,6 +37,7 @@ nav:
   - Trap families: traps.md
   - Recordings and sensors: recordings.md
   - Runtime (Zenoh, ROS 2): runtime.md
+  - Sweeps (dask): sweep.md
   - Benchmarks:
       - Overview: benchmarks.md
       - Paper experiments over seeds: benchmarks/paper_quality.md

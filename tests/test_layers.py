@@ -33,7 +33,8 @@ LAYERS: list[set[str]] = [
     # 5: scenarios, the fused kernel for large fleets of the paper preset
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
-    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "api"},
+    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "api",
+     "sweep"},  # fmt: skip
     # 7: the runtime (controller and robot processes over Zenoh)
     {"runtime"},
     # 8: the command line, and the package's face (its __init__ loads the API lazily)

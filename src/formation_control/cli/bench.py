@@ -1,7 +1,7 @@
 """``formation bench BENCHMARK ...``: benchmarks over many simulations.
 
-``formation bench traps [--families a,b] [--controllers c,d] [--trials 100] [--jobs 2]
---out DIR [--resume] [--quiet]`` runs the trap scenarios (see
+``formation bench traps [--families a,b] [--controllers c,d] [--trials 100]
+[--scheduler ADDRESS | --workers N] --out DIR [--resume] [--quiet]`` runs the trap scenarios (see
 :mod:`formation_control.bench.traps`) and writes results.csv, summary.md and
 summary.png into DIR. Each benchmark is a sub-command registered in :func:`add_parser`
 (room for ``bench scale`` next to ``traps``).
@@ -23,9 +23,9 @@ MAX_FLEET = 1_000_000  # robots of bench scale (sizes x batch)
 MAX_STEPS = 100_000
 
 _positive_int = int_at_least(1, "positive")
-_jobs = int_at_least(1, "positive", MAX_JOBS)
 _steps = int_at_least(1, "positive", MAX_STEPS)
 _size = int_at_least(1, "positive", MAX_FLEET)
+_workers = int_at_least(0, "non-negative", MAX_JOBS)
 
 
 def _trials(text: str) -> range:
@@ -72,7 +72,8 @@ def add_parser(sub: Any) -> None:
         "traps",
         help="success, collision and deadlock rates of the controllers in trap scenarios",
         description="Run every trap family x scenario x controller x trial (seed = trial) "
-        "in parallel and write DIR/results.csv (one row per trial, appended as trials "
+        "on dask.distributed (a local cluster of one worker per core, or --scheduler) and "
+        "write DIR/results.csv (one row per trial, appended as trials "
         "finish), DIR/summary.md and DIR/summary.png.",
     )
     t.add_argument(
@@ -96,8 +97,16 @@ def add_parser(sub: Any) -> None:
         metavar="N|A:B",
         help="trials per scenario: N runs seeds 0..N-1, A:B runs seeds A..B-1 (default 100)",
     )
-    t.add_argument(
-        "--jobs", type=_jobs, default=2, metavar="N", help=f"processes (at most {MAX_JOBS})"
+    where = t.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler"
+    )
+    where.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        metavar="N",
+        help="local worker processes (default: one per core; 0: no dask, in this process)",
     )
     t.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     t.add_argument(
@@ -242,11 +251,12 @@ def run_traps_cmd(args: argparse.Namespace) -> int:
             ctrls,
             args.trials,
             out,
-            jobs=args.jobs,
+            workers=args.workers,
             progress=not args.quiet,
+            scheduler=args.scheduler,
             resume=args.resume,
         )
-    except ValueError as exc:  # e.g. --resume on a file that is not ours
+    except ValueError as exc:  # e.g. --resume on a file that is not ours, no scheduler
         raise CLIError(str(exc)) from None
     except OSError as exc:
         raise RunFailure(f"cannot write outputs to {str(out)!r}: {exc}") from None

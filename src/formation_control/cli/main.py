@@ -76,6 +76,7 @@ def build_parser() -> Parser:
         runtime_cmd,
         scenarios,
         schema_cmd,
+        sweep,
         validate,
     )
 
@@ -98,6 +99,7 @@ def build_parser() -> Parser:
     params_cmd.add_parser(sub)
     bench.add_parser(sub)
     runtime_cmd.add_parser(sub)
+    sweep.add_parser(sub)
     return parser
 
 
@@ -120,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         return _fail(
             "a command is required (run, validate, reproduce, scenarios, init, schema, params,"
-            " bench, control, robot, launch);"
+            " bench, sweep, control, robot, launch);"
             " see formation --help"
         )
     try:
