@@ -14,14 +14,17 @@ from formation_control.cli.main import build_parser
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
+NOT_RUN = "<!-- not run:"  # a comment just before a block that needs what CI lacks (a cluster)
 SYNOPSIS = re.compile(r"[\[\]{}|<>]|\.\.\.")  # a usage line, not an example
 
 
 def _blocks(lang: str) -> list[tuple[str, str]]:
     out = []
     for page in PAGES:
-        for found in FENCE.finditer(page.read_text(encoding="utf-8")):
-            if found.group(1) == lang:
+        text = page.read_text(encoding="utf-8")
+        for found in FENCE.finditer(text):
+            before = text[: found.start()].rstrip().rsplit("\n", 1)[-1]
+            if found.group(1) == lang and not before.startswith(NOT_RUN):
                 out.append((page.relative_to(ROOT).as_posix(), found.group(2)))
     return out
 
@@ -43,7 +46,7 @@ def test_python_examples_run(page: str, code: str, tmp_path, monkeypatch) -> Non
 def _commands() -> list[tuple[str, list[str]]]:
     out = []
     for page, code in SHELL:
-        for line in code.splitlines():
+        for line in code.replace("\\\n", " ").splitlines():
             line = line.split("  #", 1)[0].strip()
             if line.startswith("formation ") and not SYNOPSIS.search(line):
                 out.append((page, shlex.split(line)[1:]))
