@@ -33,8 +33,18 @@ LAYERS: list[set[str]] = [
     # 5: scenarios, the fused kernel for large fleets of the paper preset
     {"scenario", "swarm"},
     # 6: everything that uses a simulation
-    {"experiments", "traps", "pipeline", "report", "tidy", "record", "viz", "bench", "api",
-     "sweep"},  # fmt: skip
+    {
+        "experiments",
+        "traps",
+        "pipeline",
+        "report",
+        "tidy",
+        "record",
+        "viz",
+        "bench",
+        "api",
+        "sweep",
+    },
     # 7: the runtime (controller and robot processes over Zenoh)
     {"runtime"},
     # 8: the command line, and the package's face (its __init__ loads the API lazily)
