@@ -45,6 +45,7 @@ nav:
       - "Traps: default, trials 100-149": benchmarks/traps_default_test/summary.md
       - "Traps: paper and ORCA": benchmarks/traps_others/summary.md
       - Runtime: benchmarks/runtime.md
+      - "Traps under perturbations": benchmarks/trap_robustness.md
   - Architecture: architecture.md
   - Reference:
       - Command line: reference/cli.md
