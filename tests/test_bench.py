@@ -417,7 +417,9 @@ def test_default_floor_on_the_antipodal_swaps(tmp_path):
 
 
 def test_resume_drops_a_torn_last_row_and_reruns_it(stub, tmp_path, capsys):
-    out = runner.run_traps(["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub)
+    out = runner.run_traps(
+        ["pair"], ["default"], 2, tmp_path, workers=0, progress=False, module=stub
+    )
     path = out / "results.csv"
     whole = path.read_bytes()
     fields, rows = _rows(path)
@@ -429,7 +431,7 @@ def test_resume_drops_a_torn_last_row_and_reruns_it(stub, tmp_path, capsys):
     assert dropped == 1 and kept == rows[:1]
     err = io.StringIO()
     runner.run_traps(
-        ["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub, resume=True,
+        ["pair"], ["default"], 2, tmp_path, workers=0, progress=False, module=stub, resume=True,
         stream=err,
     )  # fmt: skip
     assert "dropped 1 incomplete row" in err.getvalue()
@@ -439,7 +441,7 @@ def test_resume_drops_a_torn_last_row_and_reruns_it(stub, tmp_path, capsys):
     assert all(runner._whole(r) for r in again)
     # a resume that has nothing to do leaves the rows as they were
     runner.run_traps(
-        ["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub, resume=True
+        ["pair"], ["default"], 2, tmp_path, workers=0, progress=False, module=stub, resume=True
     )
     assert _rows(path)[1] == again
 
@@ -456,7 +458,9 @@ def test_a_row_with_a_bad_value_is_not_a_finished_trial(tmp_path):
 
 
 def test_resume_replaces_the_file_and_never_truncates_it_in_place(stub, tmp_path, monkeypatch):
-    out = runner.run_traps(["pair"], ["default"], 2, tmp_path, jobs=1, progress=False, module=stub)
+    out = runner.run_traps(
+        ["pair"], ["default"], 2, tmp_path, workers=0, progress=False, module=stub
+    )
     path = out / "results.csv"
     before = path.read_bytes()
     # a kill just before the new file is renamed onto the old one
@@ -468,7 +472,7 @@ def test_resume_replaces_the_file_and_never_truncates_it_in_place(stub, tmp_path
     monkeypatch.setattr(atomic.os, "replace", killed)
     with pytest.raises(KeyboardInterrupt):
         runner.run_traps(
-            ["pair"], ["default"], 3, tmp_path, jobs=1, progress=False, module=stub, resume=True
+            ["pair"], ["default"], 3, tmp_path, workers=0, progress=False, module=stub, resume=True
         )
     assert path.read_bytes() == before  # every finished row is still there
     assert not list(tmp_path.glob(".results.csv.tmp-*"))  # and no temporary file is left

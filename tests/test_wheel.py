@@ -40,6 +40,8 @@ def test_the_wheel_holds_the_package_data_licence_and_bounds(tmp_path):
     requires = meta.get_all("Requires-Dist")
     core = {r.split(";")[0].replace(" ", "") for r in requires if "extra ==" not in r}
     assert {"numba<0.69,>=0.68", "llvmlite<0.51,>=0.50", "pillow>=10"} <= core
-    assert not any(r.startswith("pyarrow") for r in core)
-    assert {"all", "parquet", "record", "animate", "orca"} <= set(meta.get_all("Provides-Extra"))
+    assert any(r.startswith("pyarrow") for r in core)  # the sweep's result files
+    assert any(r.startswith("dask[") for r in core)  # the sweep engine
+    extras = set(meta.get_all("Provides-Extra"))
+    assert {"all", "parquet", "record", "animate", "orca", "runtime", "docs"} <= extras
     assert meta["License-Expression"] == "MIT"
