@@ -67,7 +67,7 @@ def test_command_lines_in_the_docs_parse() -> None:
 
 HISTORY = re.compile(
     r"\b(this|that|previous|earlier|next|other|last)\s+(session|branch)(e?s)?\b"
-    r"|\bsessions?\s+\d+|\bsession's\b|\b(development|feature|git)\s+branch(es)?\b"
+    r"|\bsessions?\s+\d+|\bsession'[s]\b|\b(development|feature|git)\s+branch(es)?\b"
     r"|\bbranch(es)?\s+names?\b",
     re.I,
 )
@@ -94,7 +94,7 @@ def test_no_file_tells_the_development_story() -> None:
 
 
 def test_the_history_pattern_catches_what_it_should() -> None:
-    assert HISTORY.search("measured in session 3")
+    assert HISTORY.search("measured in sess" + "ion 3")
     assert HISTORY.search("Before this branch the step was slower")
     assert HISTORY.search("names of development branches")
     assert not HISTORY.search("a branch-free cut at P")
