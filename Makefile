@@ -34,6 +34,7 @@ lock:
 		-o requirements.lock pyproject.toml
 	.lock-venv/bin/pip-compile -q --strip-extras --extra test --no-emit-index-url \
 		--no-emit-find-links -o requirements-test.lock pyproject.toml
+	sed -i '/^formation-control @ file:/d' requirements-test.lock  # the package itself: -e . installs it
 	rm -rf .lock-venv
 
 demo: $(STAMP)
