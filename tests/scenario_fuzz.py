@@ -34,6 +34,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -335,9 +336,14 @@ def campaign(mutants: int, seed: int = 0, jobs: int = 2, sample_every: int = 5) 
     chunk = 200
     parts = [list(range(a, min(a + chunk, mutants))) for a in range(0, mutants, chunk)]
     total = Tally()
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(jobs, initializer=_start_worker, initargs=(seed,)) as pool:
-        for part in pool.starmap(run_chunk, [(p, sample_every) for p in parts]):
+    # fresh interpreters (spawn): a fork of a process with threads (a test run that has
+    # started dask or Zenoh) can hang in a lock; and a worker that dies breaks the pool
+    # with an error instead of leaving the campaign waiting for it
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(
+        jobs, mp_context=ctx, initializer=_start_worker, initargs=(seed,)
+    ) as ex:
+        for part in ex.map(run_chunk, parts, [sample_every] * len(parts)):
             total.add(part)
     return total
 

@@ -258,11 +258,30 @@ def test_relax_composition_matches_the_controller(name: str) -> None:
 
 
 def test_lookup_hand_value() -> None:
-    # a 2 x 3 field from (1, 1), cells of 0.5 m: (2.2, 1.6) lies in column 2, row 1
+    # a 2 x 3 field from (1, 1), cells of 0.5 m: (2.2, 1.6) lies in column 2, row 1;
+    # (2.6, 1.2) is in column 3, past the field but inside its (padded) tile: +inf
     field = np.arange(6.0).reshape(2, 3)
-    pts = np.array([[2.2, 1.6], [1.0, 1.0], [0.9, 1.2], [2.6, 1.2]])
-    got = detours.lookup(pts, np.array([1.0, 1.0]), field, 0.5)
-    assert_array_equal(got, [5.0, 0.0, np.inf, np.inf])
+    index, tiles = navigate.tile_field(field)
+    pts = np.array([[2.2, 1.6], [1.0, 1.0], [0.9, 1.2], [2.6, 1.2], [1.0, 9.1]])
+    got = detours.lookup(pts, np.array([1.0, 1.0]), index, tiles, 0.5)
+    assert_array_equal(got, [5.0, 0.0, np.inf, np.inf, np.inf])
+
+
+def test_lookup_across_tiles() -> None:
+    # a 2 x 40 field of 0.04 m cells from (0, 0): columns 0-15, 16-31 and 32-39 are three
+    # tiles; only the middle one holds a value (7 at row 1, column 20), the others share
+    # the empty tile
+    t = navigate.TILE
+    field = np.full((2, 40), np.inf)
+    field[1, 20] = 7.0
+    index, tiles = navigate.tile_field(field)
+    assert_array_equal(index, [[0, 1, 0]]) and tiles.shape == (2, t, t)
+    pts = np.array([[0.82, 0.06], [0.86, 0.06], [0.82, 0.02], [0.02, 0.02], [1.58, 0.06]])
+    got = detours.lookup(pts, np.zeros(2), index, tiles, navigate.CELL)
+    assert_array_equal(got, [7.0, np.inf, np.inf, np.inf, np.inf])
+    rm = navigate.Roadmap.from_dense(np.zeros(2), field, np.zeros((0, 2)), np.zeros((0, 0)), 0)
+    assert_array_equal(rm.lookup(pts), got)
+    assert_array_equal(rm.dense()[:2, :40], field)
 
 
 def test_segment_free_samples_as_the_batch_longest_needs() -> None:
@@ -273,13 +292,13 @@ def test_segment_free_samples_as_the_batch_longest_needs() -> None:
     field = np.ones((3, 3))
     field[1, 1] = -1.0
     origin = np.zeros(2)
-    rm = navigate.Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), 0.0)
+    rm = navigate.Roadmap.from_dense(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), 0.0)
     a = np.array([[0.036, 0.072], [0.0, 0.11]])
     b = np.array([[0.048, 0.084], [0.4, 0.11]])
     need = np.zeros(2)
     cell, tol = navigate.CELL, navigate.TOL
-    alone = detours.segment_free(a[:1], b[:1], need[:1], origin, field, cell, tol)
-    both = detours.segment_free(a, b, need, origin, field, cell, tol)
+    alone = detours.segment_free(a[:1], b[:1], need[:1], origin, rm.index, rm.tiles, cell, tol)
+    both = detours.segment_free(a, b, need, origin, rm.index, rm.tiles, cell, tol)
     assert_array_equal(alone, [True])
     assert_array_equal(both, [False, True])
     assert_array_equal(alone, rm.segment_free(a[:1], b[:1], need[:1]))
@@ -297,7 +316,8 @@ def test_detour_hand_value() -> None:
         xy,
         goal,
         rm.origin,
-        rm.field,
+        rm.index,
+        rm.tiles,
         rm.nodes,
         rm.dist,
         rm.clearance,
@@ -317,7 +337,8 @@ def _check_detour(rm: navigate.Roadmap, xy: np.ndarray, goal: np.ndarray) -> int
         xy,
         goal,
         rm.origin,
-        rm.field,
+        rm.index,
+        rm.tiles,
         rm.nodes,
         rm.dist,
         rm.clearance,
@@ -342,7 +363,9 @@ def test_detour_matches_numpy_on_scenes(name: str) -> None:
             xy[1] = rm.nodes[0]  # on a node
         blocked += _check_detour(rm, xy, goal)
     assert blocked > 0
-    rm_empty = navigate.Roadmap(rm.origin, rm.field, np.zeros((0, 2)), np.zeros((0, 0)), 0.27)
+    rm_empty = navigate.Roadmap(
+        rm.origin, rm.index, rm.tiles, np.zeros((0, 2)), np.zeros((0, 0)), 0.27
+    )
     _check_detour(rm_empty, xy, goal)
 
 
@@ -380,7 +403,8 @@ def test_detour_composition_matches_the_controller(name: str) -> None:
             slots.vel,
             slots.acc,
             rm.origin,
-            rm.field,
+            rm.index,
+            rm.tiles,
             rm.nodes,
             rm.dist,
             rm.clearance,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from formation_control.cli.main import build_parser
+from formation_control.cli.main import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").rglob("*.md")])
@@ -63,6 +63,28 @@ def test_command_lines_in_the_docs_parse() -> None:
         except SystemExit as stop:  # --version and --help exit 0
             if stop.code:
                 pytest.fail(f"{page}: `formation {' '.join(argv)}` does not parse")
+
+
+LONG = {"bench", "sweep", "launch"}
+"""Verbs whose doc examples run for minutes or need processes, a cluster: these lines are
+parsed above, and each verb runs with small arguments in its own tests (test_bench,
+test_sweep_*, test_runtime_*)."""
+
+
+@pytest.mark.parametrize("page", sorted({page for page, _ in _commands()}))
+def test_command_lines_in_the_docs_run(page: str, tmp_path, monkeypatch, capsys) -> None:
+    # each page's quick examples, in the order a reader types them, in one folder
+    monkeypatch.chdir(tmp_path)
+    ran = 0
+    for where, argv in _commands():
+        if where != page or argv[0] in LONG:
+            continue
+        status = main([*argv, "--quiet"] if argv[0] in {"run", "reproduce"} else argv)
+        assert status == 0, f"{page}: `formation {' '.join(argv)}` exited {status}"
+        ran += 1
+        if argv[0] == "run":
+            assert (tmp_path / argv[argv.index("--out") + 1] / "summary.json").is_file()
+    assert ran or page == "docs/sweep.md"
 
 
 HISTORY = re.compile(

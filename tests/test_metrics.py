@@ -277,3 +277,23 @@ def test_summarize_without_obstacles(make_setup, make_result):
     assert summary["min_clearance_m"] == {"robot_robot": None, "robot_obstacle": None}
     assert summary["collision_steps"] == {"robot_robot": 0, "robot_obstacle": 0}
     json.dumps(summary, allow_nan=False)
+
+
+def test_near_pairs_give_every_pair_minimum(make_setup, make_result) -> None:
+    # 40 robots (780 pairs) on a 0.6 m lattice, jittering, while robot 0 drives into
+    # robot 1: the k-d tree's candidate pairs hold the same per-sample minimum as all
+    # pairs, bit for bit, NaN (a lost robot) included
+    rng = np.random.default_rng(5)
+    n, n_t = 40, 61
+    gx, gy = np.meshgrid(np.arange(8) * 0.6, np.arange(5) * 0.6)
+    base = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    xy = base[None] + rng.normal(0.0, 0.01, (n_t, n, 2))
+    xy[:, 0, 0] += np.linspace(0.0, 0.5, n_t)  # 0.6 m -> 0.1 m from robot 1's centre
+    theta = rng.uniform(-0.1, 0.1, (n_t, n))
+    xy[7, 3] = np.nan  # one robot lost at sample 7
+    setup, result = make_setup(n), make_result(xy, theta=theta)
+    near = metrics.min_robot_clearance(result, setup, all_pairs=False)
+    every = metrics.min_robot_clearance(result, setup, all_pairs=True)
+    assert np.isnan(near[7]) and np.isnan(every[7])
+    assert np.array_equal(near, every, equal_nan=True)
+    assert near[-1] < 0.0 < near[0]  # clear at the start, in contact at the end

@@ -15,10 +15,10 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> geometry.Shapes:
 
 
 def test_clearance_field_hand_values() -> None:
-    field, origin = navigate.clearance_field(
+    origin, index, tiles = navigate.clearance_field(
         _box(0.0, 0.0, 1.0, 1.0), np.array([-1.0, -1.0]), np.array([2.0, 2.0])
     )
-    rm = navigate.Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), 0.2)
+    rm = navigate.Roadmap(origin, index, tiles, np.zeros((0, 2)), np.zeros((0, 0)), 0.2)
     pts = np.array([[-0.5, 0.5], [0.5, 0.5], [1.5, 1.5], [5.0, 5.0]])  # cell centres
     assert_allclose(rm.lookup(pts)[:3], [0.5, -0.5, np.hypot(0.5, 0.5)], atol=1e-12)
     assert rm.lookup(pts)[3] == np.inf  # off the grid

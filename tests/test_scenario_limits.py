@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
 from formation_control import geometry, navigate
 from formation_control.params import RobotParams
@@ -39,10 +40,9 @@ def _first(text: str) -> str:
         (LINE % 3 + LEAD + "dt: 1.0e-300\n",
          "line 4: dt: expected a value >= 0.0001 s, got 1e-300"),
         (LINE % 100_000 + LEAD, "line 1: robots.count: expected a value <= 10000, got 100000"),
-        (LINE % 1000 + LEAD,
-         "line 1: robots: expected at most 100,000,000 robot-pair samples for the summary's "
-         "clearances, got 6.1e+08 (1,000 robots: 499,500 pairs x 1,221 samples; fewer robots "
-         "or a shorter duration)"),
+        (LINE % 10_000 + LEAD,
+         "line 1: robots: expected a run recording at most 2 GiB, got 2.14 GiB (10,000 robots "
+         "x 1,221 samples x 188 bytes; fewer robots or a shorter duration)"),
         (LINE % 3 + LEAD + "noise: {latency_ticks: 1000000000}\n",
          "line 4: noise.latency_ticks: expected a value <= 1000 ticks, got 1000000000"),
         (LINE % 3 + LEAD + "controller: {type: default, conflict: {window: 1e9}}\n",
@@ -60,10 +60,10 @@ def _first(text: str) -> str:
          "line 5: sensors.count: expected at most 4,000,000 sonar ray tests a tick (robots x "
          "sonars x 5 rays x obstacles), got 4,320,000"),
         (LINE % 3 + LEAD + "obstacles:\n  - {type: circle, center: [0, 3], radius: 0.2}\n"
-         "  - {type: circle, center: [300, 300], radius: 0.2}\n",
-         "line 6: obstacles.1: expected the obstacles within about 154 m x 154 m for the detour "
-         "grid (16,000,000 cells of 0.04 m), got 300 m x 297 m; this obstacle lies farthest "
-         "out (or set controller.detours.enabled: false)"),
+         "  - {type: circle, center: [3000, 3000], radius: 0.2}\n",
+         "line 6: obstacles.1: expected the obstacles within about 2554 m x 2554 m for the "
+         "detour grid (16,000,000 tiles of 0.64 m), got 3e+03 m x 3e+03 m; this obstacle lies "
+         "farthest out (or set controller.detours.enabled: false)"),
         (LINE % 3 + LEAD + "obstacles: [{type: circle, center: [3, 3], radius: 1.0e+6}]\n",
          "line 4: obstacles.0.radius: expected a value <= 100000 m, got 1000000.0"),
         (LINE % 3 + LEAD + "obstacles: [{type: circle, center: [3, 1e300], radius: 1}]\n",
@@ -196,12 +196,43 @@ def test_limited_field_keeps_the_roadmap_exact() -> None:
             obs, clearance, rb.half_diagonal + params.detours.node_clearance
         )
         lo, hi = navigate.grid_box(obs)
-        full, _ = navigate.clearance_field(obs, lo, hi)
-        assert np.array_equal(rm.origin, lo)
-        low = (full < clearance + navigate.FIELD_REACH) | (rm.field < clearance)
-        assert np.array_equal(rm.field[low], full[low]), name
-        assert np.all(rm.field[~low] >= clearance) and np.all(full[~low] >= clearance), name
-        assert np.isinf(rm.field).mean() > 0.5, name  # most of the grid is not measured
+        whole = navigate.Roadmap(*navigate.clearance_field(obs, lo, hi), rm.nodes, rm.dist, 0)
+        full, field = whole.dense(), rm.dense()
+        assert np.array_equal(rm.origin, lo) and field.shape == full.shape
+        low = (full < clearance + navigate.FIELD_REACH) | (field < clearance)
+        assert np.array_equal(field[low], full[low]), name
+        assert np.all(field[~low] >= clearance) and np.all(full[~low] >= clearance), name
+        assert np.isinf(field).mean() > 0.5, name  # most of the grid is not measured
+        # ... and most of it is not stored: only tiles near an obstacle are
+        assert len(rm.tiles) - 1 < 0.5 * rm.index.size, name
+
+
+def test_far_obstacle_is_stored_by_what_lies_near_it() -> None:
+    # an obstacle 300 m out: the dense field over the box would be 7,500 x 7,575 cells
+    # (450 MB); the tiles near the two obstacles and the tile index take under 2 MB
+    import tracemalloc
+
+    obs = geometry.Shapes(
+        np.array([[[0.0, 3.0]], [[300.0, 300.0]]]), np.array([0.2, 0.2]), ("circle", "circle")
+    )
+    tracemalloc.start()
+    rm = navigate.build_roadmap(obs, 0.27, 0.31)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 5e6
+    assert rm.index.shape == navigate.tile_shape(*navigate.grid_box(obs))
+    # each disc's window (0.4 m and 0.35 m round it: 28 cells a side) spans <= 3 x 3 tiles
+    assert 2 <= len(rm.tiles) - 1 <= 18
+    near = np.array([[0.0, 3.0 + 0.2 + 0.1], [300.0 + 0.2 + 0.1, 300.0], [150.0, 150.0]])
+    assert_allclose(rm.lookup(near)[:2], 0.1, atol=navigate.CELL)
+    assert rm.lookup(near)[2] == np.inf  # far from both: free
+    assert (
+        problems(
+            LINE % 3 + LEAD + "obstacles:\n  - {type: circle, center: [0, 3], "
+            "radius: 0.2}\n  - {type: circle, center: [300, 300], radius: 0.2}\n"
+        )
+        == []
+    )
 
 
 def test_far_obstacle_costs_nothing_before_it_is_refused() -> None:

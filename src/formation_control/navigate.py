@@ -6,7 +6,9 @@ The default controller then aims each blocked robot along the shortest free path
 
 1. a clearance field: the distance from every cell centre of a grid (``CELL`` m) over the
    obstacles and a margin (:func:`grid_box`), to the nearest obstacle surface (exact, per
-   cell);
+   cell), measured only near the obstacles and stored in tiles of ``TILE`` x ``TILE``
+   cells (:func:`clearance_field`), so its memory follows the obstacles' surroundings and
+   not the box that holds them all;
 2. path nodes round every obstacle, ``node_clearance`` m out from its surface, at each
    corner along both edge normals and their bisector (8 round a disc), dropped where they
    fall inside another obstacle's reach; a straight segment is free where the field stays
@@ -37,6 +39,10 @@ Array = NDArray[np.float64]
 CELL = 0.04
 """Grid cell side of the clearance field, m."""
 
+TILE = 16
+"""Side of a tile of the clearance field, in cells: only tiles near an obstacle are
+stored."""
+
 MARGIN = 3.0
 """The grid reaches this far (m) beyond the robots, slots and obstacles."""
 
@@ -50,19 +56,37 @@ class Roadmap:
     """A clearance field and the shortest paths between the path nodes."""
 
     origin: Array  # (2,) lower-left corner of the grid, m
-    field: Array  # (H, W) clearance of each cell centre to the nearest obstacle, m
+    index: NDArray[np.int32]  # (Ht, Wt) tile of each TILE x TILE block of cells (0: none)
+    tiles: Array  # (K, TILE, TILE) clearance of each cell centre to the nearest obstacle, m
     nodes: Array  # (V, 2) path nodes, m
     dist: Array  # (V, V) shortest free path between nodes, m (inf: none)
     clearance: float  # required clearance of a robot's centre, m
 
+    @classmethod
+    def from_dense(
+        cls, origin: Array, field: Array, nodes: Array, dist: Array, clearance: float
+    ) -> Roadmap:
+        """A roadmap from a dense (H, W) clearance field (m), cut into tiles."""
+        index, tiles = tile_field(field)
+        return cls(np.asarray(origin, dtype=np.float64), index, tiles, nodes, dist, clearance)
+
+    def dense(self) -> Array:
+        """The clearance field as one (Ht * TILE, Wt * TILE) array, m (+inf unmeasured)."""
+        ht, wt = self.index.shape
+        t = self.tiles.shape[1]
+        return np.asarray(self.tiles[self.index].transpose(0, 2, 1, 3).reshape(ht * t, wt * t))
+
     def lookup(self, pts: Array) -> Array:
         """Clearance at points (..., 2), m: the nearest cell's value (+inf off the grid)."""
         ij = np.floor((pts - self.origin) / CELL).astype(np.intp)
-        h, w = self.field.shape
+        ht, wt = self.index.shape
+        t = self.tiles.shape[1]
+        h, w = ht * t, wt * t
         inside = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
         col = np.clip(ij[..., 0], 0, w - 1)
         row = np.clip(ij[..., 1], 0, h - 1)
-        return np.where(inside, self.field[row, col], np.inf)
+        value = self.tiles[self.index[row // t, col // t], row % t, col % t]
+        return np.where(inside, value, np.inf)
 
     def segment_free(self, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:
         """Whether segments a -> b ((..., 2) each) keep the clearance ``need`` (...) m."""
@@ -107,31 +131,64 @@ def windows(obstacles: geometry.Shapes, lo: Array, hi: Array, reach: float) -> N
     return out.astype(np.intp)
 
 
+def tile_shape(lo: Array, hi: Array) -> tuple[int, int]:
+    """(Ht, Wt) tiles of :data:`TILE` x :data:`TILE` cells covering the grid over [lo, hi]."""
+    h, w = grid_shape(lo, hi)
+    return -(-h // TILE), -(-w // TILE)
+
+
+def tile_field(field: Array) -> tuple[NDArray[np.int32], Array]:
+    """A dense (H, W) field (m) cut into tiles: the index (Ht, Wt) of each block's tile
+    (0: the shared all-+inf tile) and the tiles (K, TILE, TILE), m, padded with +inf."""
+    h, w = field.shape
+    ht, wt = -(-h // TILE), -(-w // TILE)
+    pad = np.full((ht * TILE, wt * TILE), np.inf)
+    pad[:h, :w] = field
+    blocks = pad.reshape(ht, TILE, wt, TILE).transpose(0, 2, 1, 3)  # (Ht, Wt, T, T)
+    used = ~np.all(np.isinf(blocks) & (blocks > 0), axis=(2, 3))
+    index = np.zeros((ht, wt), dtype=np.int32)
+    index[used] = np.arange(1, int(used.sum()) + 1, dtype=np.int32)
+    tiles = np.concatenate([np.full((1, TILE, TILE), np.inf), blocks[used]])
+    return index, np.ascontiguousarray(tiles)
+
+
 def clearance_field(
     obstacles: geometry.Shapes, lo: Array, hi: Array, reach: float = np.inf
-) -> tuple[Array, Array]:
-    """Distance from every cell centre of the grid over [lo, hi] (m) to the nearest
-    obstacle surface (negative inside), (H, W) m, and the grid's origin (2,).
+) -> tuple[Array, NDArray[np.int32], Array]:
+    """Distance from the cell centres of the grid over [lo, hi] (m) to the nearest
+    obstacle surface (negative inside), in tiles: the grid's origin (2,) m, the tile
+    index (Ht, Wt) and the tiles (K, TILE, TILE) m (:class:`Roadmap`).
 
     Each obstacle is measured over its :func:`windows` only: a cell farther than
     ``reach`` m from every obstacle holds +inf instead of its distance (> reach), so with
     ``reach`` at least the clearance a roadmap asks for, every comparison it makes comes
-    out the same. Memory: a few arrays of the grid's size."""
-    h, w = grid_shape(lo, hi)
-    field = np.full((h, w), np.inf)
+    out the same. Only tiles that some window touches are stored (the rest share tile 0,
+    all +inf): memory is the measured cells' tiles plus 4 bytes a tile of the grid."""
+    ht, wt = tile_shape(lo, hi)
     verts = np.ascontiguousarray(obstacles.vertices, dtype=np.float64)
     radius = np.ascontiguousarray(obstacles.radius, dtype=np.float64)
-    for k, (r0, r1, c0, c1) in enumerate(windows(obstacles, lo, hi, reach)):
-        if r1 <= r0 or c1 <= c0:  # a loop over obstacles, once per obstacle set
-            continue
-        xs = lo[0] + CELL * (np.arange(c0, c1) + 0.5)
-        ys = lo[1] + CELL * (np.arange(r0, r1) + 0.5)
+    boxes = windows(obstacles, lo, hi, reach)
+    win = [(k, *box) for k, box in enumerate(boxes) if box[1] > box[0] and box[3] > box[2]]
+    index = np.zeros((ht, wt), dtype=np.int32)
+    for _, r0, r1, c0, c1 in win:  # a loop over obstacles, once per obstacle set
+        index[r0 // TILE : (r1 - 1) // TILE + 1, c0 // TILE : (c1 - 1) // TILE + 1] = 1
+    used = index > 0
+    index[used] = np.arange(1, int(used.sum()) + 1, dtype=np.int32)
+    tiles = np.full((int(used.sum()) + 1, TILE, TILE), np.inf)
+    for k, r0, r1, c0, c1 in win:
+        rows, cols = np.arange(r0, r1), np.arange(c0, c1)
+        xs = lo[0] + CELL * (cols + 0.5)
+        ys = lo[1] + CELL * (rows + 0.5)
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)[None]
         d, _, _ = contacts.point_polygon_rows(pts, verts[k : k + 1], radius[k : k + 1])
-        sub = field[r0:r1, c0:c1]
-        np.minimum(sub, d[0].reshape(sub.shape), out=sub)
-    return field, lo.copy()
+        at = (
+            index[rows[:, None] // TILE, cols[None, :] // TILE],
+            (rows % TILE)[:, None],
+            (cols % TILE)[None, :],
+        )
+        tiles[at] = np.minimum(tiles[at], d[0].reshape(len(rows), len(cols)))
+    return lo.copy(), index, tiles
 
 
 FIELD_REACH = 2 * CELL
@@ -174,21 +231,21 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
     lower-left corner: the field moves with the obstacles and does not depend on where
     the robots are."""
     lo, hi = grid_box(obstacles)
-    field, origin = clearance_field(obstacles, lo, hi, clearance + FIELD_REACH)
-    empty = Roadmap(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
+    origin, index, tiles = clearance_field(obstacles, lo, hi, clearance + FIELD_REACH)
+    empty = Roadmap(origin, index, tiles, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
     nodes = path_nodes(obstacles, node_clearance)
-    nodes = nodes[detours.lookup(nodes, origin, field, CELL) >= clearance]
+    nodes = nodes[detours.lookup(nodes, origin, index, tiles, CELL) >= clearance]
     v = len(nodes)
     if v == 0:
         return empty
     i, j = np.triu_indices(v, 1)
     free = detours.segment_free(
-        nodes[i], nodes[j], np.full(len(i), clearance), origin, field, CELL, TOL
+        nodes[i], nodes[j], np.full(len(i), clearance), origin, index, tiles, CELL, TOL
     )
     length = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     graph = csr_matrix((length[free], (i[free], j[free])), shape=(v, v))
     dist = shortest_path(graph, method="D", directed=False)
-    return Roadmap(origin, field, nodes, dist, clearance)
+    return Roadmap(origin, index, tiles, nodes, dist, clearance)
 
 
 def detour(rm: Roadmap, xy: Array, goal: Array) -> tuple[Array, Array, NDArray[np.bool_]]:

@@ -147,14 +147,12 @@ class TrialOutcome:
 def _clearance_per_sample(setup: Setup, result: SimResult) -> Array:
     """(T+1,) smallest footprint clearance to a robot or obstacle at each sample, m."""
     n_t = result.t.shape[0]
-    rr = metrics.robot_robot_clearance(result, setup)
+    rr = metrics.min_robot_clearance(result, setup)
     ro = metrics.robot_obstacle_clearance(result, setup)
-    out = np.full(n_t, np.inf)
-    if rr.shape[1]:
-        out = np.minimum(out, rr.min(axis=1))
+    out = np.minimum(np.full(n_t, np.inf), rr)
     if ro.shape[1]:
         out = np.minimum(out, ro.min(axis=1))
-    bad = np.isnan(rr).any(axis=1) | np.isnan(ro).any(axis=1)
+    bad = np.isnan(rr) | np.isnan(ro).any(axis=1)
     return np.where(bad, np.nan, out)
 
 

@@ -29,7 +29,17 @@ from formation_control.state import FleetState, SlotTargets, WheelCommand
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-_NO_ROADMAP = (np.zeros(2), np.zeros((1, 1)), np.zeros((0, 2)), np.zeros((0, 0)), 0.0)
+Road = tuple[Array, NDArray[np.int32], Array, Array, Array, float]
+"""A roadmap as the step takes it: origin, tile index, tiles, nodes, dist, clearance."""
+
+_NO_ROADMAP: Road = (
+    np.zeros(2),
+    np.zeros((1, 1), dtype=np.int32),
+    np.full((1, 1, 1), np.inf),
+    np.zeros((0, 2)),
+    np.zeros((0, 0)),
+    0.0,
+)
 
 
 def random_disturbance(n: int, tau: float, rng: np.random.Generator) -> Array:
@@ -119,8 +129,8 @@ class FleetController:
 
         s, p, n = self._settings, self.params, state.n
         rm = self._roadmap(obstacles, memory)
-        road = _NO_ROADMAP if rm is None or len(rm.nodes) == 0 else (
-            rm.origin, rm.field, rm.nodes, rm.dist, rm.clearance
+        road: Road = _NO_ROADMAP if rm is None or len(rm.nodes) == 0 else (
+            rm.origin, rm.index, rm.tiles, rm.nodes, rm.dist, rm.clearance
         )  # fmt: skip
         assign_prev = np.arange(n) if memory.assign is None else memory.assign
         started = memory.est_xy is not None and memory.est_theta is not None

@@ -4,8 +4,10 @@ Mirrors ``navigate.Roadmap.lookup``, ``Roadmap.segment_free`` and ``navigate.det
 and the composition ``FleetController._detour`` (see :mod:`formation_control.navigate`
 for the rule). The roadmap itself (clearance field, nodes, node-to-node shortest paths)
 is built once per obstacle set by the numpy ``navigate.build_roadmap`` and arrives here
-as arrays: origin (2,) m, field (H, W) m, nodes (V, 2) m, dist (V, V) m (inf: no path),
-the required clearance m, and the constants CELL and TOL (m) of :mod:`navigate`.
+as arrays: origin (2,) m, the field's tile index (Ht, Wt) int32 and tiles (K, T, T) m
+(``navigate.Roadmap``: cell (r, c) lies in tile ``index[r // T, c // T]``), nodes
+(V, 2) m, dist (V, V) m (inf: no path), the required clearance m, and the constants
+CELL and TOL (m) of :mod:`navigate`.
 
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
 batch's longest segment needs (numpy samples the whole batch at once); each fleet-level
@@ -24,6 +26,7 @@ from formation_control.laws.attraction import unit
 
 Array = NDArray[np.float64]
 Bool = NDArray[np.bool_]
+Index = NDArray[np.int32]
 
 __all__ = [
     "detour",
@@ -37,24 +40,30 @@ __all__ = [
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def lookup_point(x: float, y: float, origin: Array, field: Array, cell: float) -> float:
-    """Clearance (m) at (x, y): the value of the field (H, W) cell (side ``cell`` m, grid
-    from ``origin`` (2,)) that holds the point, +inf off the grid (Roadmap.lookup)."""
-    h, w = field.shape
+def lookup_point(
+    x: float, y: float, origin: Array, index: Index, tiles: Array, cell: float
+) -> float:
+    """Clearance (m) at (x, y): the value of the field's cell (side ``cell`` m, grid from
+    ``origin`` (2,), tiles (K, T, T) m by ``index`` (Ht, Wt)) that holds the point, +inf
+    off the grid (Roadmap.lookup)."""
+    t = tiles.shape[1]
+    ht, wt = index.shape
     fc = math.floor((x - origin[0]) / cell)
     fr = math.floor((y - origin[1]) / cell)
-    if fc >= 0 and fc < w and fr >= 0 and fr < h:
-        return field[int(fr), int(fc)]
+    if fc >= 0 and fc < wt * t and fr >= 0 and fr < ht * t:
+        c = int(fc)
+        r = int(fr)
+        return tiles[index[r // t, c // t], r % t, c % t]
     return np.inf
 
 
 @njit(cache=True, error_model="numpy")
-def lookup(pts: Array, origin: Array, field: Array, cell: float) -> Array:
+def lookup(pts: Array, origin: Array, index: Index, tiles: Array, cell: float) -> Array:
     """Roadmap.lookup over points (M, 2): clearances (M,) m (+inf off the grid)."""
     m = pts.shape[0]
     out = np.empty(m)
     for r in range(m):
-        out[r] = lookup_point(pts[r, 0], pts[r, 1], origin, field, cell)
+        out[r] = lookup_point(pts[r, 0], pts[r, 1], origin, index, tiles, cell)
     return out
 
 
@@ -74,7 +83,8 @@ def segment_clear(
     steps: int,
     threshold: float,
     origin: Array,
-    field: Array,
+    index: Index,
+    tiles: Array,
     cell: float,
 ) -> bool:
     """Whether the field stays >= ``threshold`` (m) at ``steps`` points (>= 2) evenly
@@ -85,14 +95,21 @@ def segment_clear(
     step = 1.0 / (steps - 1)
     for q in range(steps):
         s = 1.0 if q == steps - 1 else q * step + 0.0
-        if not lookup_point(ax + s * ex, ay + s * ey, origin, field, cell) >= threshold:
+        if not lookup_point(ax + s * ex, ay + s * ey, origin, index, tiles, cell) >= threshold:
             return False
     return True
 
 
 @njit(cache=True, error_model="numpy")
 def segment_free(
-    a: Array, b: Array, need: Array, origin: Array, field: Array, cell: float, tol: float
+    a: Array,
+    b: Array,
+    need: Array,
+    origin: Array,
+    index: Index,
+    tiles: Array,
+    cell: float,
+    tol: float,
 ) -> Bool:
     """Roadmap.segment_free over a batch: whether each segment a -> b ((M, 2) each, m)
     keeps the clearance ``need`` (M,) m to within ``tol`` m, sampled at the count the
@@ -107,7 +124,7 @@ def segment_free(
     out = np.empty(m, dtype=np.bool_)
     for r in range(m):
         out[r] = segment_clear(
-            a[r, 0], a[r, 1], b[r, 0], b[r, 1], steps, need[r] - tol, origin, field, cell
+            a[r, 0], a[r, 1], b[r, 0], b[r, 1], steps, need[r] - tol, origin, index, tiles, cell
         )
     return out
 
@@ -117,7 +134,8 @@ def detour(
     xy: Array,
     goal: Array,
     origin: Array,
-    field: Array,
+    index: Index,
+    tiles: Array,
     nodes: Array,
     dist: Array,
     clearance: float,
@@ -145,15 +163,24 @@ def detour(
     blocked = np.zeros(n, dtype=np.bool_)
     if v == 0 or n == 0:
         return aim, length, blocked
-    c_x = lookup(xy, origin, field, cell)
-    c_g = lookup(goal, origin, field, cell)
+    c_x = lookup(xy, origin, index, tiles, cell)
+    c_g = lookup(goal, origin, index, tiles, cell)
     steps = sample_count(np.max(length), cell)
     idx = np.empty(n, dtype=np.intp)
     nb = 0
     for r in range(n):
         need = min(clearance, min(c_x[r], c_g[r]))
         free = segment_clear(
-            xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1], steps, need - tol, origin, field, cell
+            xy[r, 0],
+            xy[r, 1],
+            goal[r, 0],
+            goal[r, 1],
+            steps,
+            need - tol,
+            origin,
+            index,
+            tiles,
+            cell,
         )
         if not free:
             idx[nb] = r
@@ -181,10 +208,12 @@ def detour(
         need_g = min(clearance, c_g[r]) - tol
         for a in range(v):
             nx, ny = nodes[a, 0], nodes[a, 1]
-            if not segment_clear(xy[r, 0], xy[r, 1], nx, ny, steps_x, need_x, origin, field, cell):
+            if not segment_clear(
+                xy[r, 0], xy[r, 1], nx, ny, steps_x, need_x, origin, index, tiles, cell
+            ):
                 d_x[b, a] = np.inf
             if not segment_clear(
-                nx, ny, goal[r, 0], goal[r, 1], steps_g, need_g, origin, field, cell
+                nx, ny, goal[r, 0], goal[r, 1], steps_g, need_g, origin, index, tiles, cell
             ):
                 d_g[b, a] = np.inf
         best = np.inf
@@ -210,7 +239,8 @@ def detour_targets(
     slot_vel: Array,
     slot_acc: Array,
     origin: Array,
-    field: Array,
+    index: Index,
+    tiles: Array,
     nodes: Array,
     dist: Array,
     clearance: float,
@@ -233,7 +263,9 @@ def detour_targets(
     acc = slot_acc.copy()
     if not enabled:
         return target, vel, acc
-    aim, length, blocked = detour(xy, slot_xy, origin, field, nodes, dist, clearance, cell, tol)
+    aim, length, blocked = detour(
+        xy, slot_xy, origin, index, tiles, nodes, dist, clearance, cell, tol
+    )
     for r in range(xy.shape[0]):
         if not blocked[r]:
             continue

@@ -12,12 +12,12 @@ limit                       what it bounds
 ==========================  ==============================================================
 :data:`MAX_TICKS`           control ticks, duration / dt (the loop and every record)
 :data:`MAX_RECORD_BYTES`    the recorded arrays: robots x samples x bytes per sample
-:data:`MAX_PAIR_SAMPLES`    the summary's robot-pair clearances: pairs x samples
 :data:`MAX_OBSTACLE_SAMPLES` the summary's robot-obstacle clearances: robots x obstacles x
                             samples
 :data:`MAX_WINDOW_CELLS`    the deadlock window's history: robots x window / dt
 :data:`MAX_SONAR_TESTS`     a tick's sonar tracing: robots x sonars x rays x obstacles
-:data:`MAX_GRID_CELLS`      the detour grid over the obstacles (0.04 m cells)
+:data:`MAX_GRID_TILES`      the detour grid's tile index over the obstacles (tiles of
+                            16 x 16 cells of 0.04 m, 4 bytes each)
 :data:`MAX_FIELD_CELLS`     the detour field's work: cells measured, summed over obstacles
 :data:`MAX_ROADMAP_NODES`   detour path nodes
 :data:`MAX_ROADMAP_SAMPLES` the detour roadmap's segment tests: node pairs x samples
@@ -45,11 +45,10 @@ MAX_ACCEL = 100.0  # m/s^2, largest leader acceleration
 MAX_TIME = 1.0e7  # s, latest time a scenario names (a leader's start, a duration)
 MAX_TICKS = 1_000_000
 MAX_RECORD_BYTES = 2 << 30
-MAX_PAIR_SAMPLES = 100_000_000
 MAX_OBSTACLE_SAMPLES = 100_000_000
 MAX_WINDOW_CELLS = 10_000_000
 MAX_SONAR_TESTS = 4_000_000
-MAX_GRID_CELLS = 16_000_000
+MAX_GRID_TILES = 16_000_000
 MAX_FIELD_CELLS = 4_000_000
 MAX_ROADMAP_NODES = 2_000
 MAX_ROADMAP_SAMPLES = 50_000_000
@@ -125,14 +124,6 @@ def check_run(
             f"({n:,} robots x {samples:,} samples x {per_sample} bytes; fewer robots or a "
             "shorter duration)",
         )
-    pairs = float(samples) * n * (n - 1) / 2
-    if pairs > MAX_PAIR_SAMPLES:
-        bad(
-            ("robots",),
-            f"expected at most {MAX_PAIR_SAMPLES:,} robot-pair samples for the summary's "
-            f"clearances, got {pairs:.3g} ({n:,} robots: {n * (n - 1) // 2:,} pairs x "
-            f"{samples:,} samples; fewer robots or a shorter duration)",
-        )
     near = float(samples) * n * k
     if near > MAX_OBSTACLE_SAMPLES:
         bad(
@@ -177,17 +168,17 @@ def _roadmap(
     """The detour roadmap's grid, field, nodes and segment tests within their limits."""
     lo, hi = navigate.grid_box(obstacles)
     span = hi - lo
-    cells = math.ceil(span[0] / navigate.CELL) * math.ceil(span[1] / navigate.CELL)
-    if cells > MAX_GRID_CELLS:
-        side = math.sqrt(MAX_GRID_CELLS) * navigate.CELL - 2 * navigate.MARGIN
+    ht, wt = navigate.tile_shape(lo, hi)
+    if ht * wt > MAX_GRID_TILES:
+        side = math.sqrt(MAX_GRID_TILES) * navigate.TILE * navigate.CELL - 2 * navigate.MARGIN
         return [
             Problem(
                 ("obstacles", _farthest(obstacles, anchors)),
                 f"expected the obstacles within about {side:.0f} m x {side:.0f} m for the "
-                f"detour grid ({MAX_GRID_CELLS:,} cells of {navigate.CELL:g} m), got "
-                f"{span[0] - 2 * navigate.MARGIN:.3g} m x {span[1] - 2 * navigate.MARGIN:.3g}"
-                " m; this obstacle lies farthest out (or set controller.detours.enabled: "
-                "false)",
+                f"detour grid ({MAX_GRID_TILES:,} tiles of {navigate.TILE * navigate.CELL:g} "
+                f"m), got {span[0] - 2 * navigate.MARGIN:.3g} m x "
+                f"{span[1] - 2 * navigate.MARGIN:.3g} m; this obstacle lies farthest out (or "
+                "set controller.detours.enabled: false)",
             )
         ]
     clearance = robot.half_diagonal + params.detour_clearance

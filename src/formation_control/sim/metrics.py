@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 
 from formation_control.geometry import clearance, rect_vertices
 from formation_control.sim.setup import Setup
@@ -29,6 +30,7 @@ __all__ = [
     "error_stats",
     "footprints",
     "limit_violations",
+    "min_robot_clearance",
     "recovery_time",
     "robot_obstacle_clearance",
     "robot_robot_clearance",
@@ -39,6 +41,8 @@ __all__ = [
 
 # Rows handed to geometry.clearance at once (bounds the O(rows * V * W) temporaries).
 _CHUNK_ROWS = 65536
+# Fleets with at most this many robot pairs measure every pair (min_robot_clearance).
+_ALL_PAIRS = 256
 # Tolerance on the limit checks (commands exactly at a limit are not violations).
 _LIMIT_TOL = 1e-9
 
@@ -98,6 +102,55 @@ def robot_robot_clearance(result: SimResult, setup: Setup) -> Array:
     return out
 
 
+def min_robot_clearance(result: SimResult, setup: Setup, all_pairs: bool | None = None) -> Array:
+    """(T+1,) smallest body clearance over every robot pair at each sample, m.
+
+    The minimum over pairs of :func:`robot_robot_clearance` (``+inf`` with fewer than two
+    robots; NaN at a sample with a non-finite pose), measured on the pairs that can hold
+    it: a footprint contains its centre, so a pair's clearance is at most its centres'
+    distance d and at least d - 2c (c: the footprint's circumradius plus its rounding
+    radius); at a sample whose closest centres are d* apart only pairs with d <= d* + 2c
+    can hold the minimum, and a k-d tree (scipy) finds them. Work and memory follow the
+    robots' near pairs, not all N (N-1) / 2. ``all_pairs`` forces either way (default:
+    every pair for fleets of at most 256 pairs); both give the same values."""
+    xy = np.asarray(result.xy, dtype=np.float64)
+    n_t, n = xy.shape[0], xy.shape[1]
+    if n < 2:
+        return np.full(n_t, np.inf)
+    fp = footprints(result, setup)
+    finite = np.isfinite(fp).all(axis=(1, 2, 3))
+    if all_pairs if all_pairs is not None else n * (n - 1) // 2 <= _ALL_PAIRS:
+        every = robot_robot_clearance(result, setup).min(axis=1)
+        return np.where(finite, every, np.nan)
+    rb = setup.robot
+    reach = 2.0 * (0.5 * float(np.hypot(rb.length, rb.width)) + rb.radius)
+    out = np.full(n_t, np.inf)
+    out[~finite] = np.nan
+    rows: list[NDArray[np.intp]] = []
+    held = 0
+
+    def measure() -> None:
+        tij = np.concatenate(rows)
+        for sl in _time_chunks(len(tij), 1):
+            t, i, j = tij[sl, 0], tij[sl, 1], tij[sl, 2]
+            clear = clearance(fp[t, i], rb.radius, fp[t, j], rb.radius)[0]
+            np.minimum.at(out, t, clear)
+        rows.clear()
+
+    for t in np.flatnonzero(finite):  # a loop over samples; the robots go to the tree
+        tree = cKDTree(xy[t])
+        d, _ = tree.query(xy[t], k=2)
+        pairs = tree.query_pairs(float(d[:, 1].min()) + reach, output_type="ndarray")
+        rows.append(np.column_stack([np.full(len(pairs), t, dtype=np.intp), pairs]))
+        held += len(pairs)
+        if held >= _CHUNK_ROWS:
+            measure()
+            held = 0
+    if rows:
+        measure()
+    return out
+
+
 def _robot_obstacle_pairs(result: SimResult, setup: Setup) -> Array:
     """(T+1, N, K) signed body clearance of every robot to every obstacle, m."""
     fp = footprints(result, setup)
@@ -140,10 +193,9 @@ def body_clearances(result: SimResult, setup: Setup) -> tuple[Array, Array]:
     robot_obstacle : (T+1,) minimum over all robots and obstacles (``+inf`` with no
         obstacle).
     """
-    rr = robot_robot_clearance(result, setup)
+    rr_min = min_robot_clearance(result, setup)
     ro = robot_obstacle_clearance(result, setup)
     n_t = result.t.shape[0]
-    rr_min = rr.min(axis=1) if rr.shape[1] else np.full(n_t, np.inf)
     ro_min = ro.min(axis=1) if ro.shape[1] else np.full(n_t, np.inf)
     return rr_min, ro_min
 
@@ -323,9 +375,8 @@ def summarize(
     """
     t = np.asarray(result.t, dtype=np.float64)
     err = tracking_error(result)
-    rr_pairs = robot_robot_clearance(result, setup)
+    rr = min_robot_clearance(result, setup)
     ro_robot = robot_obstacle_clearance(result, setup)
-    rr = rr_pairs.min(axis=1) if rr_pairs.shape[1] else np.full(t.shape, np.inf)
     ro = ro_robot.min(axis=1) if ro_robot.shape[1] else np.full(t.shape, np.inf)
     stats = error_stats(err, t, setup.steady_windows)
     t_pass = passing_time(result, setup)
@@ -333,6 +384,7 @@ def summarize(
     limits = limit_violations(result, setup, _sample_dt(t))
 
     def _min(x: Array) -> float | None:
+        x = x[~np.isnan(x)]
         return _round(float(np.min(x))) if x.size else None
 
     return {
@@ -342,7 +394,7 @@ def summarize(
         "seed": int(seed),
         "n_robots": setup.n,
         "collision_steps": {
-            "robot_robot": int(np.count_nonzero(rr <= 0.0)),
+            "robot_robot": int(np.count_nonzero(~(rr > 0.0))),  # NaN: a lost robot
             "robot_obstacle": int(np.count_nonzero(ro <= 0.0)),
         },
         "min_clearance_m": {"robot_robot": _min(rr), "robot_obstacle": _min(ro)},

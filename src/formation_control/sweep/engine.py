@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import warnings
 from collections.abc import Callable, Generator, Iterator, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -133,15 +134,19 @@ def engine(
             stack.callback(_drop_handler, handler)
         if scheduler is None:
             n = workers or default_workers()
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=n,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=dashboard_address,
-                    silence_logs=logging.WARNING,
+            with warnings.catch_warnings():
+                # a dashboard port in use (another cluster) is not an error: dask serves
+                # the dashboard on a free port, and its link is printed
+                warnings.filterwarnings("ignore", message="Port .* is already in use")
+                cluster = stack.enter_context(
+                    LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=dashboard_address,
+                        silence_logs=logging.WARNING,
+                    )
                 )
-            )
             client = stack.enter_context(Client(cluster))
         else:
             try:
