@@ -133,6 +133,15 @@ def test_formation_launch_matches_formation_run(tmp_path):
         (["control", "{file}", "--config", "{config}"], "unknown transport key 'port'"),
         (["control", "{file}", "--mode", "router"], "invalid choice"),
         (["launch", "{file}", "--out", "{out}", "--drop", "1.5"], "expected a number in [0, 1)"),
+        (
+            ["control", "{file}", "--transport", "ros2", "--credentials", "{missing}"],
+            "transport ros2: credentials is a Zenoh setting",
+        ),
+        (
+            ["robot", "{file}", "--id", "0", "--transport", "ros2", "--connect", "tcp/1.2.3.4:1"],
+            "transport ros2: connect is a Zenoh setting",
+        ),
+        (["control", "{file}", "--transport", "dds"], "invalid choice: 'dds'"),
     ],
 )
 def test_runtime_verbs_report_user_errors_in_one_line(tmp_path, capsys, argv, message):
@@ -148,3 +157,30 @@ def test_runtime_verbs_report_user_errors_in_one_line(tmp_path, capsys, argv, me
     assert main([a.format(**fill) for a in argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("formation: error: ") and message in err[0]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["robot", "{file}", "--id", "0", "--transport", "ros2"],
+        ["control", "{file}", "--transport", "ros2"],
+        ["launch", "{file}", "--out", "{out}", "--transport", "ros2"],
+    ],
+)
+def test_transport_ros2_without_rclpy_says_what_to_install(tmp_path, capsys, argv):
+    import importlib.util
+
+    if importlib.util.find_spec("rclpy") is not None:
+        pytest.skip("rclpy is installed here")
+    from formation_control.cli.main import main
+
+    scenario = tmp_path / "entity.yaml"
+    assert main(["init", "entity", str(scenario)]) == 0
+    capsys.readouterr()
+    fill = {"file": scenario, "out": tmp_path / "out"}
+    assert main([a.format(**fill) for a in argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("formation: error: --transport ros2 needs")
+    assert "pip install 'formation-control[ros2]'" in err[0]
+    assert "ros-kilted-rclpy[fastrtps]" in err[0]
+    assert not (tmp_path / "out").exists()

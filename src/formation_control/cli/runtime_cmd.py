@@ -7,7 +7,9 @@ Transport options (control and robot): ``--listen`` / ``--connect`` Zenoh endpoi
 there), ``--mode peer|client`` (client: through a router in ``--connect``),
 ``--credentials FILE`` (one ``user:password`` line: Zenoh user/password authentication),
 ``--domain``, ``--distro``; or the same keys under ``transport:`` in ``--config FILE``
-(YAML; options on the command line win).
+(YAML; options on the command line win). ``--transport ros2`` (control, robot and
+launch; config key ``kind``) talks over rclpy instead (:mod:`~formation_control.runtime.ros2_bus`):
+no endpoints, mode or credentials; the domain defaults to ``ROS_DOMAIN_ID``.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import yaml
 from formation_control.cli.main import CLIError
 from formation_control.cli.reproduce import check_writable, nonnegative_int, summary_paragraph
 
-_CONFIG_KEYS = {"listen", "connect", "mode", "credentials", "domain", "distro"}
+_CONFIG_KEYS = {"listen", "connect", "mode", "credentials", "domain", "distro", "kind"}
 
 
 def _fraction(text: str) -> float:
@@ -63,6 +65,12 @@ def _common(p: Any, *, node: bool) -> None:
         default=0.0,
         metavar="P",
         help="drop this fraction of received states/commands (loss testing)",
+    )
+    p.add_argument(
+        "--transport",
+        choices=("zenoh", "ros2"),
+        default=None,
+        help="zenoh (default; rmw_zenoh's format) or ros2 (rclpy, for DDS users)",
     )
     if not node:
         return
@@ -172,7 +180,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, Any, Any, int]:
 def _config(
     args: argparse.Namespace, default_listen: tuple[str, ...], default_connect: tuple[str, ...]
 ) -> Any:
-    from formation_control.runtime.transport import TransportConfig
+    from formation_control.runtime.transport import TransportConfig, env_domain
 
     conf: dict[str, Any] = {}
     if args.config is not None:
@@ -191,23 +199,39 @@ def _config(
             )
         conf.update(section)
     for key in _CONFIG_KEYS:
-        value = getattr(args, key, None)
+        value = getattr(args, "transport" if key == "kind" else key, None)
         if value is not None:
             conf[key] = value
+    kind = str(conf.get("kind", "zenoh"))
+    if kind == "ros2":  # DDS finds its peers itself
+        default_listen = default_connect = ()
     listen = conf.get("listen", default_listen)
     connect = conf.get("connect", default_connect)
     creds = conf.get("credentials")
     try:
-        return TransportConfig(
+        domain = conf["domain"] if "domain" in conf else env_domain() if kind == "ros2" else 0
+        cfg = TransportConfig(
             listen=tuple(str(e) for e in listen),
             connect=tuple(str(e) for e in connect),
             mode=str(conf.get("mode", "peer")),
             credentials=Path(creds) if creds else None,
-            domain=int(conf.get("domain", 0)),
+            domain=int(domain),
             distro=str(conf.get("distro", "kilted")),
+            kind=kind,
         )
     except (ValueError, TypeError) as exc:
         raise CLIError(f"transport: {exc}") from None
+    if kind == "ros2":
+        _need_ros2()
+    return cfg
+
+
+def _need_ros2() -> None:
+    from formation_control.runtime.ros2_bus import missing
+
+    problem = missing()
+    if problem:
+        raise CLIError(problem)
 
 
 def _timing(args: argparse.Namespace) -> Any:
@@ -287,11 +311,13 @@ def run_launch(args: argparse.Namespace) -> int:
 
     scenario, setup, params, seed = _load(args)
     out: Path = args.out
+    if args.transport == "ros2":
+        _need_ros2()
     check_writable(out)
     if not args.quiet:
         print(
             f"launching {setup.name}: 1 controller and {setup.n} robot processes, "
-            f"{setup.duration:g} s at {args.rate:g}x",
+            f"{setup.duration:g} s at {args.rate:g}x over {args.transport or 'zenoh'}",
             file=sys.stderr,
         )
     try:
@@ -303,8 +329,9 @@ def run_launch(args: argparse.Namespace) -> int:
             out / "runtime",
             faults=Faults(loss=args.drop),
             rate=args.rate,
+            transport=args.transport or "zenoh",
         )
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError) as exc:
         raise CLIError(f"launch: {exc}") from None
     try:
         run = write_run(

@@ -30,11 +30,12 @@ import numpy as np
 
 from formation_control.runtime.clock import ScaledClock, WallClock
 from formation_control.runtime.recorder import Recorder
-from formation_control.runtime.transport import TransportConfig, ZenohBus
+from formation_control.runtime.transport import TransportConfig, env_domain, open_bus
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
 STARTUP_BATCH = 4  # robot processes started at once
+ROS2_DISCOVERY = 2.0  # s more before the start on ros2: DDS endpoints match after ready
 
 
 @dataclass(frozen=True)
@@ -126,17 +127,32 @@ def launch(
     rate: float = 1.0,
     ready_timeout: float = 300.0,
     extra: tuple[str, ...] = (),
+    transport: str = "zenoh",
+    domain: int | None = None,
 ) -> Launched:
     """Run the scenario in ``scenario_file`` (built as ``setup``) as processes; process
-    logs and statistics go into ``workdir``. ``rate`` > 1 runs faster than real time."""
+    logs and statistics go into ``workdir``. ``rate`` > 1 runs faster than real time.
+    ``transport`` ``ros2``: every process on rclpy in ROS domain ``domain`` (default
+    ``ROS_DOMAIN_ID``, else 0), discovered by DDS on this machine."""
     workdir.mkdir(parents=True, exist_ok=True)
     steps = int(round(setup.duration / dt))
     with tempfile.TemporaryDirectory(prefix="formation-") as secret:
-        creds = write_credentials(Path(secret))
-        p_ctl, p_rec = free_port(), free_port()
-        ctl, rec = f"tcp/127.0.0.1:{p_ctl}", f"tcp/127.0.0.1:{p_rec}"
         clock = WallClock()
-        bus = ZenohBus(TransportConfig(listen=(rec,), credentials=creds), clock, "recorder")
+        if transport == "ros2":
+            dom = env_domain() if domain is None else domain
+            settle = ROS2_DISCOVERY
+            node_args = ["--transport", "ros2", "--domain", str(dom)]
+            robot_net: list[str] = []
+            ctl_net: list[str] = []
+            bus = open_bus(TransportConfig(kind="ros2", domain=dom), clock, "recorder")
+        else:
+            creds = write_credentials(Path(secret))
+            ctl, rec = f"tcp/127.0.0.1:{free_port()}", f"tcp/127.0.0.1:{free_port()}"
+            settle = 0.0
+            node_args = ["--credentials", str(creds)]
+            robot_net = ["--connect", ctl, "--connect", rec]
+            ctl_net = ["--listen", ctl, "--connect", rec]
+            bus = open_bus(TransportConfig(listen=(rec,), credentials=creds), clock, "recorder")
         log = (workdir / "processes.log").open("w")
         children: dict[str, _Child] = {}
         try:
@@ -145,8 +161,7 @@ def launch(
             common = [
                 "--seed",
                 str(seed),
-                "--credentials",
-                str(creds),
+                *node_args,
                 "--wait-start",
                 "--rate",
                 repr(rate),
@@ -163,10 +178,7 @@ def launch(
                     "--id",
                     str(i),
                     *common,
-                    "--connect",
-                    ctl,
-                    "--connect",
-                    rec,
+                    *robot_net,
                     "--stats",
                     str(workdir / f"robot_{i}.json"),
                 ]
@@ -179,10 +191,7 @@ def launch(
                     "control",
                     str(scenario_file),
                     *common,
-                    "--listen",
-                    ctl,
-                    "--connect",
-                    rec,
+                    *ctl_net,
                     "--stats",
                     str(workdir / "controller.json"),
                     "--diagnostics",
@@ -199,7 +208,7 @@ def launch(
                     batch[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
                 children.update(batch)
                 _wait_ready(batch, ready_timeout)
-            start = time.time() + 1.0
+            start = time.time() + 1.0 + settle
             recorder.start = start
             for child in children.values():
                 child.start(start)

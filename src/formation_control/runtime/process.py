@@ -32,7 +32,7 @@ from formation_control.runtime.clock import (
 )
 from formation_control.runtime.controller import ControllerNode
 from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
-from formation_control.runtime.transport import TransportConfig, ZenohBus
+from formation_control.runtime.transport import TransportConfig, open_bus
 from formation_control.sim.setup import Setup
 from formation_control.state import FleetState
 
@@ -97,7 +97,7 @@ def serve_robot(
     dt = params.dt
     steps = int(round(setup.duration / dt))
     clock = DeferredClock(WallClock())
-    bus = ZenohBus(cfg, clock, f"robot_{index}")
+    bus = open_bus(cfg, clock, f"robot_{index}")
     try:
         node = RobotNode(
             setup, index, dt, seed, bus, clock, 0.0, safety=safety, initial=initial, loss=loss
@@ -135,7 +135,7 @@ def serve_controller(
     dt = params.dt
     steps = int(round(setup.duration / dt))
     clock = DeferredClock(WallClock())
-    bus = ZenohBus(cfg, clock, "formation_controller")
+    bus = open_bus(cfg, clock, "formation_controller")
     try:
         node = ControllerNode(
             setup, params, seed, bus, clock, 0.0, steps, state_timeout=state_timeout, loss=loss

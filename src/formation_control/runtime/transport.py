@@ -14,6 +14,7 @@ a peer without them cannot exchange a single sample with the fleet.
 from __future__ import annotations
 
 import json
+import os
 import threading
 from collections import defaultdict
 from collections.abc import Callable
@@ -30,6 +31,7 @@ Callback = Callable[[bytes, bytes | None], None]
 
 DEFAULT_PORT = 7447
 DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
+TRANSPORTS = ("zenoh", "ros2")
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,9 @@ class TransportConfig:
     listen / connect: Zenoh endpoints (``tcp/127.0.0.1:7447``); mode ``peer`` (no router
     needed) or ``client`` (through the router in ``connect``); credentials: a file with
     one ``user:password`` line, used both as this node's login and as the list of logins
-    it accepts (None: no authentication); domain: the ROS domain id of the keys.
+    it accepts (None: no authentication); domain: the ROS domain id of the keys; kind:
+    ``zenoh`` (this module's buses) or ``ros2`` (rclpy, :mod:`.ros2_bus`: DDS's own
+    discovery, so no endpoints, mode or credentials).
     """
 
     listen: tuple[str, ...] = ()
@@ -48,13 +52,40 @@ class TransportConfig:
     credentials: Path | None = None
     domain: int = 0
     distro: str = wire.DEFAULT_DISTRO
+    kind: str = "zenoh"
 
     def __post_init__(self) -> None:
+        if self.kind not in TRANSPORTS:
+            raise ValueError(f"transport {self.kind!r}; expected one of: {', '.join(TRANSPORTS)}")
+        if self.kind == "ros2":
+            zenoh_only = {
+                "listen": bool(self.listen),
+                "connect": bool(self.connect),
+                "mode client": self.mode == "client",
+                "credentials": self.credentials is not None,
+            }
+            used = [name for name, on in zenoh_only.items() if on]
+            if used:
+                raise ValueError(
+                    f"transport ros2: {used[0]} is a Zenoh setting (DDS discovers its peers "
+                    "itself and has no authentication here); use the zenoh transport"
+                )
         if self.mode not in ("peer", "client"):
             raise ValueError(f"transport mode {self.mode!r}; expected peer or client")
         if not 0 <= self.domain <= 232:
             raise ValueError(f"transport domain {self.domain}; expected 0-232")
         wire.typestore(self.distro)  # an unknown distro is an error here
+
+
+def env_domain() -> int:
+    """The ROS domain id in ``ROS_DOMAIN_ID`` (0 when unset), as ROS 2 reads it."""
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return 0
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"ROS_DOMAIN_ID={text!r}: expected an integer 0-232") from None
 
 
 def read_credentials(path: Path) -> tuple[str, str]:
@@ -221,3 +252,12 @@ class ZenohBus:
                 pass
         self._keep.clear()
         self.session.close()
+
+
+def open_bus(cfg: TransportConfig, clock: Clock, node: str) -> Bus:
+    """The bus ``cfg`` names, as ROS 2 node ``node``."""
+    if cfg.kind == "ros2":
+        from formation_control.runtime.ros2_bus import Ros2Bus
+
+        return Ros2Bus(cfg, clock, node)
+    return ZenohBus(cfg, clock, node)

@@ -1,0 +1,151 @@
+"""The runtime's bus over ROS 2 itself (rclpy on whatever DDS middleware it is built
+with: the PyPI builds of ROS 2 Kilted use Fast DDS), so the same nodes talk to
+ordinary ROS 2 nodes that do not run rmw_zenoh.
+
+The bytes stay the runtime's own: a publisher hands rclpy the CDR payload it encoded
+(``Publisher.publish(bytes)``: rclpy publishes a serialized message as it is), and a
+subscription takes raw payloads (``create_subscription(..., raw=True)``), so the nodes
+decode, check and drop malformed messages exactly as on Zenoh. What rmw_zenoh carries
+in the attachment comes from DDS's sample information (rclpy's ``MessageInfo``):
+
+* the stamp: ``source_timestamp`` (the writer's wall clock when it wrote the sample),
+  taken as an age and expressed on the node's clock (the same under ``--rate 1``);
+* the sequence number: the order of reception on this subscription. DDS delivers each
+  writer's samples in order and drops older ones, but rclpy does not say which writer
+  a sample came from (no publisher GID), so ``publication_sequence_number`` cannot be
+  scoped to its writer: a restarted controller's writer starts again at 1. Across
+  writers the nodes' own rule applies: a sample stamped before the last accepted one
+  is dropped.
+* the GID: one per subscription (the writer's is not exposed).
+
+Every endpoint uses ROS 2's default QoS (reliable, volatile, keep last 10), which
+matches both reliable and best-effort subscribers of ordinary nodes. Discovery is
+confined to this machine unless the environment says otherwise
+(``ROS_AUTOMATIC_DISCOVERY_RANGE``, default here ``LOCALHOST``); the domain is
+:class:`TransportConfig`'s (``--domain``, or ``ROS_DOMAIN_ID``). There is no
+authentication on this transport (DDS Security is not wired in).
+
+A topic whose message package is not installed (``tf2_msgs`` has no PyPI build) is not
+published or subscribed; the bus says so once on standard error.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import itertools
+import os
+import sys
+import threading
+import time
+from typing import Any
+
+from formation_control.runtime import wire
+from formation_control.runtime.clock import Clock
+from formation_control.runtime.transport import Callback, Publisher, TransportConfig
+
+PACKAGES = (
+    "'ros-kilted-rclpy[fastrtps]' ros-kilted-geometry-msgs ros-kilted-nav-msgs "
+    "ros-kilted-sensor-msgs ros-kilted-std-msgs ros-kilted-builtin-interfaces"
+)
+INSTALL = f"pip install 'formation-control[ros2]' (or: pip install {PACKAGES})"
+DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+KEEP_LAST = 10
+
+
+def missing() -> str | None:
+    """None when rclpy and the message packages import; otherwise what to install."""
+    try:
+        for module in ("rclpy", "rclpy.serialization", "geometry_msgs.msg", "nav_msgs.msg"):
+            importlib.import_module(module)
+    except ImportError as exc:
+        return f"--transport ros2 needs the ROS 2 Python packages ({exc}): {INSTALL}"
+    return None
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name`` (None when the package is missing)."""
+    pkg, kind, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def _gid(topic: str) -> bytes:
+    return hashlib.blake2b(topic.encode(), digest_size=wire.GID_SIZE).digest()
+
+
+class Ros2Bus:
+    """An rclpy node ``node`` in its own context, spun on a background thread."""
+
+    def __init__(self, cfg: TransportConfig, clock: Clock, node: str) -> None:
+        problem = missing()
+        if problem is not None:
+            raise ValueError(problem)
+        rclpy = importlib.import_module("rclpy")
+        executors = importlib.import_module("rclpy.executors")
+        self._qos = importlib.import_module("rclpy.qos").QoSProfile(depth=KEEP_LAST)
+        self.cfg, self.clock, self.distro = cfg, clock, cfg.distro
+        os.environ.setdefault(DISCOVERY_RANGE, "LOCALHOST")
+        self.context = rclpy.Context()
+        self.context.init(domain_id=cfg.domain)
+        self.node = rclpy.create_node(
+            node, context=self.context, start_parameter_services=False, enable_rosout=False
+        )
+        self.executor = executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._shutdown = executors.ExternalShutdownException
+        self._warned: set[str] = set()
+        self._thread = threading.Thread(target=self._spin, name=f"rclpy-{node}", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except self._shutdown:
+            pass
+
+    def _cls(self, topic: str, msgtype: str) -> Any:
+        cls = message_class(msgtype)
+        if cls is None and msgtype not in self._warned:
+            self._warned.add(msgtype)
+            pkg = msgtype.split("/")[0]
+            print(
+                f"formation: {topic} not on ROS 2: package {pkg} is not installed",
+                file=sys.stderr,
+            )
+        return cls
+
+    def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher:
+        """A publisher of the runtime's CDR bytes (``block`` changes nothing here: every
+        endpoint is reliable)."""
+        cls = self._cls(topic, msgtype)
+        if cls is None:
+            return Publisher(lambda payload, attachment: None, self.clock)
+        pub = self.node.create_publisher(cls, topic, self._qos)
+
+        def put(payload: bytes, attachment: bytes) -> None:
+            pub.publish(payload)
+
+        return Publisher(put, self.clock)
+
+    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+        cls = self._cls(topic, msgtype)
+        if cls is None:
+            return
+        order = itertools.count(1)
+        gid = _gid(topic)
+
+        def on_message(payload: bytes, info: Any) -> None:
+            age = (time.time_ns() - int(info["source_timestamp"])) * 1e-9
+            stamp = int(round((self.clock.now() - age) * 1e9))
+            callback(bytes(payload), wire.Attachment(next(order), stamp, gid).encode())
+
+        self.node.create_subscription(cls, topic, on_message, self._qos, raw=True)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
