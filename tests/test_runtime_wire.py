@@ -73,3 +73,27 @@ def test_bad_cdr_and_non_finite_values_are_wire_errors():
         wire.decode_twist(wire.encode_twist(0.0, float("inf")))
     with pytest.raises(wire.WireError):
         wire.decode_odometry(good)  # a Twist is too short for an Odometry
+
+
+def test_a_dds_sample_gets_rmw_zenohs_attachment_from_its_message_info():
+    import itertools
+    import time
+
+    from formation_control.runtime.ros2_bus import sample_attachment
+
+    writer = bytes(range(16))
+    info = {
+        "source_timestamp": time.time_ns() - 100_000_000,  # written 0.1 s ago
+        "publication_sequence_number": 41,
+        "publisher_gid": {"implementation_identifier": "rmw_fastrtps_cpp", "data": writer},
+    }
+    now = 5_000.0  # the node's clock (a scaled run's time, say)
+    att = wire.Attachment.decode(sample_attachment(info, now, itertools.count(1), b"f" * 16))
+    assert (att.sequence, att.gid) == (41, writer)
+    assert abs(att.stamp_ns * 1e-9 - (now - 0.1)) < 0.05
+    longer = {**info, "publisher_gid": {"data": bytes(24)}}  # hashed to 16 bytes
+    assert len(wire.Attachment.decode(sample_attachment(longer, now, iter([1]), b"")).gid) == 16
+    order = itertools.count(1)
+    old = {"source_timestamp": info["source_timestamp"], "publication_sequence_number": None}
+    seqs = [wire.Attachment.decode(sample_attachment(old, now, order, b"f" * 16)) for _ in range(3)]
+    assert [a.sequence for a in seqs] == [1, 2, 3] and {a.gid for a in seqs} == {b"f" * 16}

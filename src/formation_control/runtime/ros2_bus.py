@@ -8,15 +8,14 @@ subscription takes raw payloads (``create_subscription(..., raw=True)``), so the
 decode, check and drop malformed messages exactly as on Zenoh. What rmw_zenoh carries
 in the attachment comes from DDS's sample information (rclpy's ``MessageInfo``):
 
+* the sequence number: ``publication_sequence_number``, the writer's own count;
+* the GID: ``publisher_gid``, the writer's (rclpy 9, Kilted, has both). With an rclpy
+  that gives no writer GID, a sample is numbered in its order of reception under one
+  GID per subscription: DDS delivers each writer's samples in order, and across
+  writers the nodes' stamp rule applies;
 * the stamp: ``source_timestamp`` (the writer's wall clock when it wrote the sample),
-  taken as an age and expressed on the node's clock (the same under ``--rate 1``);
-* the sequence number: the order of reception on this subscription. DDS delivers each
-  writer's samples in order and drops older ones, but rclpy does not say which writer
-  a sample came from (no publisher GID), so ``publication_sequence_number`` cannot be
-  scoped to its writer: a restarted controller's writer starts again at 1. Across
-  writers the nodes' own rule applies: a sample stamped before the last accepted one
-  is dropped.
-* the GID: one per subscription (the writer's is not exposed).
+  taken as an age on arrival and expressed on the node's clock (the same under
+  ``--rate 1``).
 
 Every endpoint uses ROS 2's default QoS (reliable, volatile, keep last 10), which
 matches both reliable and best-effort subscribers of ordinary nodes. Discovery is
@@ -72,8 +71,23 @@ def message_class(msgtype: str) -> Any:
         return None
 
 
-def _gid(topic: str) -> bytes:
-    return hashlib.blake2b(topic.encode(), digest_size=wire.GID_SIZE).digest()
+def _gid(data: bytes) -> bytes:
+    """A GID of rmw_zenoh's 16 bytes (DDS's are 16; any other size is hashed to 16)."""
+    if len(data) == wire.GID_SIZE:
+        return data
+    return hashlib.blake2b(data, digest_size=wire.GID_SIZE).digest()
+
+
+def sample_attachment(info: Any, now: float, order: Any, fallback_gid: bytes) -> bytes:
+    """rmw_zenoh's attachment of a DDS sample from its ``MessageInfo`` (see above), on a
+    clock that reads ``now``; ``order`` numbers samples without a writer GID."""
+    age = (time.time_ns() - int(info["source_timestamp"])) * 1e-9
+    stamp = int(round((now - age) * 1e9))
+    writer = info.get("publisher_gid")
+    seq = info.get("publication_sequence_number")
+    if writer is None or seq is None:
+        return wire.Attachment(next(order), stamp, fallback_gid).encode()
+    return wire.Attachment(int(seq), stamp, _gid(bytes(writer["data"]))).encode()
 
 
 class Ros2Bus:
@@ -135,12 +149,10 @@ class Ros2Bus:
         if cls is None:
             return
         order = itertools.count(1)
-        gid = _gid(topic)
+        gid = _gid(topic.encode())
 
         def on_message(payload: bytes, info: Any) -> None:
-            age = (time.time_ns() - int(info["source_timestamp"])) * 1e-9
-            stamp = int(round((self.clock.now() - age) * 1e9))
-            callback(bytes(payload), wire.Attachment(next(order), stamp, gid).encode())
+            callback(bytes(payload), sample_attachment(info, self.clock.now(), order, gid))
 
         self.node.create_subscription(cls, topic, on_message, self._qos, raw=True)
 
