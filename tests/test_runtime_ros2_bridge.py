@@ -251,3 +251,13 @@ def test_formation_launch_over_ros2_matches_formation_run(tmp_path):
     assert rt["robots_reporting"] == 5
     assert rt["commands"]["accepted"] >= 0.95 * 5 * 120
     assert rt["commands"]["malformed"] == 0 and rt["states"]["malformed"] == 0
+
+
+def test_the_bus_refuses_definitions_of_another_distro():
+    from sensor_msgs.msg import Range
+
+    from formation_control.runtime.ros2_bus import check_definition
+
+    check_definition(Range, wire.RANGE, "kilted")  # the installed builds' own
+    with pytest.raises(ValueError, match="--distro humble: its sensor_msgs/msg/Range"):
+        check_definition(Range, wire.RANGE, "humble")  # no variance field

@@ -24,8 +24,10 @@ confined to this machine unless the environment says otherwise
 :class:`TransportConfig`'s (``--domain``, or ``ROS_DOMAIN_ID``). There is no
 authentication on this transport (DDS Security is not wired in).
 
-A topic whose message package is not installed (``tf2_msgs`` has no PyPI build) is not
-published or subscribed; the bus says so once on standard error.
+The message definitions (``--distro``) must be those of the installed ROS 2 (the bus
+compares the fields and refuses a mismatch, such as Humble's ``sensor_msgs/Range``
+against Kilted's). A topic whose message package is not installed (``tf2_msgs`` has
+no PyPI build) is not published or subscribed; the bus says so once on standard error.
 """
 
 from __future__ import annotations
@@ -69,6 +71,22 @@ def message_class(msgtype: str) -> Any:
         return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     except (ImportError, AttributeError):
         return None
+
+
+def check_definition(cls: Any, msgtype: str, distro: str) -> None:
+    """ValueError unless the installed message ``cls`` has the fields of ``msgtype`` in
+    ``distro``'s definitions (the bytes the nodes encode must be the installed type's)."""
+    ours = [
+        f
+        for f in wire.typestore(distro).types[msgtype].__dataclass_fields__
+        if not f.startswith("__") and not f.isupper()
+    ]
+    theirs = list(cls.get_fields_and_field_types())
+    if ours != theirs:
+        raise ValueError(
+            f"--distro {distro}: its {msgtype} has fields {ours}, the installed ROS 2's "
+            f"{theirs}; choose the distro of the installed packages"
+        )
 
 
 def _gid(data: bytes) -> bytes:
@@ -122,7 +140,9 @@ class Ros2Bus:
 
     def _cls(self, topic: str, msgtype: str) -> Any:
         cls = message_class(msgtype)
-        if cls is None and msgtype not in self._warned:
+        if cls is not None:
+            check_definition(cls, msgtype, self.distro)
+        elif msgtype not in self._warned:
             self._warned.add(msgtype)
             pkg = msgtype.split("/")[0]
             print(
