@@ -52,6 +52,7 @@ UNITS: dict[str, str] = {
     "sonar_ranges": "m",
     "sonar_angles": "rad",
     "measured_xy": "m",
+    "measured_theta": "rad",
 }
 """Unit of every array of a run (:attr:`RunResult.arrays`); shapes are time first:
 (T+1,), (T+1, N), (T+1, N, 2), sonar (T+1, N, S)."""

@@ -53,7 +53,7 @@ class Recorder:
         s = ring.count if ring else 0
         self._lock = threading.Lock()
         self.truth = np.full((m, n, 5), np.nan)  # x, y, theta, v, omega
-        self.measured = np.full((m, n, 2), np.nan)
+        self.measured = np.full((m, n, 3), np.nan)  # x, y, theta
         self.cmd = np.full((m, n, 2), np.nan)  # v, omega
         self.slot = np.full((m, n, 2), np.nan)
         self.sonar = np.full((m, n, s), np.nan)
@@ -173,7 +173,7 @@ class Recorder:
         start = np.concatenate([init.xy, init.theta[:, None], np.zeros((n, 2))], axis=1)
         pose = forward_fill(truth[..., :3], ok, start[:, :3])
         vel = np.where(ok[..., None], truth[..., 3:], 0.0)
-        meas = forward_fill(measured, np.isfinite(measured[..., 0]), pose[..., :2])
+        meas = forward_fill(measured, np.isfinite(measured[..., 0]), pose[..., :3])
         c = forward_fill(cmd, np.isfinite(cmd[..., 0]), 0.0)
         c[-1] = c[-2] if m > 1 else 0.0
         half = 0.5 * setup.robot.wheel_base * c[..., 1]
@@ -206,7 +206,8 @@ class Recorder:
             **flags,
             sonar_ranges=ranges,
             sonar_angles=beam_angles(self.ring) if self.ring is not None else None,
-            measured_xy=meas,
+            measured_xy=meas[..., :2].copy(),
+            measured_theta=meas[..., 2].copy(),
         )
 
     @staticmethod

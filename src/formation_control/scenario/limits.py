@@ -56,9 +56,9 @@ MAX_ROADMAP_SAMPLES = 50_000_000
 MAX_ASSIGNED = 2_000
 MAX_TRIES = 10_000  # attempts per robot of a random start
 
-RECORDED_FLOATS = 23
+RECORDED_FLOATS = 24
 """float64 values recorded per robot per sample: xy, theta, v, omega, left, right,
-slot_xy, six forces (x, y) and measured_xy; plus one per sonar."""
+slot_xy, six forces (x, y), measured_xy and measured_theta; plus one per sonar."""
 RECORDED_FLAGS = 4
 """bool flags recorded per robot per sample (deadlocked, new_deadlocks, feedback_active,
 governed)."""

@@ -59,6 +59,7 @@ class SimResult:
     sonar_ranges: Array | None = None  # (T+1, N, S) m, when sonars are simulated
     sonar_angles: Array | None = None  # (S,) rad, beam directions relative to the heading
     measured_xy: Array | None = None  # (T+1, N, 2) the pose the controller saw
+    measured_theta: Array | None = None  # (T+1, N) the heading the controller saw
 
     @property
     def error(self) -> Array:
@@ -158,6 +159,7 @@ class Simulation:
             "right": np.empty((steps + 1, n)),
             "slot_xy": np.empty((steps + 1, n, 2)),
             "measured_xy": np.empty((steps + 1, n, 2)),
+            "measured_theta": np.empty((steps + 1, n)),
         }
         for name in _FORCES:
             rec["f_" + name] = np.zeros((steps + 1, n, 2))
@@ -183,6 +185,7 @@ class Simulation:
         measured, self._seen, ranges = self._sensing.observe(k, state, self._rng_sense)
         self.measured = measured
         rec["measured_xy"][k] = measured.xy
+        rec["measured_theta"][k] = measured.theta
         if self._sonar is not None and ranges is not None:
             self._sonar[k] = ranges
         if k == self.steps:  # no step follows the last sample: it repeats the last command
@@ -233,13 +236,15 @@ class Simulation:
         rec = self._require()
         m = self._k + 1
         ring = self._sensing.ring
-        data = {name: rec[name][:m] for name in rec if name != "measured_xy"}
+        measured = ("measured_xy", "measured_theta")
+        data = {name: rec[name][:m] for name in rec if name not in measured}
         return SimResult(
             t=np.arange(m, dtype=np.float64) * self.dt,
             **data,
             sonar_ranges=None if self._sonar is None else self._sonar[:m],
             sonar_angles=beam_angles(ring) if ring is not None else None,
             measured_xy=rec["measured_xy"][:m],
+            measured_theta=rec["measured_theta"][:m],
         )
 
 
