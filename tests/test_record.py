@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
-import yaml
 
 pytest.importorskip("rosbags")
-mcap_reader = pytest.importorskip("mcap.reader")
-mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
+pytest.importorskip("mcap.reader")
+pytest.importorskip("mcap_ros2.decoder")
+
+from bag_reading import Decoded, angle_diff, read_bag, stamp_ns, yaw  # noqa: E402
 
 from formation_control import geometry  # noqa: E402
 from formation_control.experiments import entity  # noqa: E402
@@ -30,58 +29,7 @@ from formation_control.state import FleetState  # noqa: E402
 DURATION = 3.0
 SAMPLES = 61  # 3 s at dt = 0.05 s, both ends included
 MARKER_SAMPLES = [0, 20, 40, 60]  # 1 Hz
-
-
-@dataclasses.dataclass
-class Decoded:
-    """Everything in one bag, per topic in log-time order."""
-
-    schema: dict[str, str]  # topic -> schema name
-    log_time: dict[str, list[int]]
-    publish_time: dict[str, list[int]]
-    msgs: dict[str, list[Any]]
-    profile: str
-    metadata: dict[str, Any]
-
-
-def read_bag(bag: Path) -> Decoded:
-    assert sorted(f.name for f in bag.iterdir()) == sorted([f"{bag.name}.mcap", "metadata.yaml"])
-    mcap_file = bag / f"{bag.name}.mcap"
-    with mcap_file.open("rb") as f:
-        assert f.read(8) == b"\x89MCAP0\r\n"
-        f.seek(-8, 2)
-        assert f.read(8) == b"\x89MCAP0\r\n"
-    schema: dict[str, str] = {}
-    log_time: dict[str, list[int]] = defaultdict(list)
-    publish_time: dict[str, list[int]] = defaultdict(list)
-    msgs: dict[str, list[Any]] = defaultdict(list)
-    with mcap_file.open("rb") as f:
-        reader = mcap_reader.make_reader(f, decoder_factories=[mcap_ros2_decoder.DecoderFactory()])
-        profile = reader.get_header().profile
-        for sch, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
-            assert channel.message_encoding == "cdr"
-            assert sch is not None and sch.encoding == "ros2msg"
-            schema[channel.topic] = sch.name
-            log_time[channel.topic].append(message.log_time)
-            publish_time[channel.topic].append(message.publish_time)
-            msgs[channel.topic].append(decoded)
-    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())
-    return Decoded(schema, dict(log_time), dict(publish_time), dict(msgs), profile, metadata)
-
-
-def yaw(q: Any) -> float:
-    assert q.x == 0.0 and q.y == 0.0
-    assert math.isclose(q.z**2 + q.w**2, 1.0, abs_tol=1e-12)
-    return 2.0 * math.atan2(q.z, q.w)
-
-
-def angle_diff(a: Any, b: Any) -> np.ndarray:
-    d = np.asarray(a) - np.asarray(b)
-    return np.abs((d + np.pi) % (2 * np.pi) - np.pi)
-
-
-def stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+MARKER_TOPICS = ("/obstacles", "/formation", "/footprints")
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +48,7 @@ def bag(run: tuple[Setup, SimResult], tmp_path_factory: pytest.TempPathFactory) 
 
 ROBOT_TOPICS = {
     "odom": "nav_msgs/msg/Odometry",
+    "ground_truth": "nav_msgs/msg/Odometry",
     "cmd_vel": "geometry_msgs/msg/Twist",
     "slot": "geometry_msgs/msg/PoseStamped",
 }
@@ -111,8 +60,9 @@ def test_run_has_the_expected_length(run: tuple[Setup, SimResult]) -> None:
 
 
 def test_topics_and_stock_schemas(bag: Decoded) -> None:
-    expected = {"/obstacles": "visualization_msgs/msg/MarkerArray"}
-    expected["/formation"] = "visualization_msgs/msg/MarkerArray"
+    expected = {"/tf": "tf2_msgs/msg/TFMessage"}
+    for name in ("/obstacles", "/formation", "/footprints"):
+        expected[name] = "visualization_msgs/msg/MarkerArray"
     for i in range(1, 4):
         for name, typ in ROBOT_TOPICS.items():
             expected[f"/robot_{i}/{name}"] = typ
@@ -124,15 +74,17 @@ def test_message_counts(bag: Decoded) -> None:
     for i in range(1, 4):
         for name in ROBOT_TOPICS:
             assert len(bag.msgs[f"/robot_{i}/{name}"]) == SAMPLES
-    assert len(bag.msgs["/obstacles"]) == len(MARKER_SAMPLES)
-    assert len(bag.msgs["/formation"]) == len(MARKER_SAMPLES)
+    assert len(bag.msgs["/tf"]) == SAMPLES
+    for name in MARKER_TOPICS:
+        assert len(bag.msgs[name]) == len(MARKER_SAMPLES)
 
 
 def test_metadata_yaml(bag: Decoded) -> None:
     info = bag.metadata["rosbag2_bagfile_information"]
     assert info["storage_identifier"] == "mcap"
     assert info["relative_file_paths"] == ["entity_bag.mcap"]
-    assert info["message_count"] == 9 * SAMPLES + 2 * len(MARKER_SAMPLES)
+    assert info["version"] == 9  # the default distro, kilted, writes version 9
+    assert info["message_count"] == (3 * len(ROBOT_TOPICS) + 1) * SAMPLES + 3 * len(MARKER_SAMPLES)
     counts = {
         t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
     }
@@ -140,6 +92,7 @@ def test_metadata_yaml(bag: Decoded) -> None:
     assert info["starting_time"]["nanoseconds_since_epoch"] == 0
     assert info["duration"]["nanoseconds"] == 3_000_000_000
     assert info["custom_data"]["formation_control.setup"] == "entity"
+    assert info["custom_data"]["formation_control.ros_distro"] == "kilted"
 
 
 def test_timestamps_are_simulation_time(bag: Decoded, run: tuple[Setup, SimResult]) -> None:
@@ -147,19 +100,24 @@ def test_timestamps_are_simulation_time(bag: Decoded, run: tuple[Setup, SimResul
     expected = [round(t * 1e9) for t in result.t.tolist()]
     for topic, times in bag.log_time.items():
         assert times == bag.publish_time[topic]
-        if topic in ("/obstacles", "/formation"):
+        if topic in MARKER_TOPICS:
             assert times == [expected[k] for k in MARKER_SAMPLES]
         else:
             assert times == expected
             np.testing.assert_allclose(np.array(times) * 1e-9, result.t, rtol=0, atol=1e-12)
         headers = [m.header for m in bag.msgs[topic] if hasattr(m, "header")]
         assert [stamp_ns(h) for h in headers] == (times if headers else [])
+    for msg, t in zip(bag.msgs["/tf"], expected, strict=True):
+        assert {stamp_ns(tr.header) for tr in msg.transforms} == {t}
+    for topic in ("/obstacles", "/formation", "/footprints"):
+        for msg, t in zip(bag.msgs[topic], bag.log_time[topic], strict=True):
+            assert {stamp_ns(mk.header) for mk in msg.markers} == {t}
 
 
-def test_odometry_matches_the_simulation(bag: Decoded, run: tuple[Setup, SimResult]) -> None:
+def test_ground_truth_matches_the_simulation(bag: Decoded, run: tuple[Setup, SimResult]) -> None:
     _, result = run
     for i in range(3):
-        odom = bag.msgs[f"/robot_{i + 1}/odom"]
+        odom = bag.msgs[f"/robot_{i + 1}/ground_truth"]
         assert {m.header.frame_id for m in odom} == {"map"}
         assert {m.child_frame_id for m in odom} == {f"robot_{i + 1}/base_link"}
         pos = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for m in odom])
@@ -171,7 +129,7 @@ def test_odometry_matches_the_simulation(bag: Decoded, run: tuple[Setup, SimResu
         w = [m.twist.twist.angular.z for m in odom]
         np.testing.assert_allclose(v, result.v[:, i], rtol=0, atol=1e-12)
         np.testing.assert_allclose(w, result.omega[:, i], rtol=0, atol=1e-12)
-        assert all(len(m.pose.covariance) == 36 for m in odom)
+        assert all(not np.any(m.pose.covariance) and not np.any(m.twist.covariance) for m in odom)
 
 
 def test_cmd_vel_is_the_commanded_body_velocity(bag: Decoded, run: tuple[Setup, SimResult]) -> None:
@@ -256,10 +214,18 @@ def test_sonar_range_messages(run: tuple[Setup, SimResult], tmp_path: Path) -> N
             np.testing.assert_allclose([m.max_range for m in msgs], 2.0)
             # float32 on the wire
             np.testing.assert_allclose([m.range for m in msgs], ranges[:, i, s], rtol=1e-6)
-    custom = decoded.metadata["rosbag2_bagfile_information"]["custom_data"]
-    got_angles = [float(a) for a in custom["formation_control.sonar_angles_rad"].split(",")]
-    np.testing.assert_allclose(got_angles, angles, rtol=0, atol=0)
-    assert len(decoded.schema) == 2 + 3 * (3 + 4)
+            assert {m.variance for m in msgs} == {np.float32(ring.noise**2)}  # float32 field
+    assert len(decoded.schema) == 5 + 3 * (4 + 4)  # /tf, /tf_static, 3 marker arrays
+    (static,) = decoded.msgs["/tf_static"]
+    assert decoded.log_time["/tf_static"] == [0]
+    mounts = {(tr.header.frame_id, tr.child_frame_id): tr for tr in static.transforms}
+    assert len(mounts) == len(static.transforms) == 3 * 4
+    for i in range(3):
+        for s in range(4):
+            tr = mounts[(f"robot_{i + 1}/base_link", f"robot_{i + 1}/sonar_{s + 1}")]
+            p = tr.transform.translation
+            assert (p.x, p.y, p.z) == (0.0, 0.0, 0.0)
+            assert yaw(tr.transform.rotation) == pytest.approx(angles[s], abs=1e-12)
 
 
 def test_sonar_needs_a_sonar_ring(run: tuple[Setup, SimResult], tmp_path: Path) -> None:
