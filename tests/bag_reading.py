@@ -65,3 +65,22 @@ def angle_diff(a: Any, b: Any) -> np.ndarray:
 
 def stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def sonar_run(duration: float = 2.0) -> tuple[Any, Any]:
+    """(setup, result) of the entity scenario with a ring of 4 sonars and the platform
+    noise model, ``duration`` s (seed 0): every topic of a recording has messages."""
+    from formation_control.experiments import entity
+    from formation_control.params import preset
+    from formation_control.sim.noise import PLATFORM
+    from formation_control.sim.sensors import SensorSuite, SonarRing
+    from formation_control.sim.simulator import simulate
+
+    ring = SonarRing(count=4, cone_deg=30.0, max_range=2.0, noise=0.01)
+    setup = dataclasses.replace(
+        entity(),
+        duration=duration,
+        noise=PLATFORM,
+        sensors=SensorSuite(kind="sonar", sonar=ring),
+    )
+    return setup, simulate(setup, preset("default"), 0)

@@ -15,7 +15,6 @@ pytest.importorskip("mcap.reader")
 pytest.importorskip("mcap_ros2.decoder")
 
 from bag_reading import Decoded, angle_diff, read_bag, stamp_ns, yaw  # noqa: E402
-
 from formation_control import geometry  # noqa: E402
 from formation_control.experiments import entity  # noqa: E402
 from formation_control.formation import outline_order  # noqa: E402
