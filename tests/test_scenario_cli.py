@@ -229,3 +229,31 @@ def test_record_and_animate_for_real(small, tmp_path, capsys) -> None:
     assert any((out / "rosbag").glob("*.mcap"))
     assert (out / "animation.mp4").stat().st_size > 0
     capsys.readouterr()
+
+
+def test_record_ros_distro(small, tmp_path, capsys) -> None:
+    pytest.importorskip("rosbags")
+    import yaml
+
+    out = tmp_path / "out"
+    args = ["run", str(small), "--out", str(out), "--quiet", "--record"]
+    assert main([*args, "--ros-distro", "humble"]) == 0
+    meta = yaml.safe_load((out / "rosbag" / "metadata.yaml").read_text())
+    info = meta["rosbag2_bagfile_information"]
+    assert info["version"] == 8 and info["custom_data"]["formation_control.ros_distro"] == "humble"
+    capsys.readouterr()
+    assert main([*args, "--force"]) == 0  # the default: kilted
+    meta = yaml.safe_load((out / "rosbag" / "metadata.yaml").read_text())
+    assert meta["rosbag2_bagfile_information"]["custom_data"]["formation_control.ros_distro"] == (
+        "kilted"
+    )
+    capsys.readouterr()
+    assert main([*args, "--force", "--ros-distro", "iron"]) == 2
+    assert capsys.readouterr().err == (
+        "formation: error: argument --ros-distro: unknown ROS 2 distro 'iron'; "
+        "expected one of: humble, jazzy, kilted\n"
+    )
+    assert main(["run", str(small), "--out", str(out), "--ros-distro", "jazzy"]) == 2
+    assert capsys.readouterr().err == (
+        "formation: error: --ros-distro sets the rosbag's message definitions: add --record\n"
+    )

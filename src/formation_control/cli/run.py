@@ -1,7 +1,8 @@
-"""``formation run FILE --out DIR [--seed N] [--animate] [--record] [--force] [--quiet]``:
-run a scenario file and write summary.json, table1.csv/.md, trajectory.npz/.parquet,
-trajectory.png and errors.png into DIR (what the file's ``outputs:`` asks for), then,
-on request, a rosbag and an animation.
+"""``formation run FILE --out DIR [--seed N] [--animate] [--record [--ros-distro NAME]]
+[--force] [--quiet]``: run a scenario file and write summary.json, table1.csv/.md,
+trajectory.npz/.parquet, trajectory.png and errors.png into DIR (what the file's
+``outputs:`` asks for), then, on request, a rosbag (with the message definitions of
+ROS 2 ``NAME``, default kilted) and an animation.
 
 A DIR that holds the results of an earlier run (any of :func:`result_names`) is refused
 unless ``--force`` is given, which removes them first: the directory then holds this
@@ -46,7 +47,7 @@ def add_parser(sub: Any) -> None:
         "--seed", type=nonnegative_int, default=None, metavar="N", help="seed (default: file's)"
     )
     p.add_argument("--animate", action="store_true", help="also write DIR/animation.mp4")
-    p.add_argument("--record", action="store_true", help="also write a rosbag into DIR/rosbag")
+    add_record_arguments(p)
     p.add_argument(
         "--force",
         action="store_true",
@@ -54,6 +55,41 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     p.set_defaults(func=run)
+
+
+def ros_distro(text: str) -> str:
+    """An argparse type: the name of a ROS 2 distro the recorder knows."""
+    try:
+        from formation_control.record.distro import check_distro
+    except ImportError:  # the record step reports the missing extra
+        return text
+    try:
+        return check_distro(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_record_arguments(p: Any) -> None:
+    """``--record`` and ``--ros-distro`` (of ``run`` and ``launch``)."""
+    p.add_argument("--record", action="store_true", help="also write a rosbag into DIR/rosbag")
+    p.add_argument(
+        "--ros-distro",
+        type=ros_distro,
+        default=None,
+        metavar="NAME",
+        help="message definitions of the rosbag: kilted (default), jazzy or humble",
+    )
+
+
+def record_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of the rosbag writer; CLIError for ``--ros-distro`` without
+    ``--record``."""
+    distro = getattr(args, "ros_distro", None)
+    if distro is None:
+        return {}
+    if not args.record:
+        raise CLIError("--ros-distro sets the rosbag's message definitions: add --record")
+    return {"distro": distro}
 
 
 def result_names() -> tuple[str, ...]:
@@ -94,9 +130,10 @@ def stderr_is_tty() -> bool:
     return bool(getattr(sys.stderr, "isatty", lambda: False)())
 
 
-def run_extra(extra: str, setup: Any, result: Any, out: Path) -> str | None:
-    """Write the ``record`` or ``animate`` output; the error line when its optional
-    dependencies are missing or it cannot be written (None when written)."""
+def run_extra(extra: str, setup: Any, result: Any, out: Path, **options: Any) -> str | None:
+    """Write the ``record`` or ``animate`` output (``options``: the writer's keyword
+    arguments); the error line when its optional dependencies are missing or it cannot
+    be written (None when written)."""
     module_name, func_name, target = EXTRAS[extra]
     try:
         func = getattr(importlib.import_module(module_name), func_name)
@@ -107,9 +144,9 @@ def run_extra(extra: str, setup: Any, result: Any, out: Path) -> str | None:
         )
     try:
         if extra == "animate":
-            func(setup, result, out / target)
+            func(setup, result, out / target, **options)
         else:
-            func(out / target, setup, result)
+            func(out / target, setup, result, **options)
     except (OSError, ValueError) as exc:  # e.g. a bag from an earlier run is in the way
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         return f"--{extra}: cannot write {out / target}: {first}"
@@ -122,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
     from formation_control.pipeline import Outputs, simulate_and_write
     from formation_control.scenario import ScenarioError, load
 
+    record = record_options(args)
     try:
         scenario, setup, params, seed = load(args.file)
     except ScenarioError as exc:
@@ -161,7 +199,8 @@ def run(args: argparse.Namespace) -> int:
     status = 0
     for extra in ("record", "animate"):
         if getattr(args, extra):
-            problem = run_extra(extra, setup, done.result, out)
+            options = record if extra == "record" else {}
+            problem = run_extra(extra, setup, done.result, out, **options)
             if problem:
                 print(f"{PROG}: error: {problem}", file=sys.stderr)
                 status = 2

@@ -21,6 +21,7 @@ import yaml
 
 from formation_control.cli.main import CLIError
 from formation_control.cli.reproduce import check_writable, nonnegative_int, summary_paragraph
+from formation_control.cli.run import add_record_arguments, record_options
 
 _CONFIG_KEYS = {"listen", "connect", "mode", "credentials", "domain", "distro"}
 
@@ -154,7 +155,7 @@ def add_parser(sub: Any) -> None:
     )
     _common(la, node=False)
     la.add_argument("--out", required=True, type=Path, metavar="DIR", help="output directory")
-    la.add_argument("--record", action="store_true", help="also write a rosbag into DIR/rosbag")
+    add_record_arguments(la)
     la.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     la.set_defaults(func=run_launch)
 
@@ -285,6 +286,7 @@ def run_launch(args: argparse.Namespace) -> int:
     from formation_control.pipeline import Outputs, write_run
     from formation_control.runtime.launch import Faults, launch
 
+    record = record_options(args)
     scenario, setup, params, seed = _load(args)
     out: Path = args.out
     check_writable(out)
@@ -323,7 +325,7 @@ def run_launch(args: argparse.Namespace) -> int:
     (out / "runtime.json").write_text(runtime_summary(done))
     print(summary_paragraph(run.summary, out))
     if args.record:
-        problem = run_extra("record", setup, done.result, out)
+        problem = run_extra("record", setup, done.result, out, **record)
         if problem:
             print(f"formation: error: {problem}", file=sys.stderr)
             return 2

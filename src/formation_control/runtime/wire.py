@@ -11,7 +11,7 @@ Zenoh's serializer format (little-endian, LEB128 length). Graph discovery
 (``ros2 node list``, ``ros2 topic list``) rests on liveliness tokens under
 ``@ros2_lv/<domain>/...``. The type hashes and serialisers come from rosbags'
 typestore of the distro chosen (default: Kilted, whose ``sensor_msgs/Range`` has the
-``variance`` field).
+``variance`` field; :mod:`formation_control.record.distro`).
 
 Every decoder here raises :class:`WireError` on a payload that is not a well-formed
 message of its type or that carries a non-finite number: the caller drops and counts it.
@@ -23,13 +23,12 @@ import math
 import os
 import struct
 from dataclasses import dataclass
-from functools import cache
 from typing import Any
 
 import numpy as np
 
 try:
-    from rosbags.typesys import Stores, get_typestore
+    from formation_control.record.distro import DEFAULT_DISTRO, typestore
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError(
         "formation_control.runtime needs the 'runtime' extra: "
@@ -42,9 +41,6 @@ RANGE = "sensor_msgs/msg/Range"
 TF = "tf2_msgs/msg/TFMessage"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 
-DISTROS = {"humble": Stores.ROS2_HUMBLE, "jazzy": Stores.ROS2_JAZZY, "kilted": Stores.ROS2_KILTED}
-DEFAULT_DISTRO = "kilted"
-
 GID_SIZE = 16
 ATTACHMENT_SIZE = 8 + 8 + 1 + GID_SIZE  # seq, timestamp, LEB128 length 16, GID
 _ATTACHMENT = struct.Struct("<qqB16s")
@@ -55,16 +51,6 @@ _NS = 1_000_000_000
 
 class WireError(ValueError):
     """A payload or attachment that is not a well-formed message of its type."""
-
-
-@cache
-def typestore(distro: str = DEFAULT_DISTRO) -> Any:
-    """rosbags' typestore of one ROS 2 distro (``humble``, ``jazzy``, ``kilted``)."""
-    try:
-        return get_typestore(DISTROS[distro])
-    except KeyError:
-        known = ", ".join(sorted(DISTROS))
-        raise ValueError(f"unknown ROS 2 distro {distro!r}; expected one of: {known}") from None
 
 
 def dds_type_name(msgtype: str) -> str:
