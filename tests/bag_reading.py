@@ -11,8 +11,6 @@ from typing import Any
 
 import numpy as np
 import yaml
-from mcap import reader as mcap_reader
-from mcap_ros2 import decoder as mcap_ros2_decoder
 
 
 @dataclasses.dataclass
@@ -28,6 +26,9 @@ class Decoded:
 
 
 def read_bag(bag: Path) -> Decoded:
+    from mcap import reader as mcap_reader
+    from mcap_ros2 import decoder as mcap_ros2_decoder
+
     assert sorted(f.name for f in bag.iterdir()) == sorted([f"{bag.name}.mcap", "metadata.yaml"])
     mcap_file = bag / f"{bag.name}.mcap"
     with mcap_file.open("rb") as f:
