@@ -255,3 +255,16 @@ def test_odometry_covariance_matches_monte_carlo() -> None:
 
     assert abs(corr(predicted)[0, 2]) > 0.5
     np.testing.assert_allclose(corr(sample), corr(predicted), rtol=0, atol=0.01)
+
+
+def test_measured_pose_is_optional_and_checked(
+    sonar_bag: tuple[Setup, SimResult, Path], tmp_path: Path
+) -> None:
+    setup, result, _ = sonar_bag
+    bad = dataclasses.replace(result, measured_theta=result.theta[:-1])
+    with pytest.raises(ValueError, match=r"result.measured_theta has shape"):
+        write_rosbag(tmp_path / "bad", setup, bad)
+    assert not (tmp_path / "bad").exists()
+    none = dataclasses.replace(result, measured_xy=None, measured_theta=None)
+    topics = set(decode_all(write_rosbag(tmp_path / "none", setup, none), "kilted"))
+    assert "/robot_1/ground_truth" in topics and "/robot_1/odom" not in topics

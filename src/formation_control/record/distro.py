@@ -9,7 +9,7 @@ in a Jazzy or Kilted node, and the other way round. The default is Kilted.
 from __future__ import annotations
 
 from functools import cache
-from typing import Any
+from typing import Any, Literal
 
 try:
     from rosbags.interfaces import (
@@ -54,7 +54,7 @@ def typestore(distro: str = DEFAULT_DISTRO) -> Any:
     return get_typestore(DISTROS[check_distro(distro)])
 
 
-def bag_version(distro: str) -> int:
+def bag_version(distro: str) -> Literal[8, 9]:
     """The rosbag2 metadata version that distro's ``ros2 bag`` writes and reads: 8 for
     Humble (QoS enums as numbers), 9 from Jazzy on (QoS enums by name)."""
     return 8 if check_distro(distro) == "humble" else 9

@@ -191,13 +191,11 @@ class _Recording:
     def __init__(
         self, writer: Writer, m: Messages, setup: Setup, result: SimResult, frame_id: str
     ) -> None:
-        self.writer, self.m, self.setup, self.result, self.world = (
-            writer,
-            m,
-            setup,
-            result,
-            frame_id,
-        )
+        self.writer = writer
+        self.m = m
+        self.setup = setup
+        self.result = result
+        self.world = frame_id
         self.names = [f"robot_{i + 1}" for i in range(setup.n)]
         self.base = [f"{name}/base_link" for name in self.names]
         ranges = result.sonar_ranges
@@ -349,8 +347,12 @@ def _check(setup: Setup, result: SimResult) -> tuple[int, int]:
         "left": (nt, n),
         "right": (nt, n),
         "slot_xy": (nt, n, 2),
+        "measured_xy": (nt, n, 2),
+        "measured_theta": (nt, n),
     }
     for name, shape in expected.items():
+        if getattr(result, name) is None and name.startswith("measured_"):
+            continue  # optional: no /robot_i/odom without them
         got = np.shape(getattr(result, name))
         if got != shape:
             raise ValueError(
