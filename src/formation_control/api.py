@@ -160,11 +160,12 @@ class RunResult:
 
         return tidy.write_parquet(path, self.sim)
 
-    def record(self, path: str | Path) -> Path:
-        """Write the run as a rosbag2 directory (needs the ``record`` extra)."""
+    def record(self, path: str | Path, *, distro: str = "kilted") -> Path:
+        """Write the run as a rosbag2 directory with the message definitions of ROS 2
+        ``distro`` (``kilted``, ``jazzy`` or ``humble``; needs the ``record`` extra)."""
         from formation_control.record.rosbag import write_rosbag
 
-        return write_rosbag(path, self.setup, self.sim)
+        return write_rosbag(path, self.setup, self.sim, distro=distro)
 
 
 def _params(params: ControllerParams, controller: Any) -> tuple[ControllerParams, str | None]:
