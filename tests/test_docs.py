@@ -65,13 +65,20 @@ def test_command_lines_in_the_docs_parse() -> None:
                 pytest.fail(f"{page}: `formation {' '.join(argv)}` does not parse")
 
 
-LONG = {"bench", "sweep", "launch"}
-"""Verbs whose doc examples run for minutes or need processes, a cluster: these lines are
+LONG = {"bench", "sweep", "launch", "control", "robot"}
+"""Verbs whose doc examples run for minutes, or need other processes or a cluster: these are
 parsed above, and each verb runs with small arguments in its own tests (test_bench,
 test_sweep_*, test_runtime_*)."""
 
 
-@pytest.mark.parametrize("page", sorted({page for page, _ in _commands()}))
+QUICK = sorted({page for page, argv in _commands() if argv[0] not in LONG})
+
+
+def test_the_docs_have_quick_examples() -> None:
+    assert {"README.md", "docs/getting-started.md"} <= set(QUICK)
+
+
+@pytest.mark.parametrize("page", QUICK)
 def test_command_lines_in_the_docs_run(page: str, tmp_path, monkeypatch, capsys) -> None:
     # each page's quick examples, in the order a reader types them, in one folder
     monkeypatch.chdir(tmp_path)
@@ -84,7 +91,7 @@ def test_command_lines_in_the_docs_run(page: str, tmp_path, monkeypatch, capsys)
         ran += 1
         if argv[0] == "run":
             assert (tmp_path / argv[argv.index("--out") + 1] / "summary.json").is_file()
-    assert ran or page == "docs/sweep.md"
+    assert ran
 
 
 HISTORY = re.compile(
