@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from formation_control.geometry import clearance, rect_vertices
 from formation_control.sim.setup import Setup
@@ -122,6 +121,8 @@ def min_robot_clearance(result: SimResult, setup: Setup, all_pairs: bool | None 
     if all_pairs if all_pairs is not None else n * (n - 1) // 2 <= _ALL_PAIRS:
         every = robot_robot_clearance(result, setup).min(axis=1)
         return np.where(finite, every, np.nan)
+    from scipy.spatial import cKDTree  # only here: a robot process never loads it
+
     rb = setup.robot
     reach = 2.0 * (0.5 * float(np.hypot(rb.length, rb.width)) + rb.radius)
     out = np.full(n_t, np.inf)
