@@ -41,8 +41,8 @@ def _first(text: str) -> str:
          "line 4: dt: expected a value >= 0.0001 s, got 1e-300"),
         (LINE % 100_000 + LEAD, "line 1: robots.count: expected a value <= 10000, got 100000"),
         (LINE % 10_000 + LEAD,
-         "line 1: robots: expected a run recording at most 2 GiB, got 2.14 GiB (10,000 robots "
-         "x 1,221 samples x 188 bytes; fewer robots or a shorter duration)"),
+         "line 1: robots: expected a run recording at most 2 GiB, got 2.23 GiB (10,000 robots "
+         "x 1,221 samples x 196 bytes; fewer robots or a shorter duration)"),
         (LINE % 3 + LEAD + "noise: {latency_ticks: 1000000000}\n",
          "line 4: noise.latency_ticks: expected a value <= 1000 ticks, got 1000000000"),
         (LINE % 3 + LEAD + "controller: {type: default, conflict: {window: 1e9}}\n",
