@@ -26,8 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
 from formation_control import geometry
 from formation_control.rules import contacts, detours
@@ -186,6 +184,9 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
         nodes[i], nodes[j], np.full(len(i), clearance), origin, field, CELL, TOL
     )
     length = np.linalg.norm(nodes[i] - nodes[j], axis=1)
+    from scipy.sparse import csr_matrix  # scipy.sparse loads slowly: only to plan
+    from scipy.sparse.csgraph import shortest_path
+
     graph = csr_matrix((length[free], (i[free], j[free])), shape=(v, v))
     dist = shortest_path(graph, method="D", directed=False)
     return Roadmap(origin, field, nodes, dist, clearance)

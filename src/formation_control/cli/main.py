@@ -65,21 +65,32 @@ def _unexpected(exc: BaseException) -> str:
     return f"internal error: {what} (run with {DEBUG} for the traceback)"
 
 
-def build_parser() -> Parser:
-    """The full ``formation`` parser with every verb registered."""
-    from formation_control.cli import (
-        bench,
-        init,
-        params_cmd,
-        reproduce,
-        run,
-        runtime_cmd,
-        scenarios,
-        schema_cmd,
-        sweep,
-        validate,
-    )
+# verb -> the module registering it, in the order of ``formation --help``
+VERB_MODULES = {
+    "run": "run",
+    "validate": "validate",
+    "reproduce": "reproduce",
+    "scenarios": "scenarios",
+    "init": "init",
+    "schema": "schema_cmd",
+    "params": "params_cmd",
+    "bench": "bench",
+    "control": "runtime_cmd",
+    "robot": "runtime_cmd",
+    "launch": "runtime_cmd",
+    "sweep": "sweep",
+}
 
+
+def build_parser(verb: str | None = None) -> Parser:
+    """The full ``formation`` parser with every verb registered, or, for a known ``verb``,
+    with only the module registering it (a robot process does not import the sweep's or
+    the benchmarks' modules to parse its command line)."""
+    import importlib
+
+    names = list(dict.fromkeys(VERB_MODULES.values()))
+    if verb in VERB_MODULES:
+        names = [VERB_MODULES[verb]]
     parser = Parser(
         prog=PROG,
         description="Leader-follower formation control of differential-drive robots "
@@ -90,16 +101,8 @@ def build_parser() -> Parser:
         DEBUG, action="store_true", help="print the full traceback of a failure (any position)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    run.add_parser(sub)
-    validate.add_parser(sub)
-    reproduce.add_parser(sub)
-    scenarios.add_parser(sub)
-    init.add_parser(sub)
-    schema_cmd.add_parser(sub)
-    params_cmd.add_parser(sub)
-    bench.add_parser(sub)
-    runtime_cmd.add_parser(sub)
-    sweep.add_parser(sub)
+    for name in names:
+        importlib.import_module(f"formation_control.cli.{name}").add_parser(sub)
     return parser
 
 
@@ -112,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cut = words.index("--") if "--" in words else len(words)
     debug = DEBUG in words[:cut]
     words = [w for k, w in enumerate(words) if k >= cut or w != DEBUG]
-    parser = build_parser()
+    parser = build_parser(words[0] if words else None)
     try:
         args = parser.parse_args(words)
     except _UsageError as exc:

@@ -30,7 +30,6 @@ from formation_control.runtime.clock import (
     WallClock,
     run_ticks,
 )
-from formation_control.runtime.controller import ControllerNode
 from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
 from formation_control.runtime.transport import TransportConfig, ZenohBus
 from formation_control.sim.setup import Setup
@@ -131,6 +130,8 @@ def serve_controller(
     diagnostics: Path | None = None,
 ) -> int:
     """Run the fleet controller until the scenario's end; returns the exit status."""
+    from formation_control.runtime.controller import ControllerNode  # not in a robot's process
+
     stop = _stop_event()
     dt = params.dt
     steps = int(round(setup.duration / dt))

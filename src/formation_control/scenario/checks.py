@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from formation_control import geometry
+from formation_control.control.pairs import neighbour_pairs
 from formation_control.params import RobotParams
 
 Array = NDArray[np.float64]
@@ -41,15 +41,17 @@ def robot_overlaps(xy: Array, theta: Array, robot: RobotParams) -> list[tuple[in
     """Robot pairs (i < j, in that order) whose footprints at poses xy (N, 2) m, theta
     (N,) rad touch or overlap, with their clearance (<= 0, m); the first MAX_REPORTED.
 
-    Only pairs whose enclosing circles meet are measured (a k-d tree finds them), so a
+    Only pairs whose enclosing circles meet are measured (a cell list finds them), so a
     large fleet costs what its close pairs cost."""
     n = xy.shape[0]
     if n < 2:
         return []
-    pairs = cKDTree(xy).query_pairs(2.0 * robot.half_diagonal * (1 + 1e-9), output_type="ndarray")
-    if len(pairs) == 0:
+    pi, pj = neighbour_pairs(
+        np.ascontiguousarray(xy, dtype=np.float64), 2.0 * robot.half_diagonal * (1 + 1e-9)
+    )
+    if len(pi) == 0:
         return []
-    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    pairs = np.stack([pi, pj], axis=1)  # lexicographic order
     body = geometry.rect_vertices(xy, theta, robot.length, robot.width)
     clear = geometry.pairwise_clearance(
         (body, robot.radius), (body, robot.radius), pairs[:, 0], pairs[:, 1]

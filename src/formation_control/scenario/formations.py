@@ -20,7 +20,6 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field
-from scipy.optimize import linear_sum_assignment
 
 from formation_control import formation
 from formation_control.scenario.base import Point, Spec, generated
@@ -105,6 +104,8 @@ def nearest_assignment(start_xy: Array, slot_xy: Array) -> NDArray[np.intp]:
     start_xy (N, 2) and slot_xy (N, 2) in m; returns (N,) a permutation.
     """
     cost = np.linalg.norm(start_xy[:, None, :] - slot_xy[None, :, :], axis=2)
+    from scipy.optimize import linear_sum_assignment  # scipy.optimize loads slowly
+
     rows, cols = linear_sum_assignment(cost)
     out = np.empty(len(rows), dtype=np.intp)
     out[rows] = cols

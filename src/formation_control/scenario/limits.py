@@ -31,9 +31,8 @@ import math
 
 import numpy as np
 
-from formation_control import geometry, navigate
+from formation_control import geometry
 from formation_control.params import ControllerParams, RobotParams
-from formation_control.rules.detours import sample_count
 from formation_control.scenario.errors import Path_, Problem
 from formation_control.sim.sensors import RAYS_PER_CONE, SensorSuite
 
@@ -175,6 +174,9 @@ def _roadmap(
     params: ControllerParams, robot: RobotParams, obstacles: geometry.Shapes, anchors: np.ndarray
 ) -> list[Problem]:
     """The detour roadmap's grid, field, nodes and segment tests within their limits."""
+    from formation_control import navigate  # its compiled kernels, only when detours run
+    from formation_control.rules.detours import sample_count
+
     lo, hi = navigate.grid_box(obstacles)
     span = hi - lo
     cells = math.ceil(span[0] / navigate.CELL) * math.ceil(span[1] / navigate.CELL)
