@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -73,6 +74,32 @@ def _clock(timing: Timing, start: float) -> Clock:
     return WallClock() if timing.rate == 1.0 else ScaledClock(start, timing.rate)
 
 
+def _threads() -> int:
+    """The process's threads, native ones (the transport's) included where the system
+    tells."""
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        return threading.active_count()
+
+
+class _CpuMeter:
+    """The process's CPU time (every thread: the node's and the transport's) and wall
+    time from its creation on; ``read`` gives both, and the CPU time per tick."""
+
+    def __init__(self) -> None:
+        self.cpu, self.wall = time.process_time(), time.time()
+
+    def read(self, ticks: int) -> dict[str, Any]:
+        cpu = time.process_time() - self.cpu
+        return {
+            "cpu_s": cpu,
+            "wall_s": time.time() - self.wall,
+            "cpu_ms_per_tick": 1e3 * cpu / max(ticks, 1),
+            "threads": _threads(),
+        }
+
+
 def _write_json(path: Path | None, data: dict[str, Any]) -> None:
     if path is not None:
         path.write_text(json.dumps(data))
@@ -108,10 +135,19 @@ def serve_robot(
         clock.source = _clock(timing, start)
         node.start = start
         first = max(0, math.ceil((clock.now() - start) / dt))
+        cpu = _CpuMeter()
         missed = run_ticks(
             clock, start, dt, steps + 1, node.tick, catch_up=False, first=first, stop=stop
         )
-        _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
+        _write_json(
+            stats,
+            {
+                **node.stats(),
+                "missed_ticks": missed,
+                "first_tick": first,
+                **cpu.read(steps + 1 - first),
+            },
+        )
     finally:
         bus.close()
     return 0
@@ -148,6 +184,7 @@ def serve_controller(
         clock.source = _clock(timing, start)
         node.start = start
         first = max(0, math.ceil((clock.now() - start) / dt - 0.5))
+        cpu = _CpuMeter()
         missed = run_ticks(
             clock, start, dt, steps, node.tick, phase=0.5, catch_up=False, first=first, stop=stop
         )
@@ -155,7 +192,15 @@ def serve_controller(
             clock.sleep_until(start + (steps + 0.5) * dt)
         node.stop_all()
         time.sleep(0.05)  # let the stop commands leave before the session closes
-        _write_json(stats, {**node.stats(), "missed_ticks": missed, "first_tick": first})
+        _write_json(
+            stats,
+            {
+                **node.stats(),
+                "missed_ticks": missed,
+                "first_tick": first,
+                **cpu.read(steps - first),
+            },
+        )
         if diagnostics is not None:
             arrays: dict[str, Any] = {"steered": node.steered, **node.diag}
             np.savez(diagnostics, **arrays)
