@@ -146,15 +146,18 @@ def restart(folder: Path) -> str:
     t_restart = done.events["restart_robot"]
     back = np.flatnonzero(steered & (t > t_restart))
     s = metrics.summarize(done.result, setup, "entity", "default", seed)
-    # the restarted process is ready (numba loaded) before the clock above is read
+    spawned = done.events["restart_spawned"]
+    ready = t_restart  # the launcher's clock after the restarted process said ready
     return "\n".join([
         "## A robot killed at 8 s and restarted at 12 s (entity, robot 1)", "",
-        f"- restart: process started at run time {done.events['restart_spawned']:.2f} s, "
-        f"ready (compiled code loaded) at {t_restart:.2f} s; steered again at "
-        f"{t[back[0]]:.2f} s ({t[back[0]] - t_restart:.2f} s later)" if back.size
+        f"- restart: process spawned at run time {spawned:.2f} s, ready (scenario loaded, "
+        f"compiled code loaded, session open) at {ready:.2f} s ({ready - spawned:.2f} s); "
+        f"steered again at {t[back[0]]:.2f} s: **rejoined {t[back[0]] - spawned:.2f} s after "
+        f"the restart** (spawn), {t[back[0]] - ready:.2f} s after ready" if back.size
         else "- never steered again",
         f"- out of the fleet from {t[np.flatnonzero(~steered & (t > 8.0))[0]]:.2f} s; "
         f"collisions {s['collision_steps']}",
+        f"- load average (1 min) at the end: {os.getloadavg()[0]:.1f}",
         "",
     ])  # fmt: skip
 
@@ -163,9 +166,9 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
     lines = [
         "## Many robot processes at 20 Hz (circle of radius 4 m, no obstacle, 20 s)", "",
         "| robots | latency p50 ms | p99 ms | max ms | commands | controller tick p50 / p99 ms"
-        " | missed ticks: controller / robots (sum) | collisions | truth samples lost"
-        " | load before / after |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        " | missed ticks: controller / robots (sum) | CPU ms per tick: robot process median"
+        " / max, controller process | collisions | truth samples lost | load before / after |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]  # fmt: skip
     sc, _, _, _ = load_builtin("entity")
     for n in counts:
@@ -184,11 +187,14 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
         s = metrics.summarize(done.result, setup, "many", "default", seed)
         comp = np.asarray(done.controller.get("compute_s", [0.0])) * 1e3
         missed = [r.get("missed_ticks", 0) for r in done.robots]
+        rcpu = [r.get("cpu_ms_per_tick", float("nan")) for r in done.robots]
+        ccpu = done.controller.get("cpu_ms_per_tick", float("nan"))
         coll = s["collision_steps"]["robot_robot"] + s["collision_steps"]["robot_obstacle"]
         lines.append(
             f"| {n} | {lat['p50']} | {lat['p99']} | {lat['max']} | {lat['count']} | "
             f"{np.percentile(comp, 50):.1f} / {np.percentile(comp, 99):.1f} | "
-            f"{done.controller.get('missed_ticks')} / {max(missed)} ({sum(missed)}) | {coll} | "
+            f"{done.controller.get('missed_ticks')} / {max(missed)} ({sum(missed)}) | "
+            f"{np.median(rcpu):.2f} / {np.max(rcpu):.2f}, {ccpu:.2f} | {coll} | "
             f"{done.truth_missing} | "
             f"{load0:.1f} / {load1:.1f} |"
         )
@@ -197,7 +203,10 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
         "",
         "Latency: the controller's stamp (attachment) to the robot's receipt, over every",
         "command; a tick counts as missed when it ran more than one period late. Load: the",
-        "machine's 1-minute load average (2 cores) before and after each launch.",
+        "machine's 1-minute load average (2 cores) before and after each launch. CPU ms per",
+        "tick: a process's CPU time (all its threads, the transport's included) over its",
+        "ticking loop, divided by the ticks; meaningful on a shared machine, where the wall",
+        "figures are not. 20 Hz gives 100 ms of CPU per tick on 2 cores for every process.",
         "",
     ]
     return "\n".join(lines)
