@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 import struct
+import threading
 
+import numpy as np
 import pytest
 
 pytest.importorskip("zenoh")
@@ -61,6 +63,58 @@ def test_messages_round_trip_and_range_has_the_current_variance_field():
     assert wire.decode_range(kilted) == (1, 1.25)
     msg = wire.typestore().deserialize_cdr(kilted, wire.RANGE)
     assert math.isclose(msg.variance, 1e-4, rel_tol=1e-6)
+
+
+def test_encoders_reuse_no_field_of_an_earlier_message_and_are_thread_safe():
+    # the encoders fill one message object per thread: every field must come from the
+    # call, as when each message is built afresh with rosbags' own classes
+    ts = wire.typestore()
+    t = ts.types
+    first = wire.encode_odometry(wire.Pose2D(7, 1.0, 2.0, 0.5, 0.3, 0.1), "a", "b", 0.25, 0.5)
+    second = wire.encode_odometry(wire.Pose2D(9, -1.0, 3.0, -0.5, 0.2, -0.1), "map", "c")
+    fresh = t[wire.ODOMETRY](
+        header=t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=9), frame_id="map"
+        ),
+        child_frame_id="c",
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](
+            pose=t["geometry_msgs/msg/Pose"](
+                position=t["geometry_msgs/msg/Point"](x=-1.0, y=3.0, z=0.0),
+                orientation=t["geometry_msgs/msg/Quaternion"](
+                    x=0.0, y=0.0, z=math.sin(-0.25), w=math.cos(-0.25)
+                ),
+            ),
+            covariance=np.zeros(36),
+        ),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](
+            twist=t[wire.TWIST](
+                linear=t["geometry_msgs/msg/Vector3"](x=0.2, y=0.0, z=0.0),
+                angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=-0.1),
+            ),
+            covariance=np.zeros(36),
+        ),
+    )
+    assert second == bytes(ts.serialize_cdr(fresh, wire.ODOMETRY))
+    assert ts.deserialize_cdr(first, wire.ODOMETRY).pose.covariance[7] == 0.25
+
+    def encode_many(offset: float, out: list[bool]) -> None:
+        ok = True
+        for k in range(2000):
+            x = offset + k
+            ok &= wire.decode_pose_stamped(wire.encode_pose_stamped(k, "m", x, -x, 0.1)) == (
+                k,
+                x,
+                -x,
+            )
+        out.append(ok)
+
+    results: list[bool] = []
+    threads = [threading.Thread(target=encode_many, args=(1e4 * i, results)) for i in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert results == [True, True, True]
 
 
 def test_bad_cdr_and_non_finite_values_are_wire_errors():

@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 import os
 import struct
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -156,7 +158,8 @@ def _finite(msgtype: str, *values: float) -> None:
 
 
 def _stamp(ts: Any, ns: int) -> Any:
-    return ts.types["builtin_interfaces/msg/Time"](sec=ns // _NS, nanosec=ns % _NS)
+    sec, nanosec = divmod(ns, _NS)
+    return ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 def _header(ts: Any, ns: int, frame: str) -> Any:
@@ -164,10 +167,14 @@ def _header(ts: Any, ns: int, frame: str) -> Any:
 
 
 def _yaw(ts: Any, theta: float) -> Any:
+    q = ts.types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+    _set_yaw(q, theta)
+    return q
+
+
+def _set_yaw(q: Any, theta: float) -> None:
     half = 0.5 * theta
-    return ts.types["geometry_msgs/msg/Quaternion"](
-        x=0.0, y=0.0, z=math.sin(half), w=math.cos(half)
-    )
+    q.z, q.w = math.sin(half), math.cos(half)
 
 
 def _theta(q: Any) -> float:
@@ -178,11 +185,34 @@ def _ns(stamp: Any) -> int:
     return int(stamp.sec) * _NS + int(stamp.nanosec)
 
 
-def encode_twist(v: float, omega: float, distro: str = DEFAULT_DISTRO) -> bytes:
-    ts = typestore(distro)
+_MESSAGES = threading.local()
+
+
+def _message(distro: str, msgtype: str, new: Callable[[Any], Any]) -> Any:
+    """This thread's reusable message object of ``msgtype`` (built by ``new(typestore)``
+    on first use): an encoder sets its fields and serialises it, instead of building a
+    tree of message objects per sample."""
+    cache = _MESSAGES.__dict__.setdefault("cache", {})
+    msg = cache.get((distro, msgtype))
+    if msg is None:
+        msg = cache[(distro, msgtype)] = new(typestore(distro))
+    return msg
+
+
+def _set_stamp(header: Any, ns: int, frame: str) -> None:
+    header.stamp.sec, header.stamp.nanosec = divmod(ns, _NS)
+    header.frame_id = frame
+
+
+def _new_twist(ts: Any) -> Any:
     vec = ts.types["geometry_msgs/msg/Vector3"]
-    msg = ts.types[TWIST](linear=vec(x=v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=omega))
-    return bytes(ts.serialize_cdr(msg, TWIST))
+    return ts.types[TWIST](linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0))
+
+
+def encode_twist(v: float, omega: float, distro: str = DEFAULT_DISTRO) -> bytes:
+    msg = _message(distro, TWIST, _new_twist)
+    msg.linear.x, msg.angular.z = v, omega
+    return bytes(typestore(distro).serialize_cdr(msg, TWIST))
 
 
 def decode_twist(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[float, float]:
@@ -205,6 +235,25 @@ class Pose2D:
     omega: float
 
 
+def _new_odometry(ts: Any) -> Any:
+    t = ts.types
+    return t[ODOMETRY](
+        header=_header(ts, 0, ""),
+        child_frame_id="",
+        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_new_pose(ts), covariance=np.zeros(36)),
+        twist=t["geometry_msgs/msg/TwistWithCovariance"](
+            twist=_new_twist(ts), covariance=np.zeros(36)
+        ),
+    )
+
+
+def _new_pose(ts: Any) -> Any:
+    t = ts.types
+    return t["geometry_msgs/msg/Pose"](
+        position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0), orientation=_yaw(ts, 0.0)
+    )
+
+
 def encode_odometry(
     pose: Pose2D,
     frame: str,
@@ -214,30 +263,17 @@ def encode_odometry(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """An Odometry message; the pose covariance carries the stated x, y and yaw variances."""
-    ts = typestore(distro)
-    t = ts.types
-    cov = np.zeros(36)
+    msg = _message(distro, ODOMETRY, _new_odometry)
+    _set_stamp(msg.header, pose.stamp_ns, frame)
+    msg.child_frame_id = child
+    p = msg.pose.pose
+    p.position.x, p.position.y = pose.x, pose.y
+    _set_yaw(p.orientation, pose.theta)
+    cov = msg.pose.covariance
     cov[0] = cov[7] = position_var
     cov[35] = heading_var
-    vec = t["geometry_msgs/msg/Vector3"]
-    msg = t[ODOMETRY](
-        header=_header(ts, pose.stamp_ns, frame),
-        child_frame_id=child,
-        pose=t["geometry_msgs/msg/PoseWithCovariance"](
-            pose=t["geometry_msgs/msg/Pose"](
-                position=t["geometry_msgs/msg/Point"](x=pose.x, y=pose.y, z=0.0),
-                orientation=_yaw(ts, pose.theta),
-            ),
-            covariance=cov,
-        ),
-        twist=t["geometry_msgs/msg/TwistWithCovariance"](
-            twist=t[TWIST](
-                linear=vec(x=pose.v, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=pose.omega)
-            ),
-            covariance=np.zeros(36),
-        ),
-    )
-    return bytes(ts.serialize_cdr(msg, ODOMETRY))
+    msg.twist.twist.linear.x, msg.twist.twist.angular.z = pose.v, pose.omega
+    return bytes(typestore(distro).serialize_cdr(msg, ODOMETRY))
 
 
 def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
@@ -288,15 +324,15 @@ def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]
 def encode_pose_stamped(
     stamp_ns: int, frame: str, x: float, y: float, theta: float, distro: str = DEFAULT_DISTRO
 ) -> bytes:
-    ts = typestore(distro)
-    t = ts.types
-    msg = t[POSE_STAMPED](
-        header=_header(ts, stamp_ns, frame),
-        pose=t["geometry_msgs/msg/Pose"](
-            position=t["geometry_msgs/msg/Point"](x=x, y=y, z=0.0), orientation=_yaw(ts, theta)
-        ),
+    msg = _message(
+        distro,
+        POSE_STAMPED,
+        lambda ts: ts.types[POSE_STAMPED](header=_header(ts, 0, ""), pose=_new_pose(ts)),
     )
-    return bytes(ts.serialize_cdr(msg, POSE_STAMPED))
+    _set_stamp(msg.header, stamp_ns, frame)
+    msg.pose.position.x, msg.pose.position.y = x, y
+    _set_yaw(msg.pose.orientation, theta)
+    return bytes(typestore(distro).serialize_cdr(msg, POSE_STAMPED))
 
 
 def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float, float]:
@@ -305,6 +341,19 @@ def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int,
     p = msg.pose.position
     _finite(POSE_STAMPED, p.x, p.y)
     return _ns(msg.header.stamp), float(p.x), float(p.y)
+
+
+def _new_tf(ts: Any) -> Any:
+    t = ts.types
+    tr = t["geometry_msgs/msg/TransformStamped"](
+        header=_header(ts, 0, ""),
+        child_frame_id="",
+        transform=t["geometry_msgs/msg/Transform"](
+            translation=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+            rotation=_yaw(ts, 0.0),
+        ),
+    )
+    return t[TF](transforms=[tr])
 
 
 def encode_tf(
@@ -317,14 +366,10 @@ def encode_tf(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """A TFMessage with one planar transform parent -> child."""
-    ts = typestore(distro)
-    t = ts.types
-    tr = t["geometry_msgs/msg/TransformStamped"](
-        header=_header(ts, stamp_ns, parent),
-        child_frame_id=child,
-        transform=t["geometry_msgs/msg/Transform"](
-            translation=t["geometry_msgs/msg/Vector3"](x=x, y=y, z=0.0),
-            rotation=_yaw(ts, theta),
-        ),
-    )
-    return bytes(ts.serialize_cdr(t[TF](transforms=[tr]), TF))
+    msg = _message(distro, TF, _new_tf)
+    tr = msg.transforms[0]
+    _set_stamp(tr.header, stamp_ns, parent)
+    tr.child_frame_id = child
+    tr.transform.translation.x, tr.transform.translation.y = x, y
+    _set_yaw(tr.transform.rotation, theta)
+    return bytes(typestore(distro).serialize_cdr(msg, TF))
