@@ -35,6 +35,11 @@ from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
 STARTUP_BATCH = 4  # robot processes started at once
+ROBOT_NICE = 10
+"""Niceness of the robot processes: when the machine is short of cores (many robots on
+few), the scheduler shares it by weight, and one controller at the default priority
+among N robots at it would get 1 / (N + 1) of the machine for N times a robot's work;
+at niceness 10 a robot weighs about a tenth of the controller (and of the recorder)."""
 
 
 @dataclass(frozen=True)
@@ -78,11 +83,18 @@ def write_credentials(folder: Path) -> Path:
 class _Child:
     """One node process: its stdin for the start line, a thread reading its stdout."""
 
-    def __init__(self, name: str, argv: list[str], log: IO[str]) -> None:
+    def __init__(self, name: str, argv: list[str], log: IO[str], nice: int = 0) -> None:
         self.name = name
         self.proc = subprocess.Popen(
             argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True
         )
+        if nice:
+            try:  # from here, not in the child before exec: this process has threads
+                os.setpriority(
+                    os.PRIO_PROCESS, self.proc.pid, os.getpriority(os.PRIO_PROCESS, 0) + nice
+                )
+            except (AttributeError, OSError):  # no priorities on this system
+                pass
         self.ready = threading.Event()
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -196,7 +208,7 @@ def launch(
             for first in range(0, setup.n, STARTUP_BATCH):
                 batch = {}
                 for i in range(first, min(first + STARTUP_BATCH, setup.n)):
-                    batch[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log)
+                    batch[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log, ROBOT_NICE)
                 children.update(batch)
                 _wait_ready(batch, ready_timeout)
             start = time.time() + 1.0
@@ -269,7 +281,7 @@ def _run_faults(
             i = faults.kill_robot[0]
             x, y, th = recorder.last_pose(i)
             events["restart_spawned"] = clock.now() - start
-            child = _Child(f"robot_{i}", robot_argv(i, f"{x!r},{y!r},{th!r}"), log)
+            child = _Child(f"robot_{i}", robot_argv(i, f"{x!r},{y!r},{th!r}"), log, ROBOT_NICE)
             children[f"robot_{i}"] = child
             if not child.ready.wait(ready_timeout):
                 raise RuntimeError(f"restarted robot_{i} was not ready")
