@@ -206,7 +206,7 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
         "machine's 1-minute load average (2 cores) before and after each launch. CPU ms per",
         "tick: a process's CPU time (all its threads, the transport's included) over its",
         "ticking loop, divided by the ticks; meaningful on a shared machine, where the wall",
-        "figures are not. 20 Hz gives 100 ms of CPU per tick on 2 cores for every process.",
+        "figures are not. At 20 Hz, 2 cores offer 100 ms of CPU per tick to all processes.",
         "",
     ]
     return "\n".join(lines)
