@@ -218,8 +218,9 @@ def main() -> int:
     args = parser.parse_args()
     parts = args.only or list(PARTS)
     print("# Runtime benchmarks\n")
-    print(f"Machine: {describe_machine()}; **2 cores shared** with other work while measured, ")
-    print("so every process of a launch (1 controller, N robots, the recorder) competes for them.")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"Machine: {describe_machine()}; load average {load} at the start. Every process of")
+    print("a launch (1 controller, N robots, the recorder) shares these cores.")
     print("Command: `make bench-runtime` (`python benchmarks/runtime.py`).\n")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -230,7 +231,8 @@ def main() -> int:
                 continue
             t0 = time.time()
             print(fn(folder))
-            print(f"({time.time() - t0:.0f} s)\n", flush=True)
+            load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+            print(f"({time.time() - t0:.0f} s; load average {load} after)\n", flush=True)
     return 0
 
 
