@@ -6,6 +6,16 @@ rosbag2 directory with one MCAP file of stock ROS 2 messages; see
 dependency (``pip install 'formation-control[record]'``).
 """
 
-from formation_control.record.rosbag import write_rosbag
+from typing import Any
 
 __all__ = ["write_rosbag"]
+
+
+def __getattr__(name: str) -> Any:
+    # loaded on first use: the runtime's wire format needs only record.distro and
+    # record.messages, and a robot process must not load the simulator behind the writer
+    if name == "write_rosbag":
+        from formation_control.record.rosbag import write_rosbag
+
+        return write_rosbag
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,6 +19,7 @@ message of its type or that carries a non-finite number: the caller drops and co
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import struct
@@ -284,20 +285,18 @@ def encode_range(
     variance: float = 0.0,
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
-    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field."""
-    ts = typestore(distro)
-    cls = ts.types[RANGE]
-    fields = {
-        "header": _header(ts, stamp_ns, frame),
-        "radiation_type": 0,
-        "field_of_view": field_of_view,
-        "min_range": min_range,
-        "max_range": max_range,
-        "range": reading,
-    }
-    if "variance" in cls.__dataclass_fields__:
-        fields["variance"] = variance
-    return bytes(ts.serialize_cdr(cls(**fields), RANGE))
+    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field
+    (built as recordings build it, :class:`formation_control.record.messages.Messages`)."""
+    m = _messages(distro)
+    header = m.header(stamp_ns, frame)
+    return m.serialize(m.range(header, reading, field_of_view, min_range, max_range, variance))
+
+
+@functools.cache
+def _messages(distro: str) -> Any:
+    from formation_control.record.messages import Messages
+
+    return Messages(distro)
 
 
 def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]:
