@@ -46,6 +46,7 @@ from typing import IO, Any
 
 from formation_control import atomic
 from formation_control.bench import controllers as registry
+from formation_control.sweep.progress import trial_bar
 from formation_control.sweep.stats import wilson
 
 TRAPS_MODULE = "formation_control.traps"
@@ -307,7 +308,8 @@ def run_traps(
     atomic.write_bytes(csv_path, _header() + b"".join(_line(r) for r in kept))
 
     start = time.perf_counter()
-    bar = _bar(len(todo) + len(kept), len(kept), progress, stream)
+    total = len(todo) + len(kept)
+    bar = trial_bar(total, len(kept), "traps", "0 successes", stream) if progress else None
     successes = sum(int(r["success"]) for r in kept)
     interrupted = False
     results = _execute(todo, workers, scheduler, module, duration, out, stream, progress)
@@ -331,26 +333,6 @@ def run_traps(
         rows = read_results(csv_path)[0]
         write_summary(rows, out, fams, ctrls, table, trials, skipped, wall, interrupted, len(kept))
     return out
-
-
-def _bar(total: int, initial: int, progress: bool, stream: IO[str]) -> Any:
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    live = bool(getattr(stream, "isatty", lambda: False)())
-    return tqdm(
-        total=total,
-        initial=initial,
-        desc="traps",
-        unit="trial",
-        file=stream,
-        mininterval=0.5 if live else 10.0,
-        dynamic_ncols=live,
-        bar_format="{desc}: {n}/{total} trials |{bar}| {percentage:3.0f} % "
-        "[{elapsed}<{remaining}{postfix}]",
-        postfix="0 successes",
-    )
 
 
 def _execute(

@@ -20,6 +20,7 @@ from typing import IO, Any
 from formation_control.sweep import results
 from formation_control.sweep.engine import engine
 from formation_control.sweep.plan import Plan
+from formation_control.sweep.progress import trial_bar
 from formation_control.sweep.trial import TaskSpec, first_line, run_task
 
 __all__ = ["SweepRun", "run_sweep"]
@@ -40,25 +41,6 @@ class SweepRun:
     failed_tasks: int
     wall_s: float
     dashboard: str | None
-
-
-def _bar(total: int, initial: int, tasks: int, tasks_done: int, stream: IO[str]) -> Any:
-    from tqdm import tqdm
-
-    live = bool(getattr(stream, "isatty", lambda: False)())
-    return tqdm(
-        total=total,
-        initial=initial,
-        desc="sweep",
-        unit="trial",
-        file=stream,
-        mininterval=0.5 if live else 10.0,
-        dynamic_ncols=live,
-        smoothing=0.05,
-        bar_format="{desc}: {n}/{total} trials |{bar}| {percentage:3.0f} % "
-        "[{elapsed}<{remaining}, {rate_fmt}{postfix}]",
-        postfix=f"tasks {tasks_done}/{tasks}",
-    )
 
 
 def run_sweep(
@@ -112,7 +94,11 @@ def run_sweep(
     with engine(scheduler, workers, log_dir, dashboard_address) as eng:
         if eng.dashboard and progress:
             print(f"dask dashboard: {eng.dashboard}", file=stream, flush=True)
-        bar = _bar(plan.trials, kept_trials, len(tasks), len(done), stream) if progress else None
+        bar = (
+            trial_bar(plan.trials, kept_trials, "sweep", f"tasks {len(done)}/{len(tasks)}", stream)
+            if progress
+            else None
+        )
         try:
             for task, rows, error in eng.run(run_task, todo, name="sweep-task"):
                 if error is not None:
