@@ -29,6 +29,7 @@ from formation_control.runtime.clock import WallClock  # noqa: E402
 from formation_control.runtime.launch import _Child  # noqa: E402
 from formation_control.runtime.ros2_bus import Ros2Bus  # noqa: E402
 from formation_control.runtime.transport import TransportConfig  # noqa: E402
+from launch_checks import assert_launch_matches_run  # noqa: E402
 
 DOMAIN = 100 + os.getpid() % 100
 
@@ -239,18 +240,7 @@ def test_formation_launch_over_ros2_matches_formation_run(tmp_path):
     assert main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"]) == 0
     argv = ["launch", str(path), "--out", str(tmp_path / "launch"), "--transport", "ros2"]
     assert main([*argv, "--quiet"]) == 0
-    ran = json.loads((tmp_path / "run" / "summary.json").read_text())
-    launched = json.loads((tmp_path / "launch" / "summary.json").read_text())
-    assert launched["steps"] == ran["steps"] == 120
-    assert launched["collision_steps"] == {"robot_robot": 0, "robot_obstacle": 0}
-    assert launched["limit_violations"] == 0
-    for i in map(str, range(1, 6)):
-        a, b = ran["tracking_error_mm"][i]["rms"], launched["tracking_error_mm"][i]["rms"]
-        assert abs(b - a) <= 0.2 * a + 0.5  # within 20 % (and half a mm of rounding)
-    rt = json.loads((tmp_path / "launch" / "runtime.json").read_text())
-    assert rt["robots_reporting"] == 5
-    assert rt["commands"]["accepted"] >= 0.95 * 5 * 120
-    assert rt["commands"]["malformed"] == 0 and rt["states"]["malformed"] == 0
+    assert_launch_matches_run(tmp_path / "run", tmp_path / "launch", robots=5, steps=120)
 
 
 def test_the_bus_refuses_definitions_of_another_distro():

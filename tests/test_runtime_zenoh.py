@@ -3,7 +3,6 @@ authentication, ROS 2 graph tokens, and one short launched run against the simul
 
 from __future__ import annotations
 
-import json
 import time
 
 import pytest
@@ -14,6 +13,7 @@ from formation_control.runtime import names, wire  # noqa: E402
 from formation_control.runtime.clock import WallClock  # noqa: E402
 from formation_control.runtime.launch import free_port, write_credentials  # noqa: E402
 from formation_control.runtime.transport import TransportConfig, ZenohBus  # noqa: E402
+from launch_checks import assert_launch_matches_run  # noqa: E402
 
 
 def _wait(pred, timeout=10.0):
@@ -110,18 +110,7 @@ def test_formation_launch_matches_formation_run(tmp_path):
     scenario.write_text(text)
     assert main(["run", str(scenario), "--out", str(tmp_path / "run"), "--quiet"]) == 0
     assert main(["launch", str(scenario), "--out", str(tmp_path / "launch"), "--quiet"]) == 0
-    ran = json.loads((tmp_path / "run" / "summary.json").read_text())
-    launched = json.loads((tmp_path / "launch" / "summary.json").read_text())
-    assert launched["steps"] == ran["steps"] == 120
-    assert launched["collision_steps"] == {"robot_robot": 0, "robot_obstacle": 0}
-    assert launched["limit_violations"] == 0
-    for i in map(str, range(1, 6)):
-        a, b = ran["tracking_error_mm"][i]["rms"], launched["tracking_error_mm"][i]["rms"]
-        assert abs(b - a) <= 0.2 * a + 0.5  # within 20 % (and half a mm of rounding)
-    rt = json.loads((tmp_path / "launch" / "runtime.json").read_text())
-    assert rt["robots_reporting"] == 5
-    assert rt["commands"]["accepted"] >= 0.95 * 5 * 120
-    assert rt["commands"]["malformed"] == 0 and rt["states"]["malformed"] == 0
+    assert_launch_matches_run(tmp_path / "run", tmp_path / "launch", robots=5, steps=120)
 
 
 @pytest.mark.parametrize(
