@@ -16,10 +16,10 @@ import numpy as np
 
 from formation_control import formation, geometry
 from formation_control.control.fleet import FleetController
-from formation_control.params import RobotParams, preset
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.state import FleetState, SlotTargets
 
 
 def fleet(n: int) -> tuple[FleetState, SlotTargets, np.ndarray, np.ndarray]:

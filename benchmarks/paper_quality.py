@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from formation_control import experiments
-from formation_control.params import DEFAULT
+from formation_control.model import DEFAULT
+from formation_control.scenario import experiments
 from formation_control.sim import metrics
 from formation_control.sim.simulator import simulate
 

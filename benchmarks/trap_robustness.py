@@ -43,8 +43,8 @@ VARIANTS = ("base", "nudge", "generic")
 
 
 def _trial(args: tuple[str, str, int, float]) -> dict:
-    from formation_control import traps
     from formation_control.bench import controllers as registry
+    from formation_control.scenario import trap_families as traps
     from formation_control.sim.simulator import simulate
 
     family, scenario, trial, nudge = args
@@ -67,8 +67,8 @@ def _trial(args: tuple[str, str, int, float]) -> dict:
 def run(variant: str, trials: range, jobs: int, out: Path) -> None:
     if variant == "generic" and any(os.environ.get(k) != v for k, v in GENERIC_ENV.items()):
         os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, **GENERIC_ENV})
-    from formation_control import traps
     from formation_control.bench.machine import describe_machine
+    from formation_control.scenario import trap_families as traps
 
     nudge = NUDGE_M if variant == "nudge" else 0.0
     jobs_list = [
@@ -92,7 +92,7 @@ def run(variant: str, trials: range, jobs: int, out: Path) -> None:
 
 
 def report(out: Path) -> None:
-    from formation_control.bench.traps import wilson
+    from formation_control.sweep.stats import wilson
 
     tables = {}
     for v in VARIANTS:

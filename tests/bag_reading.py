@@ -71,8 +71,8 @@ def stamp_ns(header: Any) -> int:
 def sonar_run(duration: float = 2.0) -> tuple[Any, Any]:
     """(setup, result) of the entity scenario with a ring of 4 sonars and the platform
     noise model, ``duration`` s (seed 0): every topic of a recording has messages."""
-    from formation_control.experiments import entity
-    from formation_control.params import preset
+    from formation_control.model import preset
+    from formation_control.scenario.experiments import entity
     from formation_control.sim.noise import PLATFORM
     from formation_control.sim.sensors import SensorSuite, SonarRing
     from formation_control.sim.simulator import simulate

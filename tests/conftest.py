@@ -13,11 +13,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from formation_control.geometry import Shapes, empty_shapes  # noqa: E402
-from formation_control.params import RobotParams  # noqa: E402
+from formation_control.model import RobotParams  # noqa: E402
+from formation_control.model.state import FleetState  # noqa: E402
 from formation_control.sim.noise import IDEAL  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult  # noqa: E402
-from formation_control.state import FleetState  # noqa: E402
 
 
 def tiny_setup(

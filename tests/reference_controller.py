@@ -28,13 +28,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 import reference_safety
-from formation_control import (
-    geometry,
-    navigate,
-)
+from formation_control import geometry
 from formation_control.control.memory import ControllerMemory, Diagnostics
-from formation_control.params import ControllerParams, RobotParams
-from formation_control.state import FleetState, SlotTargets, WheelCommand
+from formation_control.model import ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets, WheelCommand
+from formation_control.rules import roadmap as navigate
 from numpy_ref import assign as swap_assign
 from numpy_ref import conflict, corners, dynamics, estimate, forces, reciprocal, safety
 from numpy_ref.neighbours import neighbour_pairs

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from formation_control.experiments import entity
-from formation_control.params import RobotParams, preset
+from formation_control.model import RobotParams, preset
+from formation_control.scenario.experiments import entity
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult, simulate
 from formation_control.viz.animate import animate, frame_times, render_frame

@@ -10,10 +10,10 @@ import pytest
 
 import formation_control as fc
 from formation_control import api
+from formation_control.model.state import WheelCommand
 from formation_control.scenario import load_builtin
 from formation_control.sim import metrics
 from formation_control.sim.simulator import SimResult, simulate
-from formation_control.state import WheelCommand
 
 
 def _same(a: SimResult, b: SimResult) -> None:

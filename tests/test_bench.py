@@ -1,7 +1,7 @@
 """The trap benchmark: the controller registry, ORCA through pyrvo, the runner and its CLI.
 
 The runner is tested against a stub trap module written by this file (so it does not
-depend on the trap scenarios), and, when ``formation_control.traps`` exists, on a
+depend on the trap scenarios), and, when ``formation_control.scenario.trap_families`` exists, on a
 reduced real benchmark.
 """
 
@@ -19,35 +19,36 @@ import pytest
 
 from formation_control import geometry
 from formation_control.bench import controllers as registry
-from formation_control.bench import traps as runner
+from formation_control.bench import trap_runner as runner
 from formation_control.cli.main import main
-from formation_control.params import RobotParams, preset
-from formation_control.reference import PolylineLeader
+from formation_control.formation.leader import PolylineLeader
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState
 from formation_control.sim import metrics
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
-from formation_control.state import FleetState
 
-HAVE_TRAPS = importlib.util.find_spec("formation_control.traps") is not None
+HAVE_TRAPS = importlib.util.find_spec("formation_control.scenario.trap_families") is not None
 REQUIRED = {
     "family", "scenario", "controller", "trial", "success", "collision", "deadlock",
     "time_s", "min_clearance_m",
 }  # fmt: skip
 
 STUB = '''
-"""A stand-in for formation_control.traps: two robots follow a short straight leader."""
+"""A stand-in for formation_control.scenario.trap_families: two robots follow a short
+straight leader."""
 from dataclasses import dataclass
 
 import numpy as np
 
 from formation_control.geometry import circle, empty_shapes
-from formation_control.params import RobotParams, preset
-from formation_control.reference import PolylineLeader
+from formation_control.model import RobotParams, preset
+from formation_control.formation.leader import PolylineLeader
 from formation_control.sim import metrics
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState
+from formation_control.model.state import FleetState
 
 FAMILIES = {"line": ("line_a", "line_b"), "pair": ("pair_a",), "broken": ("broken_a",)}
 
@@ -304,8 +305,10 @@ def _one_error_line(err: str) -> str:
 
 @pytest.fixture
 def stub_as_traps(stub, monkeypatch):
-    """The stub installed as formation_control.traps (this process only)."""
-    monkeypatch.setitem(sys.modules, "formation_control.traps", importlib.import_module(stub))
+    """The stub installed as formation_control.scenario.trap_families (this process only)."""
+    monkeypatch.setitem(
+        sys.modules, "formation_control.scenario.trap_families", importlib.import_module(stub)
+    )
 
 
 @pytest.mark.parametrize(
@@ -350,13 +353,13 @@ def test_cli_runs_the_stub(stub_as_traps, tmp_path, capsys):
 # ----------------------------------------------------------------- the real trap scenarios
 
 
-NO_TRAPS = "formation_control.traps is not written yet"
+NO_TRAPS = "formation_control.scenario.trap_families is not written yet"
 
 
 @pytest.mark.skipif(not HAVE_TRAPS, reason=NO_TRAPS)
 def test_real_reduced_benchmark(tmp_path):
     """collinear and door, every controller, 2 trials cut to 4 s of simulated time."""
-    from formation_control import traps
+    from formation_control.scenario import trap_families as traps
 
     fams = ["collinear", "door"]
     ctrls = list(registry.DEFAULT_CONTROLLERS)
@@ -464,7 +467,7 @@ def test_resume_replaces_the_file_and_never_truncates_it_in_place(stub, tmp_path
     path = out / "results.csv"
     before = path.read_bytes()
     # a kill just before the new file is renamed onto the old one
-    from formation_control import atomic
+    from formation_control.outputs import atomic
 
     def killed(src, dst):
         raise KeyboardInterrupt

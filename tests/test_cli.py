@@ -14,7 +14,7 @@ import pytest
 from formation_control import __version__, geometry
 from formation_control.cli.main import main
 from formation_control.cli.reproduce import Progress
-from formation_control.report import OUTPUT_FILES, write_outputs
+from formation_control.outputs.run_files import OUTPUT_FILES, write_outputs
 from formation_control.sim import metrics
 
 SUMMARY_KEYS = {
@@ -90,7 +90,7 @@ def test_reproduce_simulation(tmp_path, capsys):
 
 
 def test_params_prints_every_parameter_grouped_with_units(capsys):
-    from formation_control.params import GROUPS, ControllerParams, describe, summary
+    from formation_control.model import GROUPS, ControllerParams, describe, summary
 
     assert main(["params"]) == 0
     out = capsys.readouterr().out
@@ -199,7 +199,7 @@ def test_progress_modes():
 
 def test_core_imports_do_not_load_matplotlib():
     code = (
-        "import sys; import formation_control.report, formation_control.sim.metrics, "
+        "import sys; import formation_control.outputs.run_files, formation_control.sim.metrics, "
         "formation_control.cli.main; print('matplotlib' in sys.modules)"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

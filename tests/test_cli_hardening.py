@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
-from formation_control import atomic
 from formation_control.cli.main import main
+from formation_control.outputs import atomic
 from formation_control.scenario import builtin_text
 from formation_control.scenario.yamlread import CoreDumper, compose
 
@@ -116,7 +116,7 @@ def test_run_into_earlier_results_needs_force_and_then_clears_them(scenario, tmp
 
 
 def test_a_failure_while_running_is_one_line_and_status_1(scenario, tmp_path, capsys, monkeypatch):
-    from formation_control import pipeline
+    from formation_control.outputs import write_run as pipeline
 
     def broken(*args, **kwargs):
         raise RuntimeError("the simulator broke\nsecond line")
@@ -138,7 +138,7 @@ def test_a_failure_while_running_is_one_line_and_status_1(scenario, tmp_path, ca
 
 
 def test_out_of_memory_is_one_line(scenario, tmp_path, capsys, monkeypatch):
-    from formation_control import pipeline
+    from formation_control.outputs import write_run as pipeline
 
     def hungry(*args, **kwargs):
         raise MemoryError
@@ -149,7 +149,7 @@ def test_out_of_memory_is_one_line(scenario, tmp_path, capsys, monkeypatch):
 
 
 def test_a_write_that_fails_is_status_1(scenario, tmp_path, capsys, monkeypatch):
-    from formation_control import report
+    from formation_control.outputs import run_files as report
 
     def full(*args, **kwargs):
         raise OSError(28, "No space left on device")
@@ -192,7 +192,7 @@ def test_replacing_keeps_the_old_file_until_the_new_one_is_whole(tmp_path):
 
 
 def test_parquet_without_pyarrow(scenario, tmp_path, capsys, monkeypatch):
-    from formation_control import tidy
+    from formation_control.outputs import parquet_table as tidy
 
     monkeypatch.setattr(tidy, "available", lambda: False)
     out = tmp_path / "o"

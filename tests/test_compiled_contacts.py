@@ -12,9 +12,10 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import ConvexHull
 
-from formation_control import geometry, traps
-from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams
+from formation_control import geometry
+from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams
 from formation_control.rules import contacts
+from formation_control.scenario import trap_families as traps
 from numpy_ref import corners
 from numpy_ref.neighbours import neighbour_pairs
 from reference_controller import BodyPairs, ReferenceController, obstacle_clearance

@@ -14,11 +14,13 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial import ConvexHull
 
-from formation_control import geometry, navigate, traps
-from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams
+from formation_control import geometry
+from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.rules import detours, relaxation
+from formation_control.rules import roadmap as navigate
+from formation_control.scenario import trap_families as traps
 from formation_control.scenario.library import load_builtin
-from formation_control.state import FleetState, SlotTargets
 from numpy_ref import relax
 from reference_controller import ControllerMemory, ReferenceController
 

@@ -18,7 +18,7 @@ from formation_control.laws import dynamics as D
 from formation_control.laws import neighbours as NB
 from formation_control.laws import obstacles as O
 from formation_control.laws import resultant as R
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
 from numpy_ref import conflict, dynamics, forces
 from reference_controller import ReferenceController
 

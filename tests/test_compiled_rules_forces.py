@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from formation_control.geometry import Shapes
-from formation_control.params import DEFAULT, RobotParams, preset
+from formation_control.model import DEFAULT, RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.rules import contact, escape, estimator, exchange, knot, passing
-from formation_control.state import FleetState, SlotTargets
 from numpy_ref import assign, conflict, estimate, forces
 from reference_controller import BodyPairs, ReferenceController
 

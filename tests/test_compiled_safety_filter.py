@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.optimize import linprog
 
-from formation_control import safety_kernels
-from formation_control.params import DEFAULT, RobotParams
+from formation_control.model import DEFAULT, RobotParams
+from formation_control.rules import closest_feasible as safety_kernels
 from formation_control.rules import safety_filter as sf
 from formation_control.rules import safety_lp
 from numpy_ref import safety

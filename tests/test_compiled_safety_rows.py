@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
-from formation_control.params import RobotParams, preset
+from formation_control.model import RobotParams, preset
 from formation_control.rules import orca, safety_rows
 from numpy_ref import reciprocal, safety
 from numpy_ref.neighbours import neighbour_pairs

@@ -1,6 +1,6 @@
 """The compiled simulator hot path: arc kinematics, the motor drivers and the plant
-(kinematics.py, sim/plant.py), the leaders' speed profile and path, and the slot
-targets (reference.py): hand values, and agreement with the numpy formulas they
+(geometry/arcs.py, sim/plant.py), the leaders' speed profile and path, and the slot
+targets (formation/leader.py): hand values, and agreement with the numpy formulas they
 replaced (kept below as test-only references, the code as it stood before the port)."""
 
 from __future__ import annotations
@@ -11,16 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control.kinematics import (
-    arc_motion,
-    integrate_arcs,
-    integrate_body,
-    integrate_unicycle,
-    wrap_angle,
-)
-from formation_control.laws.dynamics import body_velocity_robot
-from formation_control.params import RobotParams
-from formation_control.reference import (
+from formation_control.formation.leader import (
     LeaderSet,
     PolylineLeader,
     leader_at,
@@ -30,6 +21,16 @@ from formation_control.reference import (
     slot_targets,
     trapezoid,
 )
+from formation_control.geometry.arcs import (
+    arc_motion,
+    integrate_arcs,
+    integrate_body,
+    integrate_unicycle,
+    wrap_angle,
+)
+from formation_control.laws.dynamics import body_velocity_robot
+from formation_control.model import RobotParams
+from formation_control.model.state import FleetState
 from formation_control.sim.noise import PLATFORM
 from formation_control.sim.plant import (
     DiffDrivePlant,
@@ -38,7 +39,6 @@ from formation_control.sim.plant import (
     step_plant,
     wheel_limit,
 )
-from formation_control.state import FleetState
 
 PI = math.pi
 EXACT = {"rtol": 0, "atol": 1e-12}

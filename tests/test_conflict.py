@@ -11,10 +11,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import geometry, params
+from formation_control import geometry
+from formation_control import model as params
 from formation_control.control.fleet import FleetController
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.sim.plant import integrate_unicycle
-from formation_control.state import FleetState, SlotTargets
 from numpy_ref import conflict
 
 PROP = settings(max_examples=60, deadline=None)

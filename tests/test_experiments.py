@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from formation_control.experiments import EXPERIMENTS
-from formation_control.params import preset
+from formation_control.model import preset
+from formation_control.scenario.experiments import EXPERIMENTS
 from formation_control.sim import metrics
 from formation_control.sim.simulator import simulate
 

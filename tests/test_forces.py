@@ -11,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from formation_control import geometry, params
+from formation_control import geometry
+from formation_control import model as params
 from formation_control.control.fleet import FleetController
-from formation_control.state import FleetState, SlotTargets
+from formation_control.model.state import FleetState, SlotTargets
 from numpy_ref import forces
 from numpy_ref.neighbours import neighbour_pairs
 from reference_controller import obstacle_clearance

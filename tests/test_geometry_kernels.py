@@ -1,7 +1,7 @@
 """The compiled distance kernel against the numpy reference, output by output.
 
 ``geometry.polygon_distance`` and ``geometry.clearance`` run the numba kernels of
-``geometry_kernels``; ``geometry.polygon_distance_numpy`` is the vectorised reference.  Every
+``geometry.kernels``; ``geometry.polygon_distance_numpy`` is the vectorised reference.  Every
 output (distance, both points, normal) must agree to 1e-12 m on every kind of input,
 degenerate ones and ties included.
 """
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import geometry as g
-from formation_control import geometry_kernels as gk
+from formation_control.geometry import kernels as gk
 
 TOL = 1e-12  # m (and unit-vector components)
 

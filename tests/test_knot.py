@@ -12,8 +12,8 @@ from scipy.sparse.csgraph import connected_components
 
 from formation_control.control.fleet import FleetController
 from formation_control.geometry import empty_shapes
-from formation_control.params import DEFAULT, RobotParams, preset
-from formation_control.state import FleetState, SlotTargets
+from formation_control.model import DEFAULT, RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from numpy_ref import conflict
 
 TOUCH = DEFAULT.knot.touch

@@ -12,48 +12,31 @@ from pathlib import Path
 import formation_control
 
 LAYERS: list[set[str]] = [
-    # 0: data and geometry
-    {
-        "atomic",
-        "params",
-        "state",
-        "geometry_kernels",
-        "geometry",
-        "kinematics",
-        "formation",
-        "reference",
-    },  # fmt: skip
+    # 0: the data model (parameters, state), geometry and arcs, formations and leaders
+    {"model", "geometry", "formation"},
     # 1: the paper's equations; 2: the default's rules and the detour roadmap
     {"laws"},
-    {"rules", "navigate", "safety_kernels"},
+    {"rules"},
     # 3: the fleet step and controller
     {"control"},
     # 4: the simulator
     {"sim"},
-    # 5: scenarios, the fused kernel for large fleets of the paper preset
+    # 5: scenarios and the trap families, the fused kernel for large fleets of the paper preset
     {"scenario", "swarm"},
-    # 6: everything that uses a simulation
-    {
-        "experiments",
-        "traps",
-        "pipeline",
-        "report",
-        "tidy",
-        "record",
-        "viz",
-        "bench",
-        "api",
-        "sweep",
-    },
-    # 7: the runtime (controller and robot processes over Zenoh)
+    # 6: everything that uses a simulation: output files, recordings, pictures, benchmarks,
+    # the Python API, sweeps
+    {"outputs", "record", "viz", "bench", "api", "sweep"},
+    # 7: the runtime (controller and robot processes over Zenoh or ROS 2)
     {"runtime"},
     # 8: the command line, and the package's face (its __init__ loads the API lazily)
     {"cli", "__main__", "__init__"},
 ]
-# the numpy references of the equations and rules, used only by the tests' reference
-# controller; production code must not import them
-REFERENCES = {"forces", "conflict", "dynamics", "assign", "relax", "reciprocal", "corners",
-              "safety", "estimate", "neighbours"}  # fmt: skip
+TOP_LEVEL_MODULES = {"__init__", "__main__", "api"}
+"""The only modules outside a folder: the package's face and the API it loads."""
+MAX_LINES = 450
+"""No module runs past about 400 lines."""
+LONG = {"swarm/kernel.py"}
+"""The paper-only fused kernel, which the one fleet step is to replace."""
 
 ROOT = Path(formation_control.__file__).parent
 
@@ -95,23 +78,33 @@ def _modules() -> list[tuple[str, Path]]:
 
 
 def test_every_module_has_a_layer():
-    units = {u for u, _ in _modules()} - REFERENCES
-    for u in units:
+    for u in {u for u, _ in _modules()}:
         _layer(u)
+
+
+def test_modules_live_in_folders():
+    flat = {p.stem for p in ROOT.glob("*.py")}
+    assert flat == TOP_LEVEL_MODULES
+
+
+def test_no_module_runs_long():
+    long = [
+        f"{path.relative_to(ROOT)}: {n} lines"
+        for _, path in _modules()
+        if (n := len(path.read_text().splitlines())) > MAX_LINES
+        and str(path.relative_to(ROOT)) not in LONG
+    ]
+    assert not long, "\n".join(long)
 
 
 def test_no_module_imports_a_higher_layer():
     bad = []
     for unit, path in _modules():
-        if unit in REFERENCES:
-            continue
         mine = _layer(unit)
         for other in _imports(path) - {unit}:
             if other == "__version__":
                 continue
-            if other in REFERENCES:
-                bad.append(f"{path.relative_to(ROOT)} imports the numpy reference {other}")
-            elif _layer(other) > mine:
+            if _layer(other) > mine:
                 bad.append(f"{path.relative_to(ROOT)} (layer {mine}) imports {other}")
     assert not bad, "\n".join(bad)
 
@@ -122,3 +115,18 @@ def test_the_walk_sees_imports():
         ROOT / "rules" / "contact.py"
     )
     assert "control" in _imports(ROOT / "sim" / "simulator.py")
+
+
+def test_verbs_do_not_import_the_entry_point():
+    # cli/main.py loads the verbs; a verb importing it back would be an import circle
+    circle = [
+        p.name
+        for p in (ROOT / "cli").glob("*.py")
+        if p.stem not in ("main", "__init__")
+        and any(
+            isinstance(n, ast.ImportFrom) and n.module == "formation_control.cli.main"
+            for n in ast.walk(ast.parse(p.read_text()))
+        )
+    ]
+    assert not circle
+    assert (ROOT / "cli" / "errors.py").exists()

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
+from formation_control.formation.leader import LeaderSet, PolylineLeader, slot_targets
 
 
 def _leaders() -> list[PolylineLeader]:

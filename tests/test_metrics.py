@@ -11,8 +11,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from formation_control import geometry
-from formation_control.params import RobotParams
-from formation_control.sim import metrics
+from formation_control.model import RobotParams
+from formation_control.sim import clearances, metrics
 
 # Robot footprints in these tests: 0.30 m long (along the heading) x 0.20 m wide.
 
@@ -97,7 +97,7 @@ def test_clearances_chunking_matches(make_setup, make_result, monkeypatch):
         metrics.robot_robot_clearance(result, setup),
         metrics.robot_obstacle_clearance(result, setup),
     )
-    monkeypatch.setattr(metrics, "_CHUNK_ROWS", 5)
+    monkeypatch.setattr(clearances, "_CHUNK_ROWS", 5)
     small = (
         metrics.robot_robot_clearance(result, setup),
         metrics.robot_obstacle_clearance(result, setup),
@@ -184,8 +184,8 @@ def test_recovery_time_waits_for_every_robot():
 
 
 def test_passing_time_is_when_the_rear_clears_the_far_side(make_setup, make_result):
+    from formation_control.formation.leader import PolylineLeader
     from formation_control.geometry import rectangle
-    from formation_control.reference import PolylineLeader
 
     # one 0.30 x 0.20 robot driving along y = 0.30 past a 0.2 m square at x = 1 (far side
     # x = 1.1); its rear (x - 0.15) clears the far side when x > 1.25

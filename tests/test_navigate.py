@@ -1,4 +1,4 @@
-"""Detours round obstacles (navigate.py): clearance field, nodes, shortest free paths."""
+"""Detours round obstacles (rules/roadmap.py): clearance field, nodes, shortest free paths."""
 
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control import geometry, navigate
+from formation_control import geometry
+from formation_control.rules import roadmap as navigate
 
 
 def _box(x0: float, y0: float, x1: float, y1: float) -> geometry.Shapes:

@@ -1,4 +1,4 @@
-"""Tests for formation_control.params: published values, derived quantities, bounds checks,
+"""Tests for formation_control.model: published values, derived quantities, bounds checks,
 parameter groups and paths, presets and the documentation rows."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import math
 
 import pytest
 
-from formation_control import params
-from formation_control.params import GROUPS, ControllerParams, RobotParams
+from formation_control import model as params
+from formation_control.model import GROUPS, ControllerParams, RobotParams
 
 CLASSES = (ControllerParams, RobotParams, *GROUPS.values())
 """Every class with declared fields (a group's messages read ControllerParams.<group>)."""
@@ -375,7 +375,7 @@ def test_the_controller_reads_the_reserve_in_all_three_places(monkeypatch) -> No
 
     import reference_controller as ctl
     from formation_control import geometry
-    from formation_control.state import FleetState, SlotTargets
+    from formation_control.model.state import FleetState, SlotTargets
 
     seen: dict[str, float] = {}
     real = (ctl.safety.constraints, ctl.navigate.build_roadmap, ctl.relax_slots)
@@ -416,16 +416,16 @@ def test_the_compiled_controller_reads_the_reserve_in_all_three_places(monkeypat
 
     from formation_control import geometry
     from formation_control.control import fleet
-    from formation_control.state import FleetState, SlotTargets
+    from formation_control.model.state import FleetState, SlotTargets
 
     seen: dict[str, float] = {}
-    real = fleet.navigate.build_roadmap
+    real = fleet.build_roadmap
 
     def build_roadmap(obstacles, clearance, node_clearance):
         seen["detours"] = clearance - rb.half_diagonal
         return real(obstacles, clearance, node_clearance)
 
-    monkeypatch.setattr(fleet.navigate, "build_roadmap", build_roadmap)
+    monkeypatch.setattr(fleet, "build_roadmap", build_roadmap)
     rb = RobotParams()
     state = FleetState.at_rest(np.array([[0.0, 0.0]]), np.zeros(1))
     z = np.zeros((1, 2))

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from formation_control import geometry
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
 
 PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "peers"
 

@@ -9,8 +9,8 @@ from numpy.testing import assert_allclose
 
 from formation_control.control.fleet import FleetController
 from formation_control.geometry import empty_shapes
-from formation_control.params import DEFAULT, RobotParams, preset
-from formation_control.state import FleetState, SlotTargets
+from formation_control.model import DEFAULT, RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from numpy_ref import assign, reciprocal, safety
 
 PROP = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])

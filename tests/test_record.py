@@ -16,14 +16,14 @@ pytest.importorskip("mcap_ros2.decoder")
 
 from bag_reading import Decoded, angle_diff, read_bag, stamp_ns, yaw  # noqa: E402
 from formation_control import geometry  # noqa: E402
-from formation_control.experiments import entity  # noqa: E402
 from formation_control.formation import outline_order  # noqa: E402
-from formation_control.params import preset  # noqa: E402
+from formation_control.model import preset  # noqa: E402
+from formation_control.model.state import FleetState  # noqa: E402
 from formation_control.record import write_rosbag  # noqa: E402
+from formation_control.scenario.experiments import entity  # noqa: E402
 from formation_control.sim.sensors import SensorSuite, SonarRing  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult, simulate  # noqa: E402
-from formation_control.state import FleetState  # noqa: E402
 
 DURATION = 3.0
 SAMPLES = 61  # 3 s at dt = 0.05 s, both ends included

@@ -18,8 +18,9 @@ from rosbags.interfaces import QosDurability, QosReliability  # noqa: E402
 from rosbags.rosbag2 import Reader  # noqa: E402
 
 from bag_reading import sonar_run, yaw  # noqa: E402
-from formation_control.kinematics import integrate_body  # noqa: E402
-from formation_control.params import RobotParams  # noqa: E402
+from formation_control.geometry.arcs import integrate_body  # noqa: E402
+from formation_control.model import RobotParams  # noqa: E402
+from formation_control.model.state import FleetState  # noqa: E402
 from formation_control.record import write_rosbag  # noqa: E402
 from formation_control.record.distro import typestore  # noqa: E402
 from formation_control.record.rosbag import TOPIC_QOS  # noqa: E402
@@ -28,7 +29,6 @@ from formation_control.sim.sensing import Sensing  # noqa: E402
 from formation_control.sim.sensors import Odometry, SensorSuite  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult  # noqa: E402
-from formation_control.state import FleetState  # noqa: E402
 
 
 def decode_all(bag: Path, distro: str) -> dict[str, list[tuple[int, Any]]]:

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control import formation
-from formation_control.reference import PolylineLeader, slot_targets
+from formation_control.formation.leader import PolylineLeader, slot_targets
 from numpy_ref import neighbours
 
 PROP = settings(max_examples=60, deadline=None)

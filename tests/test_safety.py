@@ -10,9 +10,9 @@ from numpy.testing import assert_allclose
 
 from formation_control import geometry
 from formation_control.control.fleet import FleetController
-from formation_control.kinematics import integrate_body
-from formation_control.params import RobotParams, preset
-from formation_control.state import FleetState, SlotTargets
+from formation_control.geometry.arcs import integrate_body
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from numpy_ref import corners, dynamics, safety
 
 PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

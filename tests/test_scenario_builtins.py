@@ -1,4 +1,4 @@
-"""The built-in scenarios: the paper's two build exactly the set-ups experiments.py built
+"""The built-in scenarios: the paper's two build exactly the set-ups scenario/experiments.py built
 in code before it loaded them (hard-coded here), and every built-in validates and runs."""
 
 from __future__ import annotations
@@ -9,15 +9,21 @@ import math
 import numpy as np
 import pytest
 
-from formation_control import experiments, formation, geometry
-from formation_control.params import DEFAULT, PAPER, RobotParams
-from formation_control.reference import PolylineLeader
-from formation_control.scenario import builtin_names, builtin_text, load_builtin, problems
+from formation_control import formation, geometry
+from formation_control.formation.leader import PolylineLeader
+from formation_control.model import DEFAULT, PAPER, RobotParams
+from formation_control.model.state import FleetState
+from formation_control.scenario import (
+    builtin_names,
+    builtin_text,
+    experiments,
+    load_builtin,
+    problems,
+)
 from formation_control.sim.noise import IDEAL, PLATFORM, NoiseModel
 from formation_control.sim.sensors import GROUND_TRUTH
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
-from formation_control.state import FleetState
 
 PAPER_TABLE1 = {
     "E1": [52.8, 50.1, 49.7, 55.3, 58.4, 54.3, 52.1, 50.9],
@@ -26,7 +32,7 @@ PAPER_TABLE1 = {
 }
 
 
-# The set-ups exactly as experiments.py built them in code before the scenario files.
+# The set-ups exactly as scenario/experiments.py built them in code before the scenario files.
 def _on_slots(offsets: np.ndarray, leader: PolylineLeader) -> FleetState:
     s = leader.sample(0.0)
     psi = float(s.heading[0])

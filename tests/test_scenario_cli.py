@@ -14,10 +14,10 @@ import pytest
 
 from formation_control.cli.main import main
 from formation_control.cli.progress import Progress
-from formation_control.params import DEFAULT, GROUPS, PAPER, ControllerParams, describe
-from formation_control.report import OUTPUT_FILES
+from formation_control.model import DEFAULT, GROUPS, PAPER, ControllerParams, describe
+from formation_control.outputs.parquet_table import FORCES
+from formation_control.outputs.run_files import OUTPUT_FILES
 from formation_control.scenario import builtin_names, builtin_text, describe_builtins
-from formation_control.tidy import FORCES
 
 SMALL = """\
 name: small

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from formation_control import geometry, navigate
-from formation_control.params import RobotParams
+from formation_control import geometry
+from formation_control.model import RobotParams
+from formation_control.rules import roadmap as navigate
 from formation_control.scenario import checks, limits, load, load_builtin, problems
 from formation_control.scenario.robots import Placement, RandomStart
 from formation_control.sim.simulator import simulate

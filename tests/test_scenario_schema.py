@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from formation_control import geometry
 from formation_control.cli.main import main
-from formation_control.params import GROUPS, PRESETS, ControllerParams, RobotParams
+from formation_control.model import GROUPS, PRESETS, ControllerParams, RobotParams
 from formation_control.scenario import (
     Scenario,
     build,

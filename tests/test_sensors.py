@@ -9,8 +9,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from formation_control import geometry
-from formation_control.experiments import entity
-from formation_control.params import preset
+from formation_control.model import preset
+from formation_control.scenario.experiments import entity
 from formation_control.sim import metrics
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.sensors import (

@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 
 from formation_control.control.settings import StepSettings, as_record, settings
-from formation_control.params import DEFAULT, PAPER, ControllerParams, RobotParams, describe
+from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams, describe
 
 FIELDS: dict[str, set[str]] = {
     "dt": {"dt", "window_steps"},

@@ -9,12 +9,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from formation_control import geometry
-from formation_control.experiments import entity
-from formation_control.params import RobotParams, preset
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState
+from formation_control.scenario.experiments import entity
 from formation_control.sim import metrics
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.simulator import simulate
-from formation_control.state import FleetState
 
 
 def test_circle_robot_footprint() -> None:

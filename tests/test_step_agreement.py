@@ -27,15 +27,16 @@ import numpy as np
 import pytest
 
 import reference_safety
-from formation_control import experiments, traps
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory
 from formation_control.geometry import Shapes
-from formation_control.params import DEFAULT, ControllerParams, RobotParams
+from formation_control.model import DEFAULT, ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.rules import safety_filter
+from formation_control.scenario import experiments
+from formation_control.scenario import trap_families as traps
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
-from formation_control.state import FleetState, SlotTargets
 from numpy_ref import safety
 from reference_controller import ReferenceController
 

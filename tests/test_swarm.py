@@ -9,11 +9,11 @@ import pytest
 from formation_control import geometry
 from formation_control.bench.scale import field
 from formation_control.control.fleet import FleetController
-from formation_control.params import ControllerParams, RobotParams, preset
-from formation_control.reference import LeaderSet, slot_targets
+from formation_control.formation.leader import LeaderSet, slot_targets
+from formation_control.model import ControllerParams, RobotParams, preset
+from formation_control.model.state import FleetState
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.state import FleetState
 from formation_control.swarm import make_controller
 from formation_control.swarm.batch import batch_controller, split, stack_slots, stack_states
 from formation_control.swarm.cells import cell_pairs
@@ -278,7 +278,7 @@ def test_batch_needs_one_generator_per_scene():
 
 
 def test_compiled_slot_targets_and_plant_match_numpy():
-    from formation_control.reference import PolylineLeader
+    from formation_control.formation.leader import PolylineLeader
     from formation_control.swarm.plant import plant_step
     from formation_control.swarm.slots import slot_targets as compiled_slots
 

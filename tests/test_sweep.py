@@ -18,11 +18,11 @@ import pytest
 from formation_control.cli.main import main
 from formation_control.scenario import builtin_text
 from formation_control.scenario.overrides import check_changed, key_path, load_changed
+from formation_control.scenario.trap_families import FAMILIES
 from formation_control.sweep import make_plan, parse_param, points, problems, resolve_all
 from formation_control.sweep import results as res
 from formation_control.sweep.runner import run_sweep
 from formation_control.sweep.stats import bootstrap_mean, wilson
-from formation_control.traps import FAMILIES
 from sweep_tables import differences, load
 
 # ---------------------------------------------------------------------- parameters

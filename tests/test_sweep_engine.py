@@ -214,3 +214,17 @@ def test_a_real_scheduler_and_two_workers_on_loopback(small_ref, tmp_path):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+def test_a_busy_dashboard_port_is_seen_before_the_cluster_starts():
+    import socket
+
+    from formation_control.sweep.engine import _port_free
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as held:
+        held.bind(("", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        assert not _port_free(f":{port}")
+    assert _port_free(f":{port}")
+    assert _port_free(":0")

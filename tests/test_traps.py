@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from formation_control import geometry, traps
-from formation_control.params import preset
-from formation_control.reference import PolylineLeader
+from formation_control import geometry
+from formation_control.formation.leader import PolylineLeader
+from formation_control.model import preset
 from formation_control.scenario import (
     Scenario,
     build,
@@ -24,11 +24,12 @@ from formation_control.scenario import (
     load_builtin,
     problems,
 )
+from formation_control.scenario import trap_families as traps
 from formation_control.scenario.checks import obstacle_overlaps, robot_overlaps
 from formation_control.scenario.library import trap_names
+from formation_control.scenario.trap_families import FAMILIES, TrialOutcome, evaluate, trial_setup
 from formation_control.scenario.yamlread import CoreDumper
 from formation_control.sim.simulator import simulate
-from formation_control.traps import FAMILIES, TrialOutcome, evaluate, trial_setup
 
 TRAPS = [name for names in FAMILIES.values() for name in names]
 AMPLITUDES = {"start_xy": 0.03, "start_deg": 3.0, "obstacle_xy": 0.03, "obstacle_deg": 3.0}

@@ -47,10 +47,10 @@ from formation_control import geometry
 from formation_control.bench.machine import describe_machine
 from formation_control.control.fleet import FleetController
 from formation_control.control.heap import keep_freed_memory
-from formation_control.params import RobotParams, preset
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.state import FleetState, SlotTargets
 from formation_control.swarm.controller import SwarmController
 
 HERE = Path(__file__).resolve().parent

@@ -14,8 +14,8 @@ frame; headings ``(N,)`` in radians, counter-clockwise from +x.
 
 from typing import Any
 
-from formation_control.params import ControllerParams, RobotParams, preset
-from formation_control.state import FleetState, SlotTargets
+from formation_control.model import ControllerParams, RobotParams, preset
+from formation_control.model.state import FleetState, SlotTargets
 
 __all__ = [
     "BatchResult",

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from formation_control.params import ControllerParams, preset
+from formation_control.model import ControllerParams, preset
 from formation_control.scenario import Scenario, ScenarioError
 from formation_control.sim import simulator
 from formation_control.sim.setup import Setup
@@ -133,12 +133,12 @@ class RunResult:
         """Write what ``formation run`` writes (summary.json, table1.csv/.md,
         trajectory.npz, trajectory.png, errors.png, and trajectory.parquet when the
         ``parquet`` extra is installed) into ``out_dir``; the paths written."""
-        from formation_control import report, tidy
+        from formation_control.outputs import parquet_table, run_files
 
         out = Path(out_dir)
-        files = report.write_outputs(out, self.setup, self.sim, self.summary.data, self.table)
-        if tidy.available():
-            files.append(tidy.write_parquet(out / "trajectory.parquet", self.sim))
+        files = run_files.write_outputs(out, self.setup, self.sim, self.summary.data, self.table)
+        if parquet_table.available():
+            files.append(parquet_table.write_parquet(out / "trajectory.parquet", self.sim))
         return files
 
     def plot(self, out_dir: str | Path) -> list[Path]:
@@ -154,11 +154,11 @@ class RunResult:
 
     def to_parquet(self, path: str | Path) -> Path:
         """Write the run as one tidy Parquet table (a row per robot and sample; needs
-        the ``parquet`` extra, :class:`~formation_control.tidy.ParquetUnavailable`
+        the ``parquet`` extra, :class:`~formation_control.outputs.parquet_table.ParquetUnavailable`
         without it)."""
-        from formation_control import tidy
+        from formation_control.outputs import parquet_table
 
-        return tidy.write_parquet(path, self.sim)
+        return parquet_table.write_parquet(path, self.sim)
 
     def record(self, path: str | Path, *, distro: str = "kilted") -> Path:
         """Write the run as a rosbag2 directory with the message definitions of ROS 2

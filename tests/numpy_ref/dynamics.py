@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.params import RobotParams
-from formation_control.state import WheelCommand
+from formation_control.model import RobotParams
+from formation_control.model.state import WheelCommand
 
 Array = NDArray[np.float64]
 

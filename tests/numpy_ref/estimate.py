@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.kinematics import integrate_body
+from formation_control.geometry.arcs import integrate_body
 
 Array = NDArray[np.float64]
 

@@ -202,7 +202,7 @@ def closest_feasible(
     see :func:`closest_feasible_numpy` for the definition and the shapes). Without
     ``fallback`` an infeasible robot's x is u instead of the least-violation choice
     (for callers that only need to know it is infeasible)."""
-    from formation_control import safety_kernels
+    from formation_control.rules import closest_feasible as safety_kernels
 
     f64 = np.float64
     return safety_kernels.closest_feasible_rows(

@@ -28,7 +28,7 @@ from formation_control.bench.orca import (
     OrcaSettings,
     pyrvo_available,
 )
-from formation_control.params import ControllerParams, preset
+from formation_control.model import ControllerParams, preset
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import Controller
 

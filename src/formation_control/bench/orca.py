@@ -50,8 +50,8 @@ from numpy.typing import NDArray
 from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
 from formation_control.laws.dynamics import wheel_command
-from formation_control.params import RobotParams
-from formation_control.state import FleetState, SlotTargets, WheelCommand
+from formation_control.model import RobotParams
+from formation_control.model.state import FleetState, SlotTargets, WheelCommand
 
 Array = NDArray[np.float64]
 

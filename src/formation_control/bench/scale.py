@@ -26,13 +26,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import atomic, formation, geometry
+from formation_control import formation, geometry
 from formation_control.control.fleet import FleetController
-from formation_control.params import RobotParams, preset
-from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
+from formation_control.formation.leader import LeaderSet, PolylineLeader, slot_targets
+from formation_control.model import RobotParams, preset
+from formation_control.model.state import FleetState
+from formation_control.outputs import atomic
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.state import FleetState
 from formation_control.swarm.batch import batch_controller
 from formation_control.swarm.controller import SwarmController
 from formation_control.swarm.plant import plant_step

@@ -2,7 +2,7 @@
 
 ``formation bench traps [--families a,b] [--controllers c,d] [--trials 100]
 [--scheduler ADDRESS | --workers N] --out DIR [--resume] [--quiet]`` runs the trap scenarios (see
-:mod:`formation_control.bench.traps`) and writes results.csv, summary.md and
+:mod:`formation_control.bench.trap_runner`) and writes results.csv, summary.md and
 summary.png into DIR. Each benchmark is a sub-command registered in :func:`add_parser`
 (room for ``bench scale`` next to ``traps``).
 """
@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import CLIError, Parser, RunFailure
+from formation_control.cli.errors import CLIError, Parser, RunFailure
 from formation_control.cli.reproduce import int_at_least, out_dir
 
 MAX_TRIALS = 100_000  # trials per scenario and controller
@@ -173,7 +173,7 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
     """``formation bench scale``: prints the table and writes scale.csv / scale.png."""
     from formation_control.bench.scale import run_scale
     from formation_control.cli.reproduce import check_writable
-    from formation_control.params import PRESETS
+    from formation_control.model import PRESETS
 
     unknown = [c for c in args.controllers if c not in PRESETS]
     if unknown:
@@ -228,7 +228,7 @@ def _missing(args: argparse.Namespace) -> int:
 def run_traps_cmd(args: argparse.Namespace) -> int:
     """``formation bench traps``: 0 when the benchmark ran (whatever its rates)."""
     from formation_control.bench import controllers
-    from formation_control.bench.traps import check_families, load_traps, run_traps
+    from formation_control.bench.trap_runner import check_families, load_traps, run_traps
     from formation_control.cli.reproduce import check_writable
 
     try:

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import CLIError
+from formation_control.cli.errors import CLIError
 
 
 def add_parser(sub: Any) -> None:

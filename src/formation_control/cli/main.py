@@ -11,41 +11,12 @@ adds the full traceback.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import traceback
 from collections.abc import Sequence
-from typing import NoReturn
 
 from formation_control import __version__
-
-PROG = "formation"
-
-
-class CLIError(Exception):
-    """A user error found while running a verb (bad input, unwritable output, ...):
-    exit status 2."""
-
-    status = 2
-
-
-class RunFailure(CLIError):
-    """A failure while running that is not the user's input (a write that failed half
-    way, ...): exit status 1."""
-
-    status = 1
-
-
-class _UsageError(Exception):
-    """Raised by the parser instead of printing the usage and exiting."""
-
-
-class Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors become one-line messages (see :func:`main`)."""
-
-    def error(self, message: str) -> NoReturn:
-        raise _UsageError(message)
-
+from formation_control.cli.errors import PROG, CLIError, Parser, UsageError
 
 DEBUG = "--debug"
 
@@ -118,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(words[0] if words else None)
     try:
         args = parser.parse_args(words)
-    except _UsageError as exc:
+    except UsageError as exc:
         return _fail(str(exc))
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)

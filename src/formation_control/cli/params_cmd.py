@@ -1,13 +1,13 @@
 """``formation params [--controller paper|default]``: every controller parameter, grouped
 by rule, with its value, unit and description (from
-:func:`formation_control.params.describe`)."""
+:func:`formation_control.model.describe`)."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from formation_control.cli.main import CLIError
+from formation_control.cli.errors import CLIError
 
 CONTROLLERS = ("paper", "default")
 
@@ -37,7 +37,7 @@ def _value(v: Any) -> str:
 def params_table(controller: str) -> str:
     """The parameter table of preset ``controller`` as aligned plain text: ``dt``, then
     one section per group (its name and what it is), its parameters indented."""
-    from formation_control.params import GROUPS, ControllerParams, describe, preset, summary
+    from formation_control.model import GROUPS, ControllerParams, describe, preset, summary
 
     try:
         values = preset(controller)

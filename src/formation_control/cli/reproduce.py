@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import PROG, CLIError, RunFailure
+from formation_control.cli.errors import PROG, CLIError, RunFailure
 from formation_control.cli.progress import Progress
 
 __all__ = [
@@ -95,12 +95,12 @@ def check_writable(path: Path) -> None:
 def check_parquet(wanted: bool | None, quiet: bool) -> None:
     """Before a run: CLIError when ``outputs.parquet: true`` asks for Parquet without
     pyarrow; a one-line note on stderr (unless ``quiet``) when the default leaves it out."""
-    from formation_control import tidy
+    from formation_control.outputs import parquet_table
 
-    if wanted is False or tidy.available():
+    if wanted is False or parquet_table.available():
         return
     if wanted:
-        raise CLIError(f"outputs.parquet: {tidy.MISSING}")
+        raise CLIError(f"outputs.parquet: {parquet_table.MISSING}")
     if not quiet:
         print(
             f"{PROG}: note: no trajectory.parquet (pyarrow is not installed: pip install "
@@ -146,7 +146,7 @@ def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the selected experiment(s) from their built-in scenario files; returns 0."""
-    from formation_control.pipeline import Outputs, simulate_and_write
+    from formation_control.outputs.write_run import Outputs, simulate_and_write
     from formation_control.scenario import ScenarioError, load_builtin
     from formation_control.scenario.controllers import CONTROLLERS, controller_spec
 

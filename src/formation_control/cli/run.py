@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import PROG, CLIError, RunFailure
+from formation_control.cli.errors import PROG, CLIError, RunFailure
 from formation_control.cli.reproduce import (
     check_parquet,
     check_writable,
@@ -94,7 +94,7 @@ def record_options(args: argparse.Namespace) -> dict[str, Any]:
 
 def result_names() -> tuple[str, ...]:
     """Every file (and the rosbag directory) ``formation run`` may write into DIR."""
-    from formation_control.report import OUTPUT_FILES
+    from formation_control.outputs.run_files import OUTPUT_FILES
 
     extras = tuple(target for _, _, target in EXTRAS.values())
     return (*OUTPUT_FILES, "trajectory.parquet", *extras, "animation.gif")
@@ -108,7 +108,7 @@ def earlier_results(out: Path) -> list[str]:
 def clear_results(out: Path) -> None:
     """Remove an earlier run's results from ``out`` (and temporary files a killed run left
     beside them); OSError when one cannot be removed."""
-    from formation_control.atomic import TEMP_GLOB
+    from formation_control.outputs.atomic import TEMP_GLOB
 
     names = result_names()
     for name in names:
@@ -156,7 +156,7 @@ def run_extra(extra: str, setup: Any, result: Any, out: Path, **options: Any) ->
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; 0, or 2 when a requested extra could not be written."""
     from formation_control.cli.progress import Progress
-    from formation_control.pipeline import Outputs, simulate_and_write
+    from formation_control.outputs.write_run import Outputs, simulate_and_write
     from formation_control.scenario import ScenarioError, load
 
     record = record_options(args)

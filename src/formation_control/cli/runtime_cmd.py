@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from formation_control.cli.main import CLIError
+from formation_control.cli.errors import CLIError
 from formation_control.cli.reproduce import check_writable, nonnegative_int, summary_paragraph
 from formation_control.cli.run import add_record_arguments, record_options
 
@@ -271,7 +271,7 @@ def run_control(args: argparse.Namespace) -> int:
 def _pose(text: str) -> Any:
     import numpy as np
 
-    from formation_control.state import FleetState
+    from formation_control.model.state import FleetState
 
     try:
         x, y, th = (float(p) for p in text.split(","))
@@ -307,7 +307,7 @@ def run_robot(args: argparse.Namespace) -> int:
 
 def run_launch(args: argparse.Namespace) -> int:
     from formation_control.cli.run import run_extra
-    from formation_control.pipeline import Outputs, write_run
+    from formation_control.outputs.write_run import Outputs, write_run
     from formation_control.runtime.launch import Faults, launch
 
     record = record_options(args)

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import PROG, CLIError
+from formation_control.cli.errors import PROG, CLIError
 from formation_control.cli.reproduce import int_at_least
 
 _positive_int = int_at_least(1, "positive")

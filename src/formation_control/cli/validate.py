@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from formation_control.cli.main import PROG
+from formation_control.cli.errors import PROG
 
 
 def add_parser(sub: Any) -> None:

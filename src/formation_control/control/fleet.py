@@ -20,11 +20,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import geometry, navigate
+from formation_control import geometry
 from formation_control.control.memory import ControllerMemory, Diagnostics
 from formation_control.control.settings import as_record, settings
-from formation_control.params import ControllerParams, RobotParams
-from formation_control.state import FleetState, SlotTargets, WheelCommand
+from formation_control.model import ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets, WheelCommand
+from formation_control.rules.roadmap import Roadmap, build_roadmap
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -101,16 +102,14 @@ class FleetController:
             relax_offset=np.zeros((n, 2)),
         )
 
-    def _roadmap(
-        self, obstacles: geometry.Shapes, memory: ControllerMemory
-    ) -> navigate.Roadmap | None:
+    def _roadmap(self, obstacles: geometry.Shapes, memory: ControllerMemory) -> Roadmap | None:
         """The detour roadmap of this obstacle set (built once per set; None when off)."""
         p, rb = self.params, self.robot
         if not (p.detours.enabled and len(obstacles)):
             return None
         if memory.roadmap is not None and memory.roadmap_of is obstacles:
             return memory.roadmap
-        return navigate.build_roadmap(
+        return build_roadmap(
             obstacles,
             rb.half_diagonal + p.detour_clearance,
             rb.half_diagonal + p.detours.node_clearance,

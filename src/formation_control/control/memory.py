@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control import navigate
+from formation_control.rules.roadmap import Roadmap
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -52,7 +52,7 @@ class ControllerMemory:
     relax_offset: Array
     est_xy: Array | None = None
     est_theta: Array | None = None
-    roadmap: navigate.Roadmap | None = None
+    roadmap: Roadmap | None = None
     roadmap_of: object = None
     assign: Index | None = None
     backoff: Array | None = None

@@ -1,7 +1,7 @@
 """Everything the compiled step reads, as one numpy record numba takes as an argument.
 
-:func:`settings` turns a :class:`~formation_control.params.ControllerParams` and a
-:class:`~formation_control.params.RobotParams` into the fields of :class:`StepSettings`
+:func:`settings` turns a :class:`~formation_control.model.ControllerParams` and a
+:class:`~formation_control.model.RobotParams` into the fields of :class:`StepSettings`
 (the gains and switches, the robot's footprint and limits, the rules' reaches and
 counts) held in a structured array of one element (:func:`as_record`): the step reads
 ``cfg[0].I1`` and so on. A record is typed by its dtype alone (a 76-field tuple costs
@@ -15,8 +15,8 @@ from typing import NamedTuple, get_type_hints
 
 import numpy as np
 
-from formation_control import navigate
-from formation_control.params import ControllerParams, RobotParams
+from formation_control.model import ControllerParams, RobotParams
+from formation_control.rules import roadmap
 from formation_control.rules.estimator import RESET
 from formation_control.rules.relaxation import STILL_SPEED
 
@@ -195,8 +195,8 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         max_rows=safety.max_rows,
         max_soft=orca.max_rows,
         soft_turn_max=orca.turn_max,
-        cell=navigate.CELL,
-        detour_tol=navigate.TOL,
+        cell=roadmap.CELL,
+        detour_tol=roadmap.TOL,
     )
 
 

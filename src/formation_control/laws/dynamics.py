@@ -11,7 +11,7 @@ functions of the same names in ``numpy_ref.dynamics``.
 
 Differences of form from numpy: no ``RobotParams`` object (its fields are passed as
 scalars) and :func:`wheel_command` returns the tuple (left, right, v, omega), the field
-order of :class:`formation_control.state.WheelCommand`, instead of the dataclass.
+order of :class:`formation_control.model.state.WheelCommand`, instead of the dataclass.
 
 Units: force N, heading rad, v m/s, omega rad/s, mass kg, inertia kg m^2, lever arm and
 wheel base m, damping N s/m, dt s, accelerations m/s^2.
@@ -259,7 +259,7 @@ def wheel_command(
     """The last stage of every controller for the fleet
     (``numpy_ref.dynamics.wheel_command`` with ``robot``'s fields passed as
     scalars): v, omega, prev_left, prev_right (N,). Returns (left, right, v, omega),
-    (N,) each, in the field order of :class:`formation_control.state.WheelCommand`."""
+    (N,) each, in the field order of :class:`formation_control.model.state.WheelCommand`."""
     n = v.shape[0]
     lo = np.empty(n)
     ro = np.empty(n)

@@ -8,7 +8,7 @@ barrier of the rules uses the same formula). Fleet level: :func:`obstacle_force`
 ``numpy_ref.forces.obstacle_barrier``.
 
 The clearances and normals are computed elsewhere (robot bodies against obstacle
-polygons, :mod:`formation_control.geometry_kernels`): clearance (N, K) m from robot i's
+polygons, :mod:`formation_control.geometry.kernels`): clearance (N, K) m from robot i's
 body to obstacle k's surface (<= 0 when touching), normal (N, K, 2) the unit vector from
 obstacle k's nearest point towards robot i. Forces (N, 2) N, pointing away from the
 obstacles (so eq. 4 adds them).

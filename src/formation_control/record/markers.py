@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from formation_control.formation import outline_order
 from formation_control.geometry import Shapes
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
 from formation_control.record.messages import Messages
 from formation_control.sim.setup import Setup
 

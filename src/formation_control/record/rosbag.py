@@ -97,7 +97,8 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
         "pip install 'formation-control[record]'"
     ) from exc
 
-from formation_control import atomic
+from formation_control.model.state import FleetState
+from formation_control.outputs import atomic
 from formation_control.record import markers
 from formation_control.record.distro import DEFAULT_DISTRO, bag_version, check_distro, qos
 from formation_control.record.messages import Messages
@@ -105,7 +106,6 @@ from formation_control.sim.covariance import pose_covariance
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
-from formation_control.state import FleetState
 
 __all__ = ["MARKER_PERIOD", "SONAR_MIN_RANGE", "TOPIC_QOS", "write_rosbag"]
 

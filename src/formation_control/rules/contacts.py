@@ -14,7 +14,7 @@ fleet-level function per numpy function it mirrors:
 =======================  ==========================================================
 
 Clearances of rounded convex polygons run the compiled distance of
-:mod:`formation_control.geometry_kernels` (``clearance_row``, the row kernel behind
+:mod:`formation_control.geometry.kernels` (``clearance_row``, the row kernel behind
 ``geometry.clearance``), so they agree with numpy to the last bit. Obstacles arrive as
 ``verts (K, V, 2)`` and ``radius (K,)`` (the fields of ``geometry.Shapes``); lengths are
 metres, float64; indices int64 (np.intp).
@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.geometry_kernels import clearance_row
+from formation_control.geometry.kernels import clearance_row
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]

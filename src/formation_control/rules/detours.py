@@ -1,7 +1,7 @@
 """Detours, compiled: the per-tick query of the roadmap round the obstacles.
 
 Mirrors ``navigate.Roadmap.lookup``, ``Roadmap.segment_free`` and ``navigate.detour``
-and the composition ``FleetController._detour`` (see :mod:`formation_control.navigate`
+and the composition ``FleetController._detour`` (see :mod:`formation_control.rules.roadmap`
 for the rule). The roadmap itself (clearance field, nodes, node-to-node shortest paths)
 is built once per obstacle set by the numpy ``navigate.build_roadmap`` and arrives here
 as arrays: origin (2,) m, the field's tile index (Ht, Wt) int32 and tiles (K, T, T) m

@@ -1,7 +1,7 @@
 """The controller's pose estimator (default controller), compiled.
 
 Mirrors ``numpy_ref.estimate.blend_pose``: odometry over one tick from the
-previous estimate (exact arcs, :func:`formation_control.kinematics.arc_motion`),
+previous estimate (exact arcs, :func:`formation_control.geometry.arcs.arc_motion`),
 blended with the measurement by a constant gain; a measurement farther than RESET from
 the prediction resets the estimate to it. Lengths in m, angles in rad, speeds in m/s
 and rad/s, times in s.
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.kinematics import arc_motion, wrap_angle
+from formation_control.geometry.arcs import arc_motion, wrap_angle
 
 Array = NDArray[np.float64]
 
@@ -41,7 +41,7 @@ def blend_one(
     """New pose estimate of one robot (default's estimator rule).
 
     prediction = the previous estimate (ex, ey, eth) moved along the exact arc
-    (:func:`formation_control.kinematics.arc_motion`) by the last tick's encoder speeds
+    (:func:`formation_control.geometry.arcs.arc_motion`) by the last tick's encoder speeds
     v (m/s), omega (rad/s) over dt (s); estimate = prediction + g (measurement
     (mx, my, mth) - prediction), heading difference wrapped,
     g = ``gain`` or 1 where the measurement lies farther than RESET (m) from the

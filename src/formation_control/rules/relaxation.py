@@ -5,7 +5,7 @@ Mirrors ``numpy_ref.relax`` (``relax_slots``, ``space_out``,
 ``approach_offset`` and the private ``_point_clear``, ``_exit_shift``, ``_push_out``) and
 the composition ``FleetController._relax``; see ``numpy_ref.relax`` for the
 rule. Point-to-obstacle clearances run the compiled distance of
-:mod:`formation_control.geometry_kernels` (its row kernel ``clearance_row``), as
+:mod:`formation_control.geometry.kernels` (its row kernel ``clearance_row``), as
 ``geometry.clearance`` does for numpy, so both agree to the last bit. Obstacles arrive as
 ``verts (K, V, 2)``, ``radius (K,)`` and ``centroid (K, 2)`` (``geometry.Shapes``
 fields); lengths m, speeds m/s, angles rad.
@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.geometry_kernels import clearance_row
+from formation_control.geometry.kernels import clearance_row
 
 Array = NDArray[np.float64]
 Int8 = NDArray[np.int8]

@@ -29,7 +29,7 @@ loosened b at each slack). The turning cap keeps numpy's rule: it is a hard row
 whenever the soft rows are (for a robot with no soft rows too, as numpy's first QP), and
 goes with them only when the hard rows alone (box, cap, safety rows) have no common
 point; then, as numpy does past its last slack, numpy's candidate QP
-(``safety_kernels.closest_feasible_rows``, imported, not copied) over the wheel box and
+(``closest_feasible.closest_feasible_rows``, imported, not copied) over the wheel box and
 the safety rows alone picks the command with the least worst safety violation.
 
 The row counts and the turning cap are arguments: ``max_rows`` (safety rows a robot
@@ -45,6 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.rules.closest_feasible import closest_feasible_rows
 from formation_control.rules.safety_lp import min_max_violation
 from formation_control.rules.safety_qp import (
     by_robot,
@@ -53,7 +54,6 @@ from formation_control.rules.safety_qp import (
     set_line,
     tightest,
 )
-from formation_control.safety_kernels import closest_feasible_rows
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -64,7 +64,7 @@ GOVERN_TOL = 1e-9
 SOFT_TOL = 1e-9
 """m/s: the soft rows are loosened by t* + SOFT_TOL in the second QP, so that the LP's
 round-off (1e-15) never leaves it without a command; the command returned breaks no soft
-row by more than t* + SOFT_TOL + ``safety_kernels.TOL`` (2e-9 m/s over the least)."""
+row by more than t* + SOFT_TOL + ``closest_feasible.TOL`` (2e-9 m/s over the least)."""
 N_BOX = 6
 """Wheel-box rows per robot, the first of its rows (``safety.wheel_box``)."""
 N_CAPPED = N_BOX + 2

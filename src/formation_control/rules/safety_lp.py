@@ -28,13 +28,13 @@ alone was quadratic on rows sorted by angle). Measured: 0.3 us for 10 rows, 2 us
 (the default filter's caps: 8 + safety.max_rows = 32 hard, reciprocal.max_rows = 10
 soft), 25 us for 296, 1.3 ms for 4,736.
 
-Rows are (a, b) with a . x <= b; a row is divided by |a| as ``safety_kernels`` does
+Rows are (a, b) with a . x <= b; a row is divided by |a| as ``closest_feasible`` does
 (|a|^2 floored at 1e-24: a zero row is the constant 0 <= b). The optimum is exact (no
 row is loosened; t* agrees with an exact LP solver to round-off, 1e-15), but a 1-D LP
 counts as empty only when it is empty by more than LP_TOL (m/s of violation), so a P
 that is a segment or a point (two opposite rows on one line, a wheel at its limit) is
 not lost to round-off; a point so found breaks a row by at most LP_TOL, ten times below
-the QP's own tolerance (``safety_kernels.TOL``), so a P the LP finds is one the QP
+the QP's own tolerance (``closest_feasible.TOL``), so a P the LP finds is one the QP
 accepts.
 """
 
@@ -66,7 +66,7 @@ PARALLEL = 1.0e-12
 @njit(cache=True, error_model="numpy", inline="always")
 def unit_row(a0: float, a1: float, b: float) -> tuple[float, float, float]:
     """Row a . x <= b as (n0, n1, c) with n = a / |a|, c = b / |a|, |a|^2 floored at
-    1e-24 as in ``safety_kernels.closest_feasible_rows``; a row that small becomes the
+    1e-24 as in ``closest_feasible.closest_feasible_rows``; a row that small becomes the
     constant 0 <= c (n = 0), so n . x - c is its violation in the units of x."""
     sq = a0 * a0 + a1 * a1
     if sq < 1e-24:

@@ -9,7 +9,7 @@ of that row's line closest to u within the earlier rows (a 1-D problem: the proj
 clamped to an interval). By Seidel's argument the optimum over rows 0..i either meets row
 i already or lies on its line, so the point after the last row is the optimum, found in
 O(R) expected (O(R^2) at worst) for R rows, where the candidate enumeration of
-``safety_kernels.closest_feasible_rows`` (u, its projection on every row, the meeting
+``closest_feasible.closest_feasible_rows`` (u, its projection on every row, the meeting
 point of every pair, the closest one meeting every row) costs O(R^3). Both give the same
 point up to round-off (1e-12 on the filter's rows); the solver is
 :func:`formation_control.rules.safety_lp.plane_program` (imported, not copied), whose

@@ -28,13 +28,13 @@ import numpy as np
 from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.runtime import names, wire
 from formation_control.runtime.clock import Clock
 from formation_control.runtime.transport import Bus, Lossy
 from formation_control.sim.sensors import points_to_shapes, sonar_points
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState, SlotTargets
 
 SONAR_MEMORY = 3.0  # s of sonar points pooled into obstacle estimates (as the simulator)
 DIAGNOSTICS = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")

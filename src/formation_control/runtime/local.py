@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
 from formation_control.runtime.clock import ManualClock
 from formation_control.runtime.controller import ControllerNode
 from formation_control.runtime.recorder import Recorder

@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
+from formation_control.model.state import FleetState
 from formation_control.runtime.clock import (
     Clock,
     DeferredClock,
@@ -34,7 +35,6 @@ from formation_control.runtime.clock import (
 from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
 from formation_control.runtime.transport import TransportConfig, open_bus
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState
 
 
 @dataclass(frozen=True)

@@ -22,12 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from formation_control.model.state import FleetState
 from formation_control.runtime import names, wire
 from formation_control.runtime.transport import Bus
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
-from formation_control.state import FleetState
 
 
 def forward_fill(a: np.ndarray, valid: np.ndarray, before: Any) -> np.ndarray:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from formation_control.laws.dynamics import wheel_speeds
+from formation_control.model.state import FleetState
 from formation_control.runtime import names, wire
 from formation_control.runtime.clock import Clock
 from formation_control.runtime.transport import Bus, Lossy
@@ -39,7 +40,6 @@ from formation_control.sim.plant import DiffDrivePlant
 from formation_control.sim.sensing import Sensing
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 from formation_control import geometry
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
+from formation_control.model.state import FleetState
 from formation_control.scenario import checks, limits
 from formation_control.scenario.errors import Problem, ScenarioError
 from formation_control.scenario.formations import nearest_assignment
@@ -22,7 +23,6 @@ from formation_control.scenario.noise import noise_model
 from formation_control.scenario.robots import Placement, PlacementError
 from formation_control.scenario.schema import Scenario
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState
 
 DEFAULT_NAME = "scenario"
 EXTRA_TIME = 10.0  # s simulated after the leader stops when no duration is given

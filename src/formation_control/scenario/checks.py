@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from formation_control import geometry
 from formation_control.control.pairs import neighbour_pairs
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
 
 Array = NDArray[np.float64]
 

@@ -6,12 +6,12 @@
     controller: {type: default, safety: {obstacle_reserve: 0.06}, reciprocal: {horizon: 2.0}}
     controller: {type: paper, dt: 0.04, conflict: {tau: 0.03}}
 
-The keys are the parameter groups of :class:`~formation_control.params.ControllerParams`
+The keys are the parameter groups of :class:`~formation_control.model.ControllerParams`
 (``attraction``, ``neighbours``, ..., see ``formation params``), each a mapping of that
 group's fields, plus the control period ``dt``. A former flat key (``mu:``) is an error
-that names its new path (the loader's message, from :data:`formation_control.params.MOVED`).
+that names its new path (the loader's message, from :data:`formation_control.model.MOVED`).
 
-One model per preset of :data:`formation_control.params.PRESETS`, generated from the
+One model per preset of :data:`formation_control.model.PRESETS`, generated from the
 group dataclasses with that preset's values as the defaults (so ``formation schema``
 shows what each preset uses).
 """
@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from formation_control.params import GROUPS, PRESETS, ControllerParams, preset, summary
+from formation_control.model import GROUPS, PRESETS, ControllerParams, preset, summary
 from formation_control.scenario.base import Spec, generated
 from formation_control.scenario.fields import param_fields, values
 from formation_control.scenario.registry import Registry

@@ -1,6 +1,6 @@
 """Pydantic fields generated from the core parameter dataclasses.
 
-The core declares every parameter once, with :func:`formation_control.params.param`
+The core declares every parameter once, with :func:`formation_control.model.param`
 (default, unit, description, bounds).  :func:`param_fields` turns those declarations
 into ``pydantic.Field`` definitions, so the scenario schema, its documentation and
 its defaults follow the dataclasses and cannot drift from them::

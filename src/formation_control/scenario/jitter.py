@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
 from formation_control.scenario.base import Spec
 from formation_control.scenario.fields import field
 

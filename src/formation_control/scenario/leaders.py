@@ -5,10 +5,10 @@
     leader: {type: waypoints, waypoints: [[0, 0], [12, 0]], speed: 0.10}
     leader: {type: robot, robot: 0, waypoints: [[0, 0], [5, 0]], speed: 0.10}
 
-``waypoints`` builds a :class:`formation_control.reference.PolylineLeader`;
+``waypoints`` builds a :class:`formation_control.formation.leader.PolylineLeader`;
 ``robot`` makes robot ``robot`` (0-based index) track that path on its slot while the
 others keep their offsets from that robot's actual pose (``Setup.leader_robots``).
-The defaults are :class:`~formation_control.reference.PolylineLeader`'s.
+The defaults are :class:`~formation_control.formation.leader.PolylineLeader`'s.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from formation_control.params import MIN_LIMIT
-from formation_control.reference import PolylineLeader
+from formation_control.formation.leader import PolylineLeader
+from formation_control.model import MIN_LIMIT
 from formation_control.scenario.base import Point, Spec
 from formation_control.scenario.fields import field
 from formation_control.scenario.limits import MAX_ACCEL, MAX_COORD, MAX_SPEED, MAX_TIME

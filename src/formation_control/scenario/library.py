@@ -1,5 +1,5 @@
 """The built-in scenarios shipped in ``formation_control/scenario/builtin/*.yaml`` and
-the trap benchmark's ``builtin/traps/*.yaml`` (see :mod:`formation_control.traps`).
+the trap benchmark's ``builtin/traps/*.yaml`` (see :mod:`formation_control.scenario.trap_families`).
 
 Every built-in has a plain name, its file's stem: ``entity``, ``wedge_walls``, ...,
 ``collinear_3``, ``antipodal_32``.  A trap may also be named with its folder,
@@ -19,7 +19,7 @@ from importlib.abc import Traversable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from formation_control.params import ControllerParams
+    from formation_control.model import ControllerParams
     from formation_control.scenario.schema import Scenario
     from formation_control.sim.setup import Setup
 

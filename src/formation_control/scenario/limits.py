@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from formation_control import geometry
-from formation_control.params import ControllerParams, RobotParams
+from formation_control.model import ControllerParams, RobotParams
 from formation_control.scenario.errors import Path_, Problem
 from formation_control.sim.sensors import RAYS_PER_CONE, SensorSuite
 
@@ -165,38 +165,38 @@ def _roadmap(
     params: ControllerParams, robot: RobotParams, obstacles: geometry.Shapes, anchors: np.ndarray
 ) -> list[Problem]:
     """The detour roadmap's grid, field, nodes and segment tests within their limits."""
-    from formation_control import navigate  # its compiled kernels, only when detours run
+    from formation_control.rules import roadmap  # its compiled kernels, only when detours run
     from formation_control.rules.detours import sample_count
 
-    lo, hi = navigate.grid_box(obstacles)
+    lo, hi = roadmap.grid_box(obstacles)
     span = hi - lo
-    ht, wt = navigate.tile_shape(lo, hi)
+    ht, wt = roadmap.tile_shape(lo, hi)
     if ht * wt > MAX_GRID_TILES:
-        side = math.sqrt(MAX_GRID_TILES) * navigate.TILE * navigate.CELL - 2 * navigate.MARGIN
+        side = math.sqrt(MAX_GRID_TILES) * roadmap.TILE * roadmap.CELL - 2 * roadmap.MARGIN
         return [
             Problem(
                 ("obstacles", _farthest(obstacles, anchors)),
                 f"expected the obstacles within about {side:.0f} m x {side:.0f} m for the "
-                f"detour grid ({MAX_GRID_TILES:,} tiles of {navigate.TILE * navigate.CELL:g} "
-                f"m), got {span[0] - 2 * navigate.MARGIN:.3g} m x "
-                f"{span[1] - 2 * navigate.MARGIN:.3g} m; this obstacle lies farthest out (or "
+                f"detour grid ({MAX_GRID_TILES:,} tiles of {roadmap.TILE * roadmap.CELL:g} "
+                f"m), got {span[0] - 2 * roadmap.MARGIN:.3g} m x "
+                f"{span[1] - 2 * roadmap.MARGIN:.3g} m; this obstacle lies farthest out (or "
                 "set controller.detours.enabled: false)",
             )
         ]
     clearance = robot.half_diagonal + params.detour_clearance
-    win = navigate.windows(obstacles, lo, hi, clearance + navigate.FIELD_REACH)
+    win = roadmap.windows(obstacles, lo, hi, clearance + roadmap.FIELD_REACH)
     measured = int(np.sum((win[:, 1] - win[:, 0]) * (win[:, 3] - win[:, 2])))
     if measured > MAX_FIELD_CELLS:
         return [
             Problem(
                 ("obstacles",),
                 f"expected at most {MAX_FIELD_CELLS:,} detour-field cells measured (each "
-                f"obstacle's box and {clearance + navigate.FIELD_REACH:.2f} m round it, in "
-                f"{navigate.CELL:g} m cells), got {measured:,} (smaller obstacles, or set "
+                f"obstacle's box and {clearance + roadmap.FIELD_REACH:.2f} m round it, in "
+                f"{roadmap.CELL:g} m cells), got {measured:,} (smaller obstacles, or set "
                 "controller.detours.enabled: false)",
             )
         ]
-    nodes = navigate.path_nodes(obstacles, robot.half_diagonal + params.detours.node_clearance)
+    nodes = roadmap.path_nodes(obstacles, robot.half_diagonal + params.detours.node_clearance)
     v = len(nodes)
     if v > MAX_ROADMAP_NODES:
         return [
@@ -209,7 +209,7 @@ def _roadmap(
         ]
     if v > 1:
         extent = float(np.linalg.norm(nodes.max(axis=0) - nodes.min(axis=0)))
-        tests = v * (v - 1) // 2 * sample_count(extent, navigate.CELL)
+        tests = v * (v - 1) // 2 * sample_count(extent, roadmap.CELL)
         if tests > MAX_ROADMAP_SAMPLES:
             return [
                 Problem(

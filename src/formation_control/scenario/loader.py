@@ -26,7 +26,7 @@ from pydantic import BaseModel, Tag, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails
 
-from formation_control.params import MOVED, ControllerParams
+from formation_control.model import MOVED, ControllerParams
 from formation_control.scenario.build import assemble
 from formation_control.scenario.controllers import ControllerBase
 from formation_control.scenario.errors import KEY_CHARS, Path_, Problem, ScenarioError, clip, dotted

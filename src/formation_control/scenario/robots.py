@@ -8,7 +8,7 @@
       wheel_base: 0.25               # any other RobotParams field (m, m/s, m/s^2)
       initial: {type: on_slots}      # | {type: explicit} | {type: random, seed, region}
 
-Footprint and limit fields are generated from :class:`formation_control.params.RobotParams`.
+Footprint and limit fields are generated from :class:`formation_control.model.RobotParams`.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
 from formation_control import geometry
-from formation_control.params import MIN_SIZE, RobotParams
+from formation_control.model import MIN_SIZE, RobotParams
 from formation_control.scenario.base import Box, Pose, Spec, generated
 from formation_control.scenario.fields import field, param_fields, values
 from formation_control.scenario.limits import MAX_COORD, MAX_ROBOTS, MAX_TRIES

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import Field, field_validator
 
-from formation_control.params import MIN_DT
+from formation_control.model import MIN_DT
 from formation_control.scenario.base import Spec
 from formation_control.scenario.controllers import CONTROLLERS, ControllerBase, controller_spec
 from formation_control.scenario.fields import field

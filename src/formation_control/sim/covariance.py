@@ -8,7 +8,7 @@ With odometry (dead reckoning from wheel encoders whose every reading has the re
 error ``drift``, :class:`formation_control.sim.sensing.Sensing`) the error accumulates: the
 covariance starts at zero at the known start pose and is propagated tick by tick through
 the linearised motion, ``P' = F P F^T + G Q G^T``, with ``F`` and ``G`` the Jacobians of
-:func:`formation_control.kinematics.integrate_body` with respect to the pose and to
+:func:`formation_control.geometry.arcs.integrate_body` with respect to the pose and to
 (v, omega) (central differences), and ``Q`` the covariance of the (v, omega) the encoders
 report: with wheel speeds l, r and wheel base D, var(v) = drift^2 (l^2 + r^2) / 4,
 var(omega) = drift^2 (l^2 + r^2) / D^2, cov(v, omega) = drift^2 (r^2 - l^2) / (2 D).
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.kinematics import integrate_body
+from formation_control.geometry.arcs import integrate_body
 from formation_control.laws.dynamics import wheel_speeds
 from formation_control.sim.setup import Setup
 

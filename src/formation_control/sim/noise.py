@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from formation_control.params import _check_bounds, param
+from formation_control.model import check_bounds, param
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,7 @@ class NoiseModel:
     )
 
     def __post_init__(self) -> None:
-        _check_bounds(self)
+        check_bounds(self)
 
 
 IDEAL = NoiseModel("ideal")

@@ -14,11 +14,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.kinematics import arc_motion, integrate_body, integrate_unicycle
+from formation_control.geometry.arcs import arc_motion, integrate_body, integrate_unicycle
 from formation_control.laws.dynamics import body_velocity_robot
-from formation_control.params import RobotParams
+from formation_control.model import RobotParams
+from formation_control.model.state import FleetState
 from formation_control.sim.noise import NoiseModel
-from formation_control.state import FleetState
 
 Array = NDArray[np.float64]
 
@@ -91,7 +91,7 @@ def step_plant(
     (room accel_max dt); the executed speed is the clipped one times
     (1 + wheel_sigma z) with z the standard normal draws ``noise_left`` /
     ``noise_right`` (N,) — empty arrays (0,): no noise; then eqs. 7-8 and
-    :func:`formation_control.kinematics.arc_motion` over dt (s).
+    :func:`formation_control.geometry.arcs.arc_motion` over dt (s).
     Writes the new xy (N, 2) and theta (N,), the executed v (N,) m/s and omega (N,)
     rad/s, and the clipped commands left, right (N,) (before the noise) into the out_
     arrays (allocated by the caller: cheaper than returning new arrays to Python).

@@ -8,12 +8,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.geometry import Shapes
-from formation_control.kinematics import integrate_body
+from formation_control.geometry.arcs import integrate_body
 from formation_control.laws.dynamics import body_velocity, wheel_speeds
+from formation_control.model.state import FleetState
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.sim.sensors import points_to_shapes, sonar_points, sonar_ranges
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState
 
 Array = NDArray[np.float64]
 

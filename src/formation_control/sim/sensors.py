@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.geometry import Shapes, clearance
-from formation_control.params import _check_bounds, param
+from formation_control.model import check_bounds, param
 
 RAYS_PER_CONE = 5
 """Rays that sample each sonar cone (:func:`sonar_ranges`)."""
@@ -41,7 +41,7 @@ class SonarRing:
     rate_hz: float = param(10.0, "Hz", "update rate of the readings", gt=0, le=10_000.0)
 
     def __post_init__(self) -> None:
-        _check_bounds(self)
+        check_bounds(self)
 
     @property
     def half_cone(self) -> float:
@@ -55,7 +55,7 @@ class Odometry:
     drift: float = param(0.01, "1", "relative error of each encoder reading (per wheel)", ge=0)
 
     def __post_init__(self) -> None:
-        _check_bounds(self)
+        check_bounds(self)
 
 
 @dataclass(frozen=True)

@@ -8,12 +8,12 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from formation_control.formation.leader import LeaderSet, PolylineLeader, slot_targets
 from formation_control.geometry import Shapes
-from formation_control.params import RobotParams
-from formation_control.reference import LeaderSet, PolylineLeader, slot_targets
+from formation_control.model import RobotParams
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.sim.noise import NoiseModel
 from formation_control.sim.sensors import GROUND_TRUTH, SensorSuite
-from formation_control.state import FleetState, SlotTargets
 
 Array = NDArray[np.float64]
 

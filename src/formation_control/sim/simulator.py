@@ -19,12 +19,12 @@ from numpy.typing import NDArray
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import Diagnostics
 from formation_control.geometry import Shapes
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
+from formation_control.model.state import FleetState, SlotTargets, WheelCommand
 from formation_control.sim.plant import DiffDrivePlant
 from formation_control.sim.sensing import Sensing
 from formation_control.sim.sensors import beam_angles
 from formation_control.sim.setup import Setup
-from formation_control.state import FleetState, SlotTargets, WheelCommand
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]

@@ -22,8 +22,8 @@ from dataclasses import fields
 import numpy as np
 from numpy.typing import NDArray
 
-from formation_control.params import ControllerParams, RobotParams
-from formation_control.state import FleetState, SlotTargets
+from formation_control.model import ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets
 from formation_control.swarm.controller import SwarmController
 
 Array = NDArray[np.float64]

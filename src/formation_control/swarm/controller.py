@@ -38,9 +38,9 @@ from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.control.memory import ControllerMemory, Diagnostics
 from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
-from formation_control.params import ControllerParams, RobotParams
+from formation_control.model import ControllerParams, RobotParams
+from formation_control.model.state import FleetState, SlotTargets, WheelCommand
 from formation_control.rules.contacts import obstacle_clearance
-from formation_control.state import FleetState, SlotTargets, WheelCommand
 from formation_control.swarm import kernel as K
 from formation_control.swarm.cells import CELL_DIVISIONS
 from formation_control.swarm.support import check_supported

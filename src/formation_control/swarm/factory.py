@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control.control.fleet import FleetController
-from formation_control.params import ControllerParams, RobotParams
+from formation_control.model import ControllerParams, RobotParams
 from formation_control.swarm.support import choose_backend
 
 if TYPE_CHECKING:

@@ -3,7 +3,7 @@ the choice can be made without loading the compiler)."""
 
 from __future__ import annotations
 
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
 
 COMPILED_MIN_ROBOTS = 64
 """``make_controller(backend="auto")`` takes the swarm kernel for fleets of at least this

@@ -106,6 +106,23 @@ def _distributed(
         client.cancel([f for f in futures if not f.done()], force=True)
 
 
+def _port_free(address: str) -> bool:
+    """Whether the TCP port of ``[host]:port`` can be bound on the host (all interfaces
+    when empty) now. Asked before the cluster starts, because dask's own fallback from a
+    busy dashboard port leaves an unclosed socket behind."""
+    import socket
+
+    host, _, port = address.rpartition(":")
+    if not port.isdigit() or int(port) == 0:
+        return True
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind((host, int(port)))
+        except OSError:
+            return False
+    return True
+
+
 @contextlib.contextmanager
 def engine(
     scheduler: str | None = None,
@@ -135,9 +152,11 @@ def engine(
         if scheduler is None:
             n = workers or default_workers()
             with warnings.catch_warnings():
-                # a dashboard port in use (another cluster) is not an error: dask serves
-                # the dashboard on a free port, and its link is printed
+                # a dashboard port in use (another cluster) is not an error: the
+                # dashboard is served on a free port, and its link is printed
                 warnings.filterwarnings("ignore", message="Port .* is already in use")
+                if dashboard_address is not None and not _port_free(dashboard_address):
+                    dashboard_address = ":0"
                 cluster = stack.enter_context(
                     LocalCluster(
                         n_workers=n,

@@ -3,7 +3,8 @@
 Each FILE argument of ``formation sweep`` is, in this order of precedence: a scenario
 file on disk; a built-in scenario (``entity``, ``door_3``, ``traps/door_3``); a trap
 family (``door``: its scenarios ``door_3`` and ``door_5``, see
-:data:`formation_control.traps.FAMILIES`); or ``traps``, every trap family.  The text of
+:data:`formation_control.scenario.trap_families.FAMILIES`); or ``traps``, every trap
+family.  The text of
 each scenario is read once, here, and travels with the tasks, so workers on other
 machines need no access to the files, and editing a file changes the design's
 fingerprint (``--resume`` then refuses to mix the two).
@@ -37,7 +38,7 @@ class ScenarioSource:
 
 
 def _families() -> dict[str, tuple[str, ...]]:
-    from formation_control.traps import FAMILIES
+    from formation_control.scenario.trap_families import FAMILIES
 
     return FAMILIES
 

@@ -10,7 +10,7 @@ The row of a trial (:data:`METRICS`, besides the design columns of
 :mod:`formation_control.sweep.results`):
 
 ``success``, ``collision``, ``deadlock``, ``time_s``
-    the trap benchmark's scoring (:func:`formation_control.traps.evaluate`): every
+    the trap benchmark's scoring (:func:`formation_control.scenario.trap_families.evaluate`): every
     leader at its goal and every robot within 50 mm of its slot at the end with no
     collision; a footprint overlap at some sample; a robot stuck away from its slot for
     5 s; the time from which success held (NaN unless success).  A leader still driving
@@ -102,8 +102,8 @@ def _f(x: Any) -> float:
 
 def score(setup: Any, result: Any) -> dict[str, Any]:
     """The metric columns of one simulated trial (``wall_s`` and ``error`` excepted)."""
+    from formation_control.scenario.trap_families import SUCCESS_RADIUS, evaluate
     from formation_control.sim import metrics
-    from formation_control.traps import SUCCESS_RADIUS, evaluate
 
     outcome = evaluate(setup, result)
     summary = metrics.summarize(result, setup, setup.name, "", 0)

@@ -1,4 +1,4 @@
-# Trap family `collinear` (formation_control.traps): an obstacle centred on the formation's path.
+# Trap family `collinear` (formation_control.scenario.trap_families): an obstacle centred on the formation's path.
 # Robot, obstacle and goal in line: the textbook local minimum of potential fields.
 name: collinear_3
 description: 3 robots, triangle 0.50 m, a 0.30 m disc centred on the straight path

@@ -1,4 +1,4 @@
-# Trap family `collinear` (formation_control.traps): an obstacle centred on the formation's path.
+# Trap family `collinear` (formation_control.scenario.trap_families): an obstacle centred on the formation's path.
 # Robot, obstacle and goal in line: the textbook local minimum of potential fields.
 name: collinear_5
 description: 5 robots, 0.80 m quadrilateral, a 0.30 m disc centred on the straight path

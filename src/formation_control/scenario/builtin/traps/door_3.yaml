@@ -1,4 +1,4 @@
-# Trap family `door` (formation_control.traps): a wall with a door wider than a robot, narrower than the formation.
+# Trap family `door` (formation_control.scenario.trap_families): a wall with a door wider than a robot, narrower than the formation.
 # The door is 0.60 m between the walls' surfaces (a robot is 0.30 m wide, 0.42 m
 # across the diagonal); the formation is 1.0 m wide slot to slot: it squeezes through
 # in file and re-forms on the other side.

@@ -1,4 +1,4 @@
-# Trap family `gnron` (formation_control.traps): the goal is right next to an obstacle.
+# Trap family `gnron` (formation_control.scenario.trap_families): the goal is right next to an obstacle.
 # The leader stops at (5, 0); the left front slot then lies at (5.1443, 0.25), 0.23 m from
 # the disc's surface (a robot on it, facing +x, is 0.08 m from the disc: inside eq. 3's
 # influence). Every slot is reachable at any heading (half-diagonal 0.212 m < 0.23 m).

@@ -1,4 +1,4 @@
-# Trap family `gnron` (formation_control.traps): the goal is right next to an obstacle.
+# Trap family `gnron` (formation_control.scenario.trap_families): the goal is right next to an obstacle.
 # The leader stops at (5, 0); both front slots then lie at x = 5.40 m, 0.23 m from the
 # wall's surface at x = 5.63 m (robots on them, facing +x, are 0.08 m from it: inside
 # eq. 3's influence). Every slot is reachable at any heading (half-diagonal 0.212 m).

@@ -1,4 +1,4 @@
-# Trap family `head_on` (formation_control.traps): two formations swap places head-on.
+# Trap family `head_on` (formation_control.scenario.trap_families): two formations swap places head-on.
 # Two formations, each with its own virtual leader, drive towards each other along
 # the same line and meet halfway.
 name: head_on_3

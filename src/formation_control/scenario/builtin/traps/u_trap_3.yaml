@@ -1,4 +1,4 @@
-# Trap family `u_trap` (formation_control.traps): a U-shaped obstacle opening towards the formation.
+# Trap family `u_trap` (formation_control.scenario.trap_families): a U-shaped obstacle opening towards the formation.
 # The path leads into the U (inside 1.9 m wide, 1.45 m deep) and on to a goal 4 m
 # past its closed end: the formation has to back out and go round.
 name: u_trap_3

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from formation_control import atomic
+from formation_control.outputs import atomic
 from formation_control.sim.simulator import SimResult
 
 FORCES = ("attraction", "neighbour", "obstacle", "disturbance", "feedback", "total")

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.state import SlotTargets
+from formation_control.model.state import SlotTargets
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]

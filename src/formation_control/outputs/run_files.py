@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from formation_control import atomic
+from formation_control.outputs import atomic
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
@@ -98,7 +98,7 @@ def write_outputs(
     plots: bool = True,
 ) -> list[Path]:
     """Write every output file of one run into ``outdir`` (created if missing), each
-    under a temporary name first (:mod:`formation_control.atomic`): whole or absent.
+    under a temporary name first (:mod:`formation_control.outputs.atomic`): whole or absent.
 
     Files: ``summary.json`` (``summary``, indent 2), ``table1.csv`` and ``table1.md``
     (``table_rows`` from :func:`formation_control.sim.metrics.table1`), ``trajectory.npz``

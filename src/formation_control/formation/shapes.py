@@ -1,7 +1,7 @@
 """Formation shapes: slot offsets in the leader's frame (x forward, y left), metres.
 
 Every function returns an ``(K, 2)`` array of offsets; slots rotate with the
-leader's heading (see :func:`formation_control.reference.slot_targets`).
+leader's heading (see :func:`formation_control.formation.leader.slot_targets`).
 """
 
 from __future__ import annotations

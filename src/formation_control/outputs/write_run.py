@@ -3,8 +3,8 @@
 The single path behind ``formation run FILE``, ``formation reproduce`` and (from a
 recorded run, :func:`write_run`) ``formation launch``: the same
 summary.json (:func:`formation_control.sim.metrics.summarize`), tables and figures
-(:func:`formation_control.report.write_outputs`), plus ``trajectory.parquet``
-(:mod:`formation_control.tidy`).
+(:func:`formation_control.outputs.run_files.write_outputs`), plus ``trajectory.parquet``
+(:mod:`formation_control.outputs.parquet_table`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
@@ -36,7 +36,7 @@ class Outputs:
     table: bool = True
     plots: bool = True
     arrays: bool = True
-    parquet: bool | None = None  # None: when pyarrow is installed (tidy.available())
+    parquet: bool | None = None  # None: when pyarrow is installed (parquet_table.available())
 
 
 @dataclass(frozen=True)
@@ -90,16 +90,16 @@ def write_run(
 ) -> Run:
     """Score ``result`` (a run of ``setup``, simulated or recorded) and write its outputs
     into ``outdir``. OSError from writing propagates."""
-    from formation_control import report, tidy
+    from formation_control.outputs import parquet_table, run_files
     from formation_control.sim import metrics
 
     want = outputs or Outputs()
     summary = metrics.summarize(result, setup, setup.name, controller, seed)
     rows = metrics.table1(result.error, result.t, setup.table_times, setup.paper_table)
     out = Path(outdir)
-    files = report.write_outputs(
+    files = run_files.write_outputs(
         out, setup, result, summary, rows, tables=want.table, arrays=want.arrays, plots=want.plots
     )
-    if want.parquet or (want.parquet is None and tidy.available()):
-        files.append(tidy.write_parquet(out / "trajectory.parquet", result))
+    if want.parquet or (want.parquet is None and parquet_table.available()):
+        files.append(parquet_table.write_parquet(out / "trajectory.parquet", result))
     return Run(setup, params, seed, result, summary, files)

@@ -63,7 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry
-from formation_control.params import ControllerParams
+from formation_control.model import ControllerParams
 from formation_control.sim import metrics
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
