@@ -166,11 +166,19 @@ def neighbour_forces(
     minus = np.zeros((n, 2))
     r_plus = np.zeros((n, 2))
     r_minus = np.zeros((n, 2))
+    # A spring that only pushes gives a pair no force at or beyond its rest length (its
+    # magnitude is exactly 0); such pairs are skipped, which changes no bit of the sums
+    # (they start at +0 and so are never -0, where adding a zero would matter).
+    skip_slack = repulsive_only and 0.0 <= I2 < np.inf
     for k in range(i.shape[0]):
         a, b = i[k], j[k]
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        if skip_slack and math.sqrt(dx * dx + dy * dy) >= rest[k]:
+            continue
         ux, uy, mag = pair_magnitude(
-            xy[b, 0] - xy[a, 0],
-            xy[b, 1] - xy[a, 1],
+            dx,
+            dy,
             vel[a, 0] - vel[b, 0],
             vel[a, 1] - vel[b, 1],
             rest[k],

@@ -25,27 +25,22 @@ Index = NDArray[np.intp]
 
 # ------------------------------------------------------------------ per-element rules
 @njit(cache=True, error_model="numpy", inline="always")
-def orca_half_plane(
-    px: float,
-    py: float,
-    rvx: float,
-    rvy: float,
-    vx: float,
-    vy: float,
-    radius: float,
-    horizon: float,
+def orca_half_change(
+    px: float, py: float, rvx: float, rvy: float, radius: float, horizon: float
 ) -> tuple[float, float, float, float]:
-    """ORCA half-plane of robot i against robot j (RVO2's computeNewVelocity), one pair.
+    """The share of robot i in the ORCA half-plane against robot j (RVO2's
+    computeNewVelocity), one pair: (h_x, h_y, normal_x, normal_y), with the half-plane's
+    point v_i + h (:func:`orca_half_plane`).
 
-    (px, py) = x_j - x_i (m), (rvx, rvy) = v_i - v_j and (vx, vy) = v_i (m/s), combined
-    disc radius R (m), horizon tau (s). The velocity obstacle is the cone of relative
-    velocities that bring the discs within R before tau, cut off by the circle of
-    centre p / tau and radius R / tau; u is the smallest change of relative velocity
-    that leaves it (along w = v_rel - p / tau from the circle, else onto the nearer
-    leg), and i takes half: point = v_i + u / 2, normal = u / |u| out of the cone.
-    Pairs must be apart (|p| > R); |w| and |p|^2 are floored at 1e-12 and 1e-24 as in
-    numpy, so nothing is NaN when they vanish. Returns (point_x, point_y, normal_x,
-    normal_y)."""
+    (px, py) = x_j - x_i (m), (rvx, rvy) = v_i - v_j (m/s), combined disc radius R (m),
+    horizon tau (s). The velocity obstacle is the cone of relative velocities that bring
+    the discs within R before tau, cut off by the circle of centre p / tau and radius
+    R / tau; u is the smallest change of relative velocity that leaves it (along
+    w = v_rel - p / tau from the circle, else onto the nearer leg), and i takes half:
+    h = u / 2, normal = u / |u| out of the cone. Pairs must be apart (|p| > R); |w| and
+    |p|^2 are floored at 1e-12 and 1e-24 as in numpy, so nothing is NaN when they vanish.
+    Robot j's share is exactly (-h, -normal): every operation below is odd in (p, v_rel)
+    under round-to-nearest, so :func:`_pair_rows` computes it once for both."""
     inv_t = 1.0 / horizon
     dist_sq = px * px + py * py
     r_sq = radius * radius
@@ -58,7 +53,7 @@ def orca_half_plane(
         ux = wx / w_len
         uy = wy / w_len
         scale = radius * inv_t - w_len
-        return vx + 0.5 * (scale * ux), vy + 0.5 * (scale * uy), ux, uy
+        return 0.5 * (scale * ux), 0.5 * (scale * uy), ux, uy
     leg = dist_sq - r_sq
     leg = math.sqrt(leg if leg > 0.0 else 0.0)
     if (px * wy - py * wx) > 0.0:  # left leg
@@ -71,7 +66,25 @@ def orca_half_plane(
     dx = dx / d_sq
     dy = dy / d_sq
     dot2 = rvx * dx + rvy * dy
-    return vx + 0.5 * (dot2 * dx - rvx), vy + 0.5 * (dot2 * dy - rvy), -dy, dx
+    return 0.5 * (dot2 * dx - rvx), 0.5 * (dot2 * dy - rvy), -dy, dx
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def orca_half_plane(
+    px: float,
+    py: float,
+    rvx: float,
+    rvy: float,
+    vx: float,
+    vy: float,
+    radius: float,
+    horizon: float,
+) -> tuple[float, float, float, float]:
+    """ORCA half-plane of robot i against robot j (RVO2's computeNewVelocity), one pair:
+    point = v_i + h, normal from :func:`orca_half_change` (its arguments, and
+    (vx, vy) = v_i m/s). Returns (point_x, point_y, normal_x, normal_y)."""
+    hx, hy, nx, ny = orca_half_change(px, py, rvx, rvy, radius, horizon)
+    return vx + hx, vy + hy, nx, ny
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -98,7 +111,12 @@ def _rank_keep(end: Index, d: Array, n: int, nearest: int, keep: NDArray[np.bool
     start, order = by_robot(end, n)
     sel = np.empty(max(nearest, 0), np.intp)
     for r in range(n):
-        count = tightest(order, start[r], start[r + 1], d, nearest, sel)
+        lo, hi = start[r], start[r + 1]
+        if hi - lo <= nearest:  # all of them: no ranking needed
+            for s in range(lo, hi):
+                keep[order[s]] = True
+            continue
+        count = tightest(order, lo, hi, d, nearest, sel)
         for s in range(count):
             keep[sel[s]] = True
 
@@ -148,32 +166,6 @@ def velocity_rows(point: Array, normal: Array, heading: Array, lever: float) -> 
     return a, b
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _side_row(
-    xy: Array,
-    vel: Array,
-    heading: Array,
-    me: int,
-    other: int,
-    radius: float,
-    horizon: float,
-    lever: float,
-) -> tuple[float, float, float]:
-    """The soft row (a0, a1, b) of robot ``me`` against ``other`` (:func:`orca_half_plane`
-    on the relative position x_other - x_me, then :func:`velocity_row`)."""
-    ptx, pty, nx, ny = orca_half_plane(
-        xy[other, 0] - xy[me, 0],
-        xy[other, 1] - xy[me, 1],
-        vel[me, 0] - vel[other, 0],
-        vel[me, 1] - vel[other, 1],
-        vel[me, 0],
-        vel[me, 1],
-        radius,
-        horizon,
-    )
-    return velocity_row(ptx, pty, nx, ny, heading[me, 0], heading[me, 1], lever)
-
-
 @njit(cache=True, error_model="numpy")
 def _pair_rows(
     xy: Array,
@@ -188,7 +180,7 @@ def _pair_rows(
 ) -> tuple[Index, Array, Array]:
     """:func:`reciprocal_rows` of the pairs with keep[k] (K,), in one pass that writes
     pair k's row for i at its place among the rows for i and its row for j at the same
-    place among the rows for j."""
+    place among the rows for j (one :func:`orca_half_change` for both)."""
     k_pairs = i.shape[0]
     r_sq = radius * radius
     apart = np.empty(k_pairs, np.bool_)
@@ -205,11 +197,30 @@ def _pair_rows(
     for k in range(k_pairs):
         if not apart[k]:
             continue
-        for me, other, at in ((i[k], j[k], row), (j[k], i[k], n_apart + row)):
-            who[at] = me
-            a[at, 0], a[at, 1], b[at] = _side_row(
-                xy, vel, heading, me, other, radius, horizon, lever
-            )
+        me, other = i[k], j[k]
+        hx, hy, nx, ny = orca_half_change(
+            xy[other, 0] - xy[me, 0],
+            xy[other, 1] - xy[me, 1],
+            vel[me, 0] - vel[other, 0],
+            vel[me, 1] - vel[other, 1],
+            radius,
+            horizon,
+        )  # j's share: (-h, -normal), bit for bit what j's own call gives
+        who[row] = me
+        a[row, 0], a[row, 1], b[row] = velocity_row(
+            vel[me, 0] + hx, vel[me, 1] + hy, nx, ny, heading[me, 0], heading[me, 1], lever
+        )
+        at = n_apart + row
+        who[at] = other
+        a[at, 0], a[at, 1], b[at] = velocity_row(
+            vel[other, 0] + -hx,
+            vel[other, 1] + -hy,
+            -nx,
+            -ny,
+            heading[other, 0],
+            heading[other, 1],
+            lever,
+        )
         row += 1
     return who, a, b
 
