@@ -45,22 +45,25 @@ def _closest_vertex_edge(p: Array, q: Array) -> tuple[float, int, float, float]:
     best_i = 0
     best_x = 0.0
     best_y = 0.0
-    for i in range(npts):
-        px = p[i, 0]
-        py = p[i, 1]
-        for j in range(nq):
-            jn = j + 1 if j + 1 < nq else 0
-            sx = q[j, 0]
-            sy = q[j, 1]
-            ex = q[jn, 0] - sx
-            ey = q[jn, 1] - sy
-            ee = ex * ex + ey * ey
+    # Edges outer, so each edge is set up once; the first pair in (vertex, edge) order
+    # still wins a tie (an equal distance replaces the best only from a lower vertex).
+    for j in range(nq):
+        jn = j + 1 if j + 1 < nq else 0
+        sx = q[j, 0]
+        sy = q[j, 1]
+        ex = q[jn, 0] - sx
+        ey = q[jn, 1] - sy
+        ee = ex * ex + ey * ey
+        segment = ee > _TINY
+        for i in range(npts):
+            px = p[i, 0]
+            py = p[i, 1]
             wx = px - sx
             wy = py - sy
             # t = clip(we / ee, 0, 1), 0 for a point-like edge; the division is skipped
             # where the clip decides (correct rounding: we >= ee > 0 gives we / ee >= 1).
             t = 0.0
-            if ee > _TINY:
+            if segment:
                 we = wx * ex + wy * ey
                 if we >= ee:
                     t = 1.0
@@ -71,7 +74,7 @@ def _closest_vertex_edge(p: Array, q: Array) -> tuple[float, int, float, float]:
             dx = px - fx
             dy = py - fy
             d2 = dx * dx + dy * dy
-            if (i == 0 and j == 0) or d2 < best_d2:
+            if (i == 0 and j == 0) or d2 < best_d2 or (d2 == best_d2 and i < best_i):
                 best_d2 = d2
                 best_i = i
                 best_x = fx
