@@ -348,6 +348,37 @@ def test_reciprocal_rows_match_numpy(seed: int) -> None:
     _same_rows(orca.reciprocal_rows(*args), reciprocal.reciprocal_rows(*args))
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_reciprocal_rows_of_j_are_js_own_half_planes_to_the_last_bit(seed: int) -> None:
+    # the rows compute one half-change per pair and give j its exact negation: j's rows
+    # must equal, bit for bit, j's own ORCA half-plane (relative position x_i - x_j)
+    rng = np.random.default_rng(seed)
+    n = 40
+    xy = rng.uniform(0, 3, (n, 2))
+    vel, heading = rng.uniform(-0.5, 0.5, (n, 2)), _units(rng, n)
+    i, j = neighbour_pairs(xy, 1.5)
+    radius, horizon, lever = 0.47, 2.0, 0.1
+    who, a, b = orca.reciprocal_rows(xy, vel, heading, i, j, radius, horizon, lever)
+    apart = np.sum((xy[j] - xy[i]) ** 2, axis=1) > radius * radius
+    half = int(apart.sum())
+    assert half > 20 and who.shape == (2 * half,)
+    for row, (me, other) in enumerate(zip(i[apart], j[apart], strict=True)):
+        for at, (p, q) in ((row, (me, other)), (half + row, (other, me))):
+            ptx, pty, nx, ny = orca.orca_half_plane(
+                xy[q, 0] - xy[p, 0],
+                xy[q, 1] - xy[p, 1],
+                vel[p, 0] - vel[q, 0],
+                vel[p, 1] - vel[q, 1],
+                vel[p, 0],
+                vel[p, 1],
+                radius,
+                horizon,
+            )
+            want = orca.velocity_row(ptx, pty, nx, ny, heading[p, 0], heading[p, 1], lever)
+            assert who[at] == p
+            assert (a[at, 0], a[at, 1], b[at]) == want
+
+
 # ------------------------------------------------------------------ pair selection
 def _select(
     fc: ReferenceController,
