@@ -35,6 +35,7 @@ from formation_control.model.state import FleetState, SlotTargets, WheelCommand
 from formation_control.rules import roadmap as navigate
 from numpy_ref import assign as swap_assign
 from numpy_ref import conflict, corners, dynamics, estimate, forces, reciprocal, safety
+from numpy_ref import detour as ref_detour
 from numpy_ref.neighbours import neighbour_pairs
 from numpy_ref.relax import approach_offset, relax_slots
 
@@ -406,7 +407,7 @@ class ReferenceController:
                 rb.half_diagonal + p.detour_clearance,
                 rb.half_diagonal + p.detours.node_clearance,
             )
-        aim, length, blocked = navigate.detour(rm, xy, slots.xy)
+        aim, length, blocked = ref_detour.detour(rm, xy, slots.xy, p.detours.capture)
         if not np.any(blocked):
             return slots, rm
         way, _ = forces.unit(aim - xy, forces.unit(slots.xy - xy)[0])

@@ -21,10 +21,12 @@ from formation_control.rules import detours, relaxation
 from formation_control.rules import roadmap as navigate
 from formation_control.scenario import trap_families as traps
 from formation_control.scenario.library import load_builtin
+from numpy_ref import detour as ref_detour
 from numpy_ref import relax
 from reference_controller import ControllerMemory, ReferenceController
 
 ATOL = 1e-9
+CAPTURE = DEFAULT.detours.capture
 ROBOT = RobotParams()
 GROW = ROBOT.half_width + DEFAULT.relaxation_margin  # 0.21 m
 SPACING = 2.0 * ROBOT.half_diagonal + DEFAULT.relaxation.spacing
@@ -282,7 +284,7 @@ def test_lookup_across_tiles() -> None:
     got = detours.lookup(pts, np.zeros(2), index, tiles, navigate.CELL)
     assert_array_equal(got, [7.0, np.inf, np.inf, np.inf, np.inf])
     rm = navigate.Roadmap.from_dense(np.zeros(2), field, np.zeros((0, 2)), np.zeros((0, 0)), 0)
-    assert_array_equal(rm.lookup(pts), got)
+    assert_array_equal(ref_detour.lookup(rm, pts), got)
     assert_array_equal(rm.dense()[:2, :40], field)
 
 
@@ -303,8 +305,8 @@ def test_segment_free_samples_as_the_batch_longest_needs() -> None:
     both = detours.segment_free(a, b, need, origin, rm.index, rm.tiles, cell, tol)
     assert_array_equal(alone, [True])
     assert_array_equal(both, [False, True])
-    assert_array_equal(alone, rm.segment_free(a[:1], b[:1], need[:1]))
-    assert_array_equal(both, rm.segment_free(a, b, need))
+    assert_array_equal(alone, ref_detour.segment_free(rm, a[:1], b[:1], need[:1]))
+    assert_array_equal(both, ref_detour.segment_free(rm, a, b, need))
     assert detours.sample_count(0.0, cell) == 2 and detours.sample_count(0.4, cell) == 21
 
 
@@ -325,6 +327,7 @@ def test_detour_hand_value() -> None:
         rm.clearance,
         navigate.CELL,
         navigate.TOL,
+        CAPTURE,
     )
     assert_array_equal(blocked, [True, False])  # the second one passes above the wall
     assert 2.0 * math.hypot(1.0, 1.0) < length[0] < 3.5
@@ -334,7 +337,7 @@ def test_detour_hand_value() -> None:
 
 
 def _check_detour(rm: navigate.Roadmap, xy: np.ndarray, goal: np.ndarray) -> int:
-    want = navigate.detour(rm, xy, goal)
+    want = ref_detour.detour(rm, xy, goal, CAPTURE)
     got = detours.detour(
         xy,
         goal,
@@ -346,6 +349,7 @@ def _check_detour(rm: navigate.Roadmap, xy: np.ndarray, goal: np.ndarray) -> int
         rm.clearance,
         navigate.CELL,
         navigate.TOL,
+        CAPTURE,
     )
     assert_allclose(got[0], want[0], rtol=0, atol=ATOL)
     assert_allclose(got[1], want[1], rtol=0, atol=ATOL)
@@ -412,7 +416,40 @@ def test_detour_composition_matches_the_controller(name: str) -> None:
             rm.clearance,
             navigate.CELL,
             navigate.TOL,
+            params.detours.capture,
             params.detours.enabled and len(obs) > 0,
         )
         for g, w in zip(got, (want.xy, want.vel, want.acc), strict=True):
             assert_allclose(g, w, rtol=0, atol=ATOL)
+
+
+def _aim(rm: navigate.Roadmap, xy: np.ndarray, goal: np.ndarray, capture: float) -> np.ndarray:
+    return detours.detour(
+        xy, goal, rm.origin, rm.index, rm.tiles, rm.nodes, rm.dist, rm.clearance,
+        navigate.CELL, navigate.TOL, capture,
+    )[0]  # fmt: skip
+
+
+def test_node_capture_heads_for_the_next_node() -> None:
+    # a wall from (0, -1) to (0, 1): a robot at (-1, 0) heads for a node near an end; put
+    # on that node it heads for the next node of the path (one reached from the first on
+    # a straight free line), and with capture 0 it keeps the first node
+    wall = geometry.wall([0.0, -1.0], [0.0, 1.0], 0.1)
+    rm = navigate.build_roadmap(wall, 0.27, 0.31)
+    goal = np.array([[1.0, 0.0]])
+    a = _aim(rm, np.array([[-1.0, 0.0]]), goal, CAPTURE)[0]
+    k = int(np.argmin(np.linalg.norm(rm.nodes - a, axis=1)))
+    assert_allclose(rm.nodes[k], a, atol=0)
+    near = a[None].copy()
+    held = _aim(rm, near, goal, 0.0)[0]
+    nxt = _aim(rm, near, goal, CAPTURE)[0]
+    assert_allclose(held, a, atol=0)
+    assert np.linalg.norm(nxt - a) > 0.1
+    h = int(np.argmin(np.linalg.norm(rm.nodes - nxt, axis=1)))
+    assert_allclose(rm.nodes[h], nxt, atol=0)
+    assert rm.dist[k, h] == pytest.approx(np.linalg.norm(nxt - a), rel=1e-12)
+    # the next node lies on the shortest path from the first node towards the goal
+    assert detours.next_node(rm.nodes, rm.dist, k, k) == k
+    assert np.isfinite(rm.dist[k, h])
+    # the numpy reference agrees
+    assert_allclose(ref_detour.detour(rm, near, goal, CAPTURE)[0], nxt[None], atol=ATOL)

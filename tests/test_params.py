@@ -216,7 +216,12 @@ def test_moved_covers_every_parameter_once() -> None:
     assert len(set(moved)) == len(moved)
     assert set(moved) <= set(paths)
     former = set(FORMER_CONSTANTS.values())
-    assert set(paths) - set(moved) - former == {"dt"}
+    assert set(paths) - set(moved) - former == {"dt"} | ADDED
+
+
+ADDED = {"detours.capture"}
+"""Parameters that came after the flat names were grouped (neither moved nor former
+constants)."""
 
 
 FORMER_CONSTANTS = {

@@ -80,6 +80,7 @@ FIELDS: dict[str, set[str]] = {
     # the detour roadmap is built by FleetController (ControllerParams.detour_clearance)
     "detours.clearance": set(),
     "detours.node_clearance": set(),
+    "detours.capture": {"detour_capture"},
     "estimator.gain": {"estimate_gain"},
 }
 """Parameter path -> the StepSettings fields it sets (starting from DEFAULT)."""

@@ -106,6 +106,7 @@ class StepSettings(NamedTuple):
     soft_turn_max: float
     cell: float
     detour_tol: float
+    detour_capture: float
 
 
 def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
@@ -197,6 +198,7 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         soft_turn_max=orca.turn_max,
         cell=roadmap.CELL,
         detour_tol=roadmap.TOL,
+        detour_capture=detours.capture,
     )
 
 

@@ -183,6 +183,7 @@ def plan(
         rm_clearance,
         s.cell,
         s.detour_tol,
+        s.detour_capture,
         s.navigate and k_obs > 0,
     )
     # --- eq. 2 and the bodies --------------------------------------------------------

@@ -257,6 +257,13 @@ class Detours(Group):
     node_clearance: float = param(
         0.09, "m", "detour corners lie the half-diagonal plus this outside obstacles", gt=0
     )
+    capture: float = param(
+        0.05,
+        "m",
+        "a robot this close to the first node of its detour heads for the next node (near"
+        " its node the way to it turns with every centimetre of motion)",
+        ge=0,
+    )
 
 
 @dataclass(frozen=True)

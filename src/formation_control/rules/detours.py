@@ -31,6 +31,7 @@ Index = NDArray[np.int32]
 __all__ = [
     "detour",
     "detour_targets",
+    "next_node",
     "lookup",
     "lookup_point",
     "sample_count",
@@ -141,8 +142,9 @@ def detour(
     clearance: float,
     cell: float,
     tol: float,
+    capture: float,
 ) -> tuple[Array, Array, Bool]:
-    """Where each robot heads and how far it has to go (navigate.detour).
+    """Where each robot heads and how far it has to go (the detour rule).
 
     xy, goal (N, 2) robot centres and their slots, m; the roadmap as in the module
     docstring. A robot whose straight line to its goal is not free (clearance
@@ -150,7 +152,9 @@ def detour(
     |x - a| + dist(a, b) + |b - goal| (first minimum in row-major order) over the free
     segments x -> a and b -> goal, and heads for a. Returns aim (N, 2) (the goal, or node
     a), length (N,) m (|goal - x|, or that path's length) and blocked (N,) bool; a robot
-    with no free path keeps its straight line; no node: nobody is blocked.
+    with no free path keeps its straight line; no node: nobody is blocked. A robot
+    within ``capture`` m of node a heads instead for the next node of its path
+    (:func:`next_node`), or for its goal when a is the path's last node.
     """
     n = xy.shape[0]
     v = nodes.shape[0]
@@ -218,18 +222,53 @@ def detour(
                 d_g[b, a] = np.inf
         best = np.inf
         first = 0
+        last = 0
         for a in range(v):
             for c in range(v):
                 tot = d_x[b, a] + dist[a, c] + d_g[b, c]
                 if (a == 0 and c == 0) or tot < best:
                     best = tot
                     first = a
+                    last = c
         if np.isfinite(best):
             aim[r, 0] = nodes[first, 0]
             aim[r, 1] = nodes[first, 1]
+            if d_x[b, first] < capture:
+                if first == last:
+                    aim[r, 0] = goal[r, 0]
+                    aim[r, 1] = goal[r, 1]
+                else:
+                    h = next_node(nodes, dist, first, last)
+                    aim[r, 0] = nodes[h, 0]
+                    aim[r, 1] = nodes[h, 1]
             length[r] = best
             blocked[r] = True
     return aim, length, blocked
+
+
+@njit(cache=True, error_model="numpy")
+def next_node(nodes: Array, dist: Array, a: int, c: int) -> int:
+    """The detour's next node (node capture): of the shortest path a -> c between path
+    nodes (V, 2) m with shortest distances dist (V, V) m, the farthest node h reached from
+    a along a straight line: dist(a, h) = |a - h| and dist(a, h) + dist(h, c) =
+    dist(a, c), both to 1e-9 relative. Returns h (c itself when the path is straight;
+    a when no other node qualifies)."""
+    best = a
+    reach = -1.0
+    total = dist[a, c]
+    for h in range(nodes.shape[0]):
+        if h == a:
+            continue
+        dx = nodes[h, 0] - nodes[a, 0]
+        dy = nodes[h, 1] - nodes[a, 1]
+        straight = math.sqrt(dx * dx + dy * dy)
+        d_ah = dist[a, h]
+        eps = 1e-9 * (1.0 + total)
+        if abs(d_ah - straight) <= eps and abs(d_ah + dist[h, c] - total) <= eps:
+            if d_ah > reach:
+                reach = d_ah
+                best = h
+    return best
 
 
 @njit(cache=True, error_model="numpy")
@@ -246,6 +285,7 @@ def detour_targets(
     clearance: float,
     cell: float,
     tol: float,
+    capture: float,
     enabled: bool,
 ) -> tuple[Array, Array, Array]:
     """The slots of blocked robots replaced by their detour targets, as
@@ -264,7 +304,7 @@ def detour_targets(
     if not enabled:
         return target, vel, acc
     aim, length, blocked = detour(
-        xy, slot_xy, origin, index, tiles, nodes, dist, clearance, cell, tol
+        xy, slot_xy, origin, index, tiles, nodes, dist, clearance, cell, tol, capture
     )
     for r in range(xy.shape[0]):
         if not blocked[r]:

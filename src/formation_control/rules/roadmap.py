@@ -14,9 +14,10 @@ The default controller then aims each blocked robot along the shortest free path
    fall inside another obstacle's reach; a straight segment is free where the field stays
    at or above the robot's ``clearance`` (or its end points' own, when they start closer);
 3. the shortest paths between all nodes over the free segments (Dijkstra, scipy);
-4. per tick, vectorised over robots: a robot whose straight line to its slot is not free
-   takes the free node pair (a, b) minimising |x - a| + path(a, b) + |b - slot| and heads
-   for node a; the distance to go is the whole path's length.
+4. per tick (compiled, :func:`formation_control.rules.detours.detour`): a robot whose
+   straight line to its slot is not free takes the free node pair (a, b) minimising
+   |x - a| + path(a, b) + |b - slot| and heads for node a (for the next node of the path
+   once within ``detours.capture`` of a); the distance to go is the whole path's length.
 
 The grid, nodes and node paths are built once per obstacle set (rebuilt when the
 obstacles object changes); off the grid every point is free.
@@ -73,26 +74,6 @@ class Roadmap:
         ht, wt = self.index.shape
         t = self.tiles.shape[1]
         return np.asarray(self.tiles[self.index].transpose(0, 2, 1, 3).reshape(ht * t, wt * t))
-
-    def lookup(self, pts: Array) -> Array:
-        """Clearance at points (..., 2), m: the nearest cell's value (+inf off the grid)."""
-        ij = np.floor((pts - self.origin) / CELL).astype(np.intp)
-        ht, wt = self.index.shape
-        t = self.tiles.shape[1]
-        h, w = ht * t, wt * t
-        inside = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
-        col = np.clip(ij[..., 0], 0, w - 1)
-        row = np.clip(ij[..., 1], 0, h - 1)
-        value = self.tiles[self.index[row // t, col // t], row % t, col % t]
-        return np.where(inside, value, np.inf)
-
-    def segment_free(self, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:
-        """Whether segments a -> b ((..., 2) each) keep the clearance ``need`` (...) m."""
-        length = np.linalg.norm(b - a, axis=-1)
-        steps = max(2, int(np.ceil(np.max(length, initial=0.0) / (0.5 * CELL))) + 1)
-        s = np.linspace(0.0, 1.0, steps)
-        pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]
-        return np.asarray(np.min(self.lookup(pts), axis=-1) >= need - TOL)
 
 
 def grid_box(obstacles: geometry.Shapes) -> tuple[Array, Array]:
@@ -247,45 +228,3 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
     graph = csr_matrix((length[free], (i[free], j[free])), shape=(v, v))
     dist = shortest_path(graph, method="D", directed=False)
     return Roadmap(origin, index, tiles, nodes, dist, clearance)
-
-
-def detour(rm: Roadmap, xy: Array, goal: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
-    """Where each robot heads and how far it has to go.
-
-    xy, goal : (N, 2) robot centres and their slots, m.
-    Returns (aim (N, 2): the goal, or for a robot whose straight line is blocked the
-    first node of its shortest free path; length (N,) of the path, m; blocked (N,)).
-    A robot with no free path keeps its straight line.
-    """
-    n = xy.shape[0]
-    aim, length = goal.copy(), np.linalg.norm(goal - xy, axis=1)
-    blocked = np.zeros(n, dtype=np.bool_)
-    if len(rm.nodes) == 0 or n == 0:
-        return aim, length, blocked
-    c_x, c_g = rm.lookup(xy), rm.lookup(goal)
-    need = np.minimum(rm.clearance, np.minimum(c_x, c_g))
-    direct = rm.segment_free(xy, goal, need)
-    idx = np.flatnonzero(~direct)
-    if len(idx) == 0:
-        return aim, length, blocked
-    x, g = xy[idx], goal[idx]
-    v = len(rm.nodes)
-    nodes = np.broadcast_to(rm.nodes, (len(idx), v, 2))
-    from_x = rm.segment_free(
-        np.broadcast_to(x[:, None], nodes.shape), nodes, np.minimum(rm.clearance, c_x[idx])[:, None]
-    )
-    to_g = rm.segment_free(
-        nodes, np.broadcast_to(g[:, None], nodes.shape), np.minimum(rm.clearance, c_g[idx])[:, None]
-    )
-    d_x = np.where(from_x, np.linalg.norm(nodes - x[:, None], axis=2), np.inf)  # (B, V)
-    d_g = np.where(to_g, np.linalg.norm(nodes - g[:, None], axis=2), np.inf)
-    total = d_x[:, :, None] + rm.dist[None] + d_g[:, None, :]  # (B, V, V)
-    flat = np.argmin(total.reshape(len(idx), -1), axis=1)
-    best = total.reshape(len(idx), -1)[np.arange(len(idx)), flat]
-    found = np.isfinite(best)
-    first = flat // v
-    sel = idx[found]
-    aim[sel] = rm.nodes[first[found]]
-    length[sel] = best[found]
-    blocked[sel] = True
-    return aim, length, blocked
