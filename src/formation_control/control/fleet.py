@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry, navigate
-from formation_control.control.memory import ControllerMemory, Diagnostics
+from formation_control.control.memory import ControllerMemory, Diagnostics, packed
 from formation_control.control.settings import as_record, settings
 from formation_control.params import ControllerParams, RobotParams
 from formation_control.state import FleetState, SlotTargets, WheelCommand
@@ -42,11 +42,7 @@ _NO_ROADMAP: Road = (
 )
 
 
-def random_disturbance(n: int, tau: float, rng: np.random.Generator) -> Array:
-    """Eq. 9: F^y_i = tau * g(i), g(i) uniform on the unit circle; (n, 2), N. One angle
-    per robot is drawn whenever any robot draws, so the stream depends on n only."""
-    ang = rng.uniform(0.0, 2.0 * np.pi, size=n)
-    return tau * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+_NO_ANGLES = np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -105,15 +101,35 @@ class FleetController:
         self, obstacles: geometry.Shapes, memory: ControllerMemory
     ) -> navigate.Roadmap | None:
         """The detour roadmap of this obstacle set (built once per set; None when off)."""
+        if memory.roadmap is not None and memory.roadmap_of is obstacles:
+            return memory.roadmap
+        return self.build_roadmap(obstacles)
+
+    def build_roadmap(self, obstacles: geometry.Shapes) -> navigate.Roadmap | None:
+        """The detour roadmap over ``obstacles`` (None when detours are off or there are
+        no obstacles)."""
         p, rb = self.params, self.robot
         if not (p.detours.enabled and len(obstacles)):
             return None
-        if memory.roadmap is not None and memory.roadmap_of is obstacles:
-            return memory.roadmap
         return navigate.build_roadmap(
             obstacles,
             rb.half_diagonal + p.detour_clearance,
             rb.half_diagonal + p.detours.node_clearance,
+        )
+
+    def road_tables(self, obstacles: geometry.Shapes) -> Road:
+        """The roadmap tables the compiled step takes for ``obstacles`` (writable
+        C arrays, the same types whether detours run or not)."""
+        rm = self.build_roadmap(obstacles)
+        if rm is None or len(rm.nodes) == 0:
+            return tuple(np.array(x) for x in _NO_ROADMAP[:5]) + (0.0,)  # type: ignore[return-value]
+        return (
+            np.array(rm.origin, np.float64),
+            np.array(rm.index, np.int32),
+            np.array(rm.tiles, np.float64),
+            np.array(rm.nodes, np.float64),
+            np.array(rm.dist, np.float64),
+            float(rm.clearance),
         )
 
     def step(
@@ -124,129 +140,69 @@ class FleetController:
         memory: ControllerMemory,
         rng: np.random.Generator,
     ) -> tuple[WheelCommand, ControllerMemory, Diagnostics]:
-        """One control tick for the whole fleet (:mod:`formation_control.control.step`)."""
-        from formation_control.control import step as kernel
+        """One control tick for the whole fleet (:func:`formation_control.control.tick.
+        control_tick`); eq. 9's angles come from ``rng`` (N uniform draws on [0, 2 pi)
+        whenever a robot draws)."""
+        from formation_control.control import tick
 
-        s, p, n = self._settings, self.params, state.n
+        p, n = self.params, state.n
         rm = self._roadmap(obstacles, memory)
         road: Road = _NO_ROADMAP if rm is None or len(rm.nodes) == 0 else (
             rm.origin, rm.index, rm.tiles, rm.nodes, rm.dist, rm.clearance
         )  # fmt: skip
-        assign_prev = np.arange(n) if memory.assign is None else memory.assign
-        started = memory.est_xy is not None and memory.est_theta is not None
-        est_xy = memory.est_xy if memory.est_xy is not None else state.xy
-        est_th = memory.est_theta if memory.est_theta is not None else state.theta
-        verts = np.ascontiguousarray(obstacles.vertices, dtype=np.float64)
-        planned = kernel.plan(
-            s,
-            state.xy,
-            state.theta,
-            state.v,
-            state.omega,
-            slots.xy,
-            slots.vel,
-            slots.acc,
-            slots.heading,
-            verts,
-            obstacles.radius,
-            obstacles.centroid,
-            *road,
-            self.offsets,
-            self._group,
-            est_xy,
-            est_th,
-            started,
-            assign_prev,
-            memory.relax_side,
-            memory.relax_offset,
-            memory.side,
-            memory.rep_prev,
-            memory.history,
-            memory.filled,
-            memory.head,
-            memory.hold,
-            memory.disturbance,
-        )
-        (
-            xy, theta, heading, vel, body, i, j, assign, slot_xy, relax_side, relax_offset,
-            bi, bj, bclear, bnormal, bpi, bpj, oc, on, opa,
-            f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass, fb_active, side,
-            f_rep, base, stuck, hold, draw, disturbance,
-        ) = planned  # fmt: skip
-        if draw.any():  # eq. 9: fresh disturbances from the controller's stream
-            fresh = random_disturbance(n, p.conflict.tau, rng)
-            disturbance[draw] = fresh[draw]
-            hold[draw] = p.conflict.hold
-        backoff_prev = np.zeros(n) if memory.backoff is None else memory.backoff
-        total, left, right, v, omega, governed, backoff = kernel.command(
-            s,
-            xy,
-            theta,
-            heading,
-            vel,
-            state.omega,
-            body,
-            i,
-            j,
-            slot_xy,
-            self._group,
-            bi,
-            bj,
-            bclear,
-            bnormal,
-            bpi,
-            bpj,
-            verts,
-            obstacles.radius,
-            oc,
-            on,
-            opa,
-            base,
-            disturbance,
-            stuck,
-            draw,
-            memory.v,
-            memory.omega,
-            memory.left,
-            memory.right,
-            backoff_prev,
-        )
-        history = memory.history.copy()
-        history[memory.head] = xy
+        m1, m2, mi8, mb, assign_prev = packed(memory)
+        hist = memory.history
+        out1, out2 = np.empty((7, n)), np.empty((9, n, 2))
+        out_i8, out_b = np.empty((2, n), np.int8), np.empty((4, n), np.bool_)
+        out_assign = np.empty(n, np.intp)
+        args = (
+            self._settings, state.xy, state.theta, state.v, state.omega,
+            slots.xy, slots.vel, slots.acc, slots.heading,
+            np.ascontiguousarray(obstacles.vertices, dtype=np.float64), obstacles.radius,
+            obstacles.centroid, *road, self.offsets, self._group,
+            m1, m2, mi8, mb, assign_prev, hist, memory.filled, memory.head,
+            memory.est_xy is not None and memory.est_theta is not None,
+        )  # fmt: skip
+        outs = (out1, out2, out_i8, out_b, out_assign)
+        if tick.control_tick(*args, _NO_ANGLES, *outs):  # eq. 9: someone draws
+            tick.control_tick(*args, rng.uniform(0.0, 2.0 * np.pi, size=n), *outs)
+        out_hist = hist.copy()
+        out_hist[memory.head] = out2[3]
         estimating = p.estimator.gain < 1.0
         new_memory = ControllerMemory(
-            v=v,
-            omega=omega,
-            left=left,
-            right=right,
-            rep_prev=f_rep,
-            history=history,
-            filled=min(memory.filled + 1, history.shape[0]),
-            head=(memory.head + 1) % history.shape[0],
-            disturbance=disturbance,
-            hold=hold,
-            side=side,
-            stuck=stuck,
-            relax_side=relax_side,
-            relax_offset=relax_offset,
-            est_xy=xy if estimating else None,
-            est_theta=theta if estimating else None,
+            v=out1[0],
+            omega=out1[1],
+            left=out1[2],
+            right=out1[3],
+            rep_prev=out2[0],
+            history=out_hist,
+            filled=min(memory.filled + 1, hist.shape[0]),
+            head=(memory.head + 1) % hist.shape[0],
+            disturbance=out2[1],
+            hold=out1[4],
+            side=out_i8[0],
+            stuck=out_b[0],
+            relax_side=out_i8[1],
+            relax_offset=out2[2],
+            est_xy=out2[3] if estimating else None,
+            est_theta=out1[6] if estimating else None,
             roadmap=rm,
             roadmap_of=obstacles if rm is not None else None,
-            assign=assign if p.exchange.enabled else None,
-            backoff=backoff if p.knot.speed != 0.0 else None,
+            assign=out_assign if p.exchange.enabled else None,
+            backoff=out1[5] if p.knot.speed != 0.0 else None,
+            packed=(out1, out2, out_i8, out_b, out_assign),
         )
         diag = Diagnostics(
-            attraction=f_att,
-            neighbour=f_nb + f_contact + f_pass,
-            obstacle=f_obs + f_bar + f_vortex,
-            disturbance=disturbance,
-            feedback=f_fb,
-            total=total,
-            deadlocked=stuck,
-            new_deadlocks=stuck & ~memory.stuck,
-            feedback_active=fb_active,
-            governed=governed,
-            slot_index=assign if p.exchange.enabled else None,
+            attraction=out2[4],
+            neighbour=out2[5],
+            obstacle=out2[6],
+            disturbance=out2[1],
+            feedback=out2[7],
+            total=out2[8],
+            deadlocked=out_b[0],
+            new_deadlocks=out_b[1],
+            feedback_active=out_b[2],
+            governed=out_b[3],
+            slot_index=out_assign if p.exchange.enabled else None,
         )
-        return WheelCommand(left, right, v, omega), new_memory, diag
+        return WheelCommand(out1[2], out1[3], out1[0], out1[1]), new_memory, diag

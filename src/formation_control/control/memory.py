@@ -7,7 +7,7 @@ and flags. Both are plain arrays with robots on the leading axis.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +34,8 @@ class ControllerMemory:
     roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
     assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
     backoff : (N,) seconds each robot has left backing out of a knot (None: off).
+    packed : the arrays of :mod:`formation_control.control.tick` that the fields above
+        are rows of, as the tick wrote them (None: :func:`packed` builds them).
     """
 
     v: Array
@@ -56,8 +58,52 @@ class ControllerMemory:
     roadmap_of: object = None
     assign: Index | None = None
     backoff: Array | None = None
+    packed: Packed | None = field(default=None, repr=False, compare=False)
 
 
+Packed = tuple[Array, Array, NDArray[np.int8], NDArray[np.bool_], Index]
+"""The packed memory of :func:`formation_control.control.tick.control_tick`: (7, N)
+floats, (>= 4, N, 2) floats, (2, N) int8, (>= 1, N) bool and (N,) slot indices."""
+
+
+def packed(memory: ControllerMemory) -> Packed:
+    """The memory in the packed layout of :mod:`formation_control.control.tick`: the
+    arrays the last tick wrote when the fields are still their rows, else new ones."""
+    pk = memory.packed
+    if pk is not None:
+        f1, f2, i8, b, assign = pk
+        rows = (memory.v, memory.omega, memory.left, memory.right, memory.hold)
+        rows2 = (memory.rep_prev, memory.disturbance, memory.relax_offset)
+        if (
+            all(r.base is f1 for r in rows)
+            and all(r.base is f2 for r in rows2)
+            and memory.side.base is i8
+            and memory.relax_side.base is i8
+            and memory.stuck.base is b
+            and (memory.backoff is None or memory.backoff.base is f1)
+            and (memory.est_xy is None or memory.est_xy.base is f2)
+            and (memory.est_theta is None or memory.est_theta.base is f1)
+            and (memory.assign is None or memory.assign is assign)
+        ):
+            return pk
+    n = memory.v.shape[0]
+    zeros = np.zeros(n)
+    f1 = np.empty((7, n))
+    cols1 = (memory.v, memory.omega, memory.left, memory.right, memory.hold)
+    for row, col in enumerate(cols1):
+        f1[row] = col
+    f1[5] = zeros if memory.backoff is None else memory.backoff
+    f1[6] = zeros if memory.est_theta is None else memory.est_theta
+    f2 = np.zeros((4, n, 2))
+    f2[0], f2[1], f2[2] = memory.rep_prev, memory.disturbance, memory.relax_offset
+    if memory.est_xy is not None:
+        f2[3] = memory.est_xy
+    i8 = np.empty((2, n), np.int8)
+    i8[0], i8[1] = memory.side, memory.relax_side
+    b = np.empty((1, n), np.bool_)
+    b[0] = memory.stuck
+    assign = np.arange(n) if memory.assign is None else memory.assign
+    return f1, f2, i8, b, np.ascontiguousarray(assign, dtype=np.intp)
 @dataclass(frozen=True)
 class Diagnostics:
     """Per-robot force components (N, 2) and flags (N,) of one step."""

@@ -264,7 +264,27 @@ def simulate(
     """Run ``setup`` with controller ``params`` (its dt is the tick); deterministic for a
     given seed. ``controller`` replaces the fleet controller built from ``params``
     (by default the compiled :class:`formation_control.control.FleetController`).
-    The whole run of a :class:`Simulation`."""
+
+    The same run as stepping a :class:`Simulation` to the end, bit for bit: with the
+    fleet controller and a set-up the compiled loop models
+    (:func:`formation_control.sim.batch.batchable`), the ticks run in
+    :func:`formation_control.sim.batch.simulate_batch` (a scene of one), else in
+    :func:`simulate_loop`."""
+    from formation_control.sim import batch
+
+    if controller is None and not batch.batchable([setup]):
+        return batch.simulate_batch([setup], params, [seed], progress)[0]
+    return simulate_loop(setup, params, seed, progress, controller)
+
+
+def simulate_loop(
+    setup: Setup,
+    params: ControllerParams,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+    controller: Controller | None = None,
+) -> SimResult:
+    """:func:`simulate` by stepping a :class:`Simulation` (every tick through Python)."""
     sim = Simulation(setup, params, controller)
     sim.reset(seed)
     while not sim.done:
