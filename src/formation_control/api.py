@@ -316,25 +316,35 @@ def run_batch(
     *,
     controller: str | ControllerParams | None = None,
     keep_runs: bool = False,
+    trials: bool = False,
+    chunk: int = 256,
     **overrides: Any,
 ) -> BatchResult:
     """Run ``scenario`` once per seed, in this process (``formation sweep`` spreads
-    trials over processes and machines); the summaries in seed order. ``keep_runs``
-    keeps every run's arrays too (memory grows with the seeds)."""
+    trials over processes and machines); the summaries in seed order. The runs step
+    together, ``chunk`` seeds at a time, in the compiled lockstep loop
+    (:func:`formation_control.sim.batch.simulate_batch`): each gives, bit for bit, what
+    :func:`run` gives for its seed. ``trials`` applies the file's ``jitter:`` with the
+    seed as the trial number (``run(scenario, seed=s, trial=s)``). ``keep_runs`` keeps
+    every run's arrays too (memory grows with the seeds)."""
+    from formation_control.sim.batch import simulate_batch
+
     spec, setup, params, _ = load(scenario, **overrides)
     params, name = _params(params, controller)
-    from formation_control.sim.simulator import simulate
-
-    done: list[int] = []
+    label = name or spec.controller.type
+    if chunk < 1:
+        raise ValueError(f"run_batch: chunk must be at least 1, got {chunk}")
+    done = [int(s) for s in seeds]
     summaries: list[Summary] = []
     runs: list[RunResult] = []
-    for seed in seeds:
-        res = _finish(setup, params, int(seed), name or spec.controller.type,
-                      simulate(setup, params, int(seed)))  # fmt: skip
-        done.append(int(seed))
-        summaries.append(res.summary)
-        if keep_runs:
-            runs.append(res)
+    for start in range(0, len(done), chunk):
+        part = done[start : start + chunk]
+        setups = [load(scenario, trial=s, **overrides)[1] for s in part] if trials else [setup] * len(part)
+        for s, seed, sim in zip(setups, part, simulate_batch(setups, params, part), strict=True):
+            res = _finish(s, params, seed, label, sim)
+            summaries.append(res.summary)
+            if keep_runs:
+                runs.append(res)
     return BatchResult(done, summaries, runs if keep_runs else None)
 
 

@@ -151,44 +151,114 @@ def first_line(exc: BaseException) -> str:
 
 def run_task(task: TaskSpec) -> list[dict[str, Any]]:
     """The metric rows of the task's trials, in the order of its seeds (each row also
-    has ``seed``).  A trial that raises gets an error row; the others go on."""
+    has ``seed``).  The trials step together in the compiled lockstep loop
+    (:func:`formation_control.sim.batch.simulate_batch`; each trial's row is what
+    simulating it alone gives, and ``wall_s`` is its build and scoring time plus its
+    share of the batch's simulation time).  A trial that raises gets an error row;
+    the others go on (a batch that raises is rerun one trial at a time)."""
     from formation_control.scenario.build import build
     from formation_control.scenario.errors import ScenarioError
     from formation_control.scenario.overrides import load_changed
-    from formation_control.sim.simulator import simulate
 
     start = time.perf_counter()
     log.info("task %d: start", task.index)
-    rows: list[dict[str, Any]] = []
     try:
         scenario = load_changed(task.text, dict(task.changes), task.label)
         problem = ""
     except ScenarioError as exc:
         scenario, problem = None, f"ScenarioError: {exc.summary()}"
-    for seed in task.seeds:
+    rows: dict[int, dict[str, Any]] = {}
+    built: list[tuple[int, Any, Any, float]] = []
+    for q, seed in enumerate(task.seeds):
         t0 = time.perf_counter()
         if scenario is None:
-            row = _failed(problem)
-        else:
-            try:
-                setup, params, _ = build(scenario, trial=seed)
-                row = score(setup, simulate(setup, params, seed=seed))
-                row["error"] = ""
-            except Exception as exc:  # one broken trial must not lose the others
-                row = _failed(first_line(exc))
-        row["wall_s"] = time.perf_counter() - t0
+            rows[q] = _failed(problem)
+            continue
+        try:
+            setup, params, _ = build(scenario, trial=seed)
+            built.append((q, setup, params, time.perf_counter() - t0))
+        except Exception as exc:  # one broken trial must not lose the others
+            rows[q] = _failed(first_line(exc))
+            rows[q]["wall_s"] = time.perf_counter() - t0
+    for group in _batches(built):
+        for q, row in _simulate_scored(group, task.seeds):
+            rows[q] = row
+    out = []
+    for q, seed in enumerate(task.seeds):
+        row = rows[q]
+        row.setdefault("wall_s", 0.0)
         row["seed"] = seed
-        rows.append(row)
+        out.append(row)
     log.info(
         "task %d: done: %s point %d seeds %s: %d trials in %.2f s",
         task.index,
         task.label,
         task.point,
         _seed_text(task.seeds),
-        len(rows),
+        len(out),
         time.perf_counter() - start,
     )
-    return rows
+    return out
+
+
+BATCH = 64
+"""At most this many trials step together (bounds the memory of the recorded runs)."""
+
+
+def _batches(built: list[tuple[int, Any, Any, float]]) -> list[list[tuple[int, Any, Any, float]]]:
+    """The built trials in groups that can step together (same parameters, and set-ups
+    :func:`~formation_control.sim.batch.batchable` accepts), in seed order."""
+    from formation_control.sim.batch import batchable
+
+    groups: list[list[tuple[int, Any, Any, float]]] = []
+    for item in built:
+        last = groups[-1] if groups else None
+        if (
+            last is not None
+            and len(last) < BATCH
+            and last[0][2] == item[2]
+            and not batchable([last[0][1], item[1]])
+        ):
+            last.append(item)
+        else:
+            groups.append([item])
+    return groups
+
+
+def _simulate_scored(
+    group: list[tuple[int, Any, Any, float]], seeds: tuple[int, ...]
+) -> list[tuple[int, dict[str, Any]]]:
+    """(position, row) of every trial of ``group`` (one batch; one by one if it raises)."""
+    from formation_control.sim.batch import simulate_batch
+
+    t0 = time.perf_counter()
+    try:
+        results = simulate_batch(
+            [g[1] for g in group], group[0][2], [seeds[g[0]] for g in group]
+        )
+    except Exception as exc:  # one broken trial must not lose the others
+        if len(group) > 1:
+            return [r for g in group for r in _simulate_scored([g], seeds)]
+        q, _, _, build_s = group[0]
+        row = _failed(first_line(exc))
+        row["wall_s"] = build_s + time.perf_counter() - t0
+        return [(q, row)]
+    share = (time.perf_counter() - t0) / len(group)
+    return [
+        (q, _scored(setup, result, build_s, share))
+        for (q, setup, _, build_s), result in zip(group, results, strict=True)
+    ]
+
+
+def _scored(setup: Any, result: Any, build_s: float, sim_s: float) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    try:
+        row = score(setup, result)
+        row["error"] = ""
+    except Exception as exc:  # one broken trial must not lose the others
+        row = _failed(first_line(exc))
+    row["wall_s"] = build_s + sim_s + time.perf_counter() - t0
+    return row
 
 
 def _seed_text(seeds: tuple[int, ...]) -> str:
