@@ -83,3 +83,26 @@ def test_simulate_batch_falls_back_one_by_one_and_checks_lengths() -> None:
     assert _equal(runs[1], simulate_loop(other, params, 0)) == []
     with pytest.raises(ValueError, match="2 set-ups but 1 seeds"):
         simulate_batch([setup, setup], params, [0])
+
+
+def test_a_sweep_task_batches_its_trials_and_scores_each_as_alone() -> None:
+    """run_task steps its seeds together; every metric equals scoring the trial run alone
+    (the build of trial s with seed s), and a broken change gives error rows."""
+    from formation_control.scenario import builtin_text
+    from formation_control.scenario.build import build
+    from formation_control.scenario.overrides import load_changed
+    from formation_control.sweep.trial import TaskSpec, run_task, score
+
+    text = builtin_text("collinear_3")
+    changes = (("duration", 6.0), ("controller.conflict.kp", 1.5))
+    rows = run_task(TaskSpec(0, "collinear_3", "collinear", text, 0, changes, (4, 1, 2)))
+    assert [r["seed"] for r in rows] == [4, 1, 2]
+    scenario = load_changed(text, dict(changes), "collinear_3")
+    for row in rows:
+        setup, params, _ = build(scenario, trial=row["seed"])
+        alone = score(setup, simulate_loop(setup, params, row["seed"]))
+        assert row["error"] == "" and row["wall_s"] > 0
+        for key, value in alone.items():
+            assert value == row[key] or (value != value and row[key] != row[key]), key
+    bad = run_task(TaskSpec(1, "collinear_3", "collinear", text, 0, (("duration", -1.0),), (0,)))
+    assert bad[0]["error"].startswith("ScenarioError") and not bad[0]["success"]

@@ -339,7 +339,11 @@ def run_batch(
     runs: list[RunResult] = []
     for start in range(0, len(done), chunk):
         part = done[start : start + chunk]
-        setups = [load(scenario, trial=s, **overrides)[1] for s in part] if trials else [setup] * len(part)
+        setups = (
+            [load(scenario, trial=s, **overrides)[1] for s in part]
+            if trials
+            else [setup] * len(part)
+        )
         for s, seed, sim in zip(setups, part, simulate_batch(setups, params, part), strict=True):
             res = _finish(s, params, seed, label, sim)
             summaries.append(res.summary)

@@ -104,6 +104,8 @@ def packed(memory: ControllerMemory) -> Packed:
     b[0] = memory.stuck
     assign = np.arange(n) if memory.assign is None else memory.assign
     return f1, f2, i8, b, np.ascontiguousarray(assign, dtype=np.intp)
+
+
 @dataclass(frozen=True)
 class Diagnostics:
     """Per-robot force components (N, 2) and flags (N,) of one step."""

@@ -16,6 +16,7 @@ Set-ups the batch does not model (:func:`batchable` says why) run one by one.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -27,9 +28,9 @@ from formation_control.control.fleet import FleetController
 from formation_control.params import ControllerParams
 from formation_control.reference import slot_arrays
 from formation_control.sim.plant import step_plant
+from formation_control.sim.sensors import GROUND_TRUTH
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import _FLAGS, _FORCES, SimResult, simulate_loop, tick_count
-from formation_control.sim.sensors import GROUND_TRUTH
 
 Array = NDArray[np.float64]
 
@@ -57,7 +58,7 @@ def batchable(setups: Sequence[Setup]) -> str:
             and s.duration == a.duration
             and s.sensors == a.sensors
             and s.leader_robots == a.leader_robots
-            and s.leaders is a.leaders or _same_leaders(s, a)
+            and (s.leaders is a.leaders or _same_leaders(s, a))
         )
         if not (same and np.array_equal(s.offsets, a.offsets) and np.array_equal(s.group, a.group)):
             return "set-ups that differ in more than start poses and obstacles"
@@ -118,7 +119,11 @@ def sample_scenes(
                 th = th + heading_sigma * zt[r]
             theta_m[b, r] = th
             rec_mtheta[b, k, r] = th
-            rec_theta[b, k, r], rec_v[b, k, r], rec_omega[b, k, r] = theta[b, r], v[b, r], omega[b, r]
+            rec_theta[b, k, r], rec_v[b, k, r], rec_omega[b, k, r] = (
+                theta[b, r],
+                v[b, r],
+                omega[b, r],
+            )
 
 
 @njit(cache=True, error_model="numpy")
@@ -194,8 +199,6 @@ def record_scenes(
                 rec_slot[b, k, r] = slot_xy[out_assign[b, r]]
 
 
-
-
 @njit(cache=True, error_model="numpy")
 def run_scenes(
     k0: int,
@@ -260,7 +263,9 @@ def run_scenes(
             counters[0], counters[1], estimating and k > 0, ctrl_rngs,
             m1[q], m2[q], i8[q], fl[q], asg[q],
         )  # fmt: skip
-        record_scenes(k, m2[q], fl[q], asg[q], sl_xy, exchange, force_rows, rec_force, rec_flag, r_slot)
+        record_scenes(
+            k, m2[q], fl[q], asg[q], sl_xy, exchange, force_rows, rec_force, rec_flag, r_slot
+        )
         advance_scenes(
             k, m1[q], queue, exec_lr, xy, theta, v, omega, noise[2], dt,
             robot[0], robot[1], robot[2], robot[3], act_rngs, r_left, r_right,
@@ -310,7 +315,9 @@ def simulate_batch(
     if len(setups) != len(seeds):
         raise ValueError(f"simulate_batch: {len(setups)} set-ups but {len(seeds)} seeds")
     if batchable(setups):
-        return [simulate_loop(s, params, int(x), progress) for s, x in zip(setups, seeds, strict=True)]
+        return [
+            simulate_loop(s, params, int(x), progress) for s, x in zip(setups, seeds, strict=True)
+        ]
     a = setups[0]
     ctrl = FleetController(params, a.robot, a.offsets, a.group)
     nb, n, dt = len(setups), a.n, params.dt
@@ -325,7 +332,9 @@ def simulate_batch(
     shapes, roads = List(), List()
     for s in setups:
         obs = s.obstacles
-        shapes.append(tuple(np.array(x, np.float64) for x in (obs.vertices, obs.radius, obs.centroid)))
+        shapes.append(
+            tuple(np.array(x, np.float64) for x in (obs.vertices, obs.radius, obs.centroid))
+        )
         roads.append(ctrl.road_tables(obs))
     ls = a.leader_set
     leaders = (ls._p0, ls._h0, ls._kappa, ls._s0, ls._prof, ls._count)
@@ -335,7 +344,7 @@ def simulate_batch(
     r_xy, r_slot, r_mxy = rec2
     rec_force = np.zeros((nb, len(_FORCES), steps + 1, n, 2))
     rec_flag = np.zeros((nb, len(_FLAGS), steps + 1, n), np.bool_)
-    run_args = (
+    run_args: tuple[Any, ...] = (
         dt, ctrl._settings, leaders, ctrl.offsets, ctrl._group, state,
         (np.empty_like(state[0]), np.empty_like(state[1])), shapes, roads, memory, history,
         np.zeros(2, np.intp), (params.exchange.enabled, params.estimator.gain < 1.0),
@@ -363,11 +372,18 @@ def simulate_batch(
     for b in range(nb):
         out.append(
             SimResult(
-                t=t.copy(), xy=r_xy[b], theta=r_th[b], v=r_v[b], omega=r_w[b],
-                left=r_left[b], right=r_right[b], slot_xy=r_slot[b],
+                t=t.copy(),
+                xy=r_xy[b],
+                theta=r_th[b],
+                v=r_v[b],
+                omega=r_w[b],
+                left=r_left[b],
+                right=r_right[b],
+                slot_xy=r_slot[b],
                 **{"f_" + f: rec_force[b, q] for q, f in enumerate(_FORCES)},
                 **{f: rec_flag[b, q] for q, f in enumerate(_FLAGS)},
-                measured_xy=r_mxy[b], measured_theta=r_mth[b],
+                measured_xy=r_mxy[b],
+                measured_theta=r_mth[b],
             )  # fmt: skip
         )
     return out

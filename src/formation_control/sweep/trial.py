@@ -233,9 +233,7 @@ def _simulate_scored(
 
     t0 = time.perf_counter()
     try:
-        results = simulate_batch(
-            [g[1] for g in group], group[0][2], [seeds[g[0]] for g in group]
-        )
+        results = simulate_batch([g[1] for g in group], group[0][2], [seeds[g[0]] for g in group])
     except Exception as exc:  # one broken trial must not lose the others
         if len(group) > 1:
             return [r for g in group for r in _simulate_scored([g], seeds)]
