@@ -9,7 +9,7 @@ export MPLBACKEND := Agg
 
 .PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
 	bench-robustness bench-peers bench-runtime test-ros2 figures fuzz wheel-check \
-	bench-sweep-overhead bench-sweep-kp-tau
+	bench-sweep-overhead bench-sweep-kp-tau bench-batch
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -106,6 +106,9 @@ test-ros2: $(BIN)/python
 	$(ROS2_VENV)/bin/pytest tests/test_runtime_ros2.py tests/test_runtime_ros2_bridge.py \
 		tests/test_record_ros2.py -v \
 		-W ignore::DeprecationWarning
+
+bench-batch: $(STAMP)  ## fc.run of entity and simulation, 1,000 entity trials in one lockstep call
+	$(BIN)/python benchmarks/bench_batch.py --trials 1000 --profile
 
 bench-runtime: $(TEST_STAMP)  ## launched runs over Zenoh: agreement, loss, faults, 50 robots (~15 min)
 	$(BIN)/python benchmarks/runtime.py > docs/benchmarks/runtime.md

@@ -1,7 +1,7 @@
 """Throughput of the lockstep loop of many scenes, and the time of one run (not a test).
 
-Run: ``.venv/bin/python benchmarks/bench_batch.py [--trials 1000] [--scenario entity]
-[--single entity,simulation] [--profile]``.
+Run: ``make bench-batch``, or ``.venv/bin/python benchmarks/bench_batch.py [--trials 1000]
+[--scenario entity] [--single entity,simulation] [--profile]``.
 
 Prints, after a warm-up call (compilation excluded):
 
@@ -28,29 +28,32 @@ from formation_control.sim import metrics
 from formation_control.sim.batch import simulate_batch
 
 
-def best_run(name: str, repeats: int = 3) -> float:
-    """Best wall time of ``fc.run(name, seed=0)`` over ``repeats`` calls, s."""
+def best_run(name: str, repeats: int = 3) -> tuple[float, float]:
+    """Best wall and CPU (process) times of ``fc.run(name, seed=0)`` over ``repeats``
+    calls, s (the CPU time is the one to read on a shared machine)."""
     fc.run(name, seed=0, duration=1.0)  # compile / load the caches
-    times = []
+    walls, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fc.run(name, seed=0)
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus)
 
 
 def batch(name: str, trials: int) -> None:
     _, setup, params, _ = load(name)
     simulate_batch([setup] * 2, params, [0, 1])  # warm-up
     seeds = list(range(trials))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     runs = simulate_batch([setup] * trials, params, seeds)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     ticks = runs[0].t.shape[0] - 1
-    rate = setup.n * ticks * trials / wall
+    steps = setup.n * ticks * trials
     print(
-        f"simulate_batch {name}: {trials} trials x {setup.n} robots x {ticks} ticks in "
-        f"{wall:.2f} s = {rate / 1e6:.3f} M robot-steps/s ({wall / ticks / trials * 1e6:.1f} us "
+        f"simulate_batch {name}: {trials} trials x {setup.n} robots x {ticks} ticks: wall "
+        f"{wall:.2f} s = {steps / wall / 1e6:.3f} M robot-steps/s; CPU {cpu:.2f} s = "
+        f"{steps / cpu / 1e6:.3f} M robot-steps/s ({cpu / ticks / trials * 1e6:.1f} us CPU "
         "a scene-tick)"
     )
     t0 = time.perf_counter()
@@ -104,7 +107,8 @@ def main() -> None:
     a = ap.parse_args()
     print(describe_machine())
     for name in filter(None, a.single.split(",")):
-        print(f"fc.run({name!r}, seed=0): {best_run(name):.3f} s (best of 3)")
+        wall, cpu = best_run(name)
+        print(f"fc.run({name!r}, seed=0): wall {wall:.3f} s, CPU {cpu:.3f} s (best of 3)")
     if a.trials > 0:
         batch(a.scenario, a.trials)
     if a.profile:

@@ -106,3 +106,14 @@ def test_a_sweep_task_batches_its_trials_and_scores_each_as_alone() -> None:
             assert value == row[key] or (value != value and row[key] != row[key]), key
     bad = run_task(TaskSpec(1, "collinear_3", "collinear", text, 0, (("duration", -1.0),), (0,)))
     assert bad[0]["error"].startswith("ScenarioError") and not bad[0]["success"]
+
+
+def test_the_paper_preset_on_the_compiled_loop_equals_the_python_loop() -> None:
+    """The paper preset (no estimator, no slot exchange, eq. 9 drawing in a door)."""
+    from formation_control.params import preset
+
+    _, setup, params, _ = load("door_3", trial=2, duration=15.0)
+    paper = preset("paper").replace(dt=params.dt)
+    fast = simulate(setup, paper, 7)
+    assert _equal(fast, simulate_loop(setup, paper, 7)) == []
+    assert np.any(fast.f_disturbance != 0.0)
