@@ -4,10 +4,11 @@
 commands, the new memory and diagnostics. Memory is explicit
 (:class:`~formation_control.control.memory.ControllerMemory`), so a run can be recorded,
 replayed and tested; the same object drives simulated or networked robots. The work is
-done by the two compiled stages of :mod:`formation_control.control.step`; this class
-holds the fleet's fixed data (slot offsets, formations, settings), draws eq. 9's
-disturbance from the caller's Generator between the stages and keeps the detour
-roadmap of the obstacle set it last saw.
+done in one compiled call a tick (:func:`formation_control.control.tick.control_tick`,
+the two stages of :mod:`formation_control.control.step`); this class holds the fleet's
+fixed data (slot offsets, formations, settings), draws eq. 9's angles from the caller's
+Generator when the tick asks for them and keeps the detour roadmap of the obstacle set
+it last saw.
 For large fleets, :func:`formation_control.control.heap.keep_freed_memory` (a
 process-wide malloc setting, made by the ``formation`` command and the benchmarks, not
 by this class) lets a tick's arrays reuse the pages of the last tick's.

@@ -7,9 +7,11 @@ One tick for N robots, in the order of the rules' dependencies:
    contact barrier, eq. 3 with the barrier, eq. 1, the tangential escape, keep-right,
    eq. 10 and eq. 4 (the force before eq. 9), then eq. 9's detection: who is stuck and
    who draws a fresh disturbance.
-2. The caller draws eq. 9's disturbance from its ``numpy.random.Generator`` (one angle
-   per robot, as ``numpy_ref.conflict.random_disturbance``) when anyone
-   draws, so a seed gives the same run whatever the fleet's size.
+2. Eq. 9's fresh disturbances, from one angle per robot drawn from the caller's
+   ``numpy.random.Generator`` when anyone draws (as
+   ``numpy_ref.conflict.random_disturbance``), so a seed gives the same run whatever
+   the fleet's size (:func:`formation_control.control.tick.control_tick` composes the
+   three).
 3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, eqs. 7-8
    with the wheel limits, then the safety filter (contact and corner rows, crowd and
    turning caps, ORCA rows between formations, the wheel box, the exact QP / LP).

@@ -201,7 +201,7 @@ def run_task(task: TaskSpec) -> list[dict[str, Any]]:
     return out
 
 
-BATCH = 64
+BATCH = 32
 """At most this many trials step together (bounds the memory of the recorded runs)."""
 
 
