@@ -354,7 +354,7 @@ def simulate_batch(
         (r_xy, r_th, r_v, r_w, r_left, r_right, r_slot, r_mxy, r_mth),
         rec_force, rec_flag, np.array([_FORCE_ROWS[f] for f in _FORCES], np.intp),
     )  # fmt: skip
-    chunk = steps if progress is None else max(1, min(steps, 50))
+    chunk = max(1, min(steps, 50))  # ticks a call: Ctrl-C and progress between calls
     k = 0
     while k < steps or (k == 0 and steps == 0):
         k1 = min(k + chunk, steps)
