@@ -139,6 +139,8 @@ def _differences(
     that disagrees (floats beyond ATOL, anything else not exactly); the largest float
     difference of each field goes to ``worst``."""
     for f in fields(a):
+        if not f.compare:  # a cache (ControllerMemory.packed), not part of the state
+            continue
         key = f"{name}.{f.name}"
         x, y = getattr(a, f.name), getattr(b, f.name)
         if f.name == "roadmap_of":
