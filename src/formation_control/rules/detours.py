@@ -1,13 +1,12 @@
 """Detours, compiled: the per-tick query of the roadmap round the obstacles.
 
-Mirrors ``navigate.Roadmap.lookup``, ``Roadmap.segment_free`` and ``navigate.detour``
-and the composition ``FleetController._detour`` (see :mod:`formation_control.rules.roadmap`
-for the rule). The roadmap itself (clearance field, nodes, node-to-node shortest paths)
-is built once per obstacle set by the numpy ``navigate.build_roadmap`` and arrives here
-as arrays: origin (2,) m, the field's tile index (Ht, Wt) int32 and tiles (K, T, T) m
-(``navigate.Roadmap``: cell (r, c) lies in tile ``index[r // T, c // T]``), nodes
-(V, 2) m, dist (V, V) m (inf: no path), the required clearance m, and the constants
-CELL and TOL (m) of :mod:`navigate`.
+The rule is described in :mod:`formation_control.rules.roadmap` (its numpy reference,
+for the tests, is ``tests/numpy_ref/detour.py``). The roadmap itself (clearance field,
+nodes, node-to-node shortest paths) is built once per obstacle set by
+``roadmap.build_roadmap`` and arrives here as arrays: origin (2,) m, the field's tile
+index (Ht, Wt) int32 and tiles (K, T, T) m (``roadmap.Roadmap``: cell (r, c) lies in
+tile ``index[r // T, c // T]``), nodes (V, 2) m, dist (V, V) m (inf: no path), the
+required clearance m, and the constants CELL and TOL (m) of :mod:`.roadmap`.
 
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
 batch's longest segment needs (numpy samples the whole batch at once); each fleet-level
