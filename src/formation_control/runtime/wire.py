@@ -19,19 +19,15 @@ message of its type or that carries a non-finite number: the caller drops and co
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import struct
-import threading
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-import numpy as np
+from formation_control.runtime import cdr
 
 try:
-    from formation_control.record.distro import DEFAULT_DISTRO, typestore
+    from formation_control.record.distro import DEFAULT_DISTRO, check_distro, typestore
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError(
         "formation_control.runtime needs the 'runtime' extra: "
@@ -130,13 +126,8 @@ class Attachment:
 
 
 # ------------------------------------------------------------------ messages
-
-
-def _decode(data: bytes, msgtype: str, distro: str) -> Any:
-    try:
-        return typestore(distro).deserialize_cdr(data, msgtype)
-    except Exception as exc:  # any malformed buffer: struct, index, unicode errors
-        raise WireError(f"{msgtype}: bad CDR ({type(exc).__name__})") from None
+# The payloads come from the fixed layouts of :mod:`formation_control.runtime.cdr`
+# (rosbags' bytes, checked by the tests); a decoder's CdrError becomes a WireError.
 
 
 def _finite(msgtype: str, *values: float) -> None:
@@ -144,70 +135,33 @@ def _finite(msgtype: str, *values: float) -> None:
         raise WireError(f"{msgtype}: non-finite field")
 
 
-def _stamp(ts: Any, ns: int) -> Any:
-    sec, nanosec = divmod(ns, _NS)
-    return ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+def _bad(msgtype: str, exc: Exception) -> WireError:
+    return WireError(f"{msgtype}: bad CDR ({exc})")
 
 
-def _header(ts: Any, ns: int, frame: str) -> Any:
-    return ts.types["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id=frame)
-
-
-def _yaw(ts: Any, theta: float) -> Any:
-    q = ts.types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
-    _set_yaw(q, theta)
-    return q
-
-
-def _set_yaw(q: Any, theta: float) -> None:
+def _yaw(theta: float) -> tuple[float, float]:
+    """(z, w) of the unit quaternion of a rotation by ``theta`` about +z."""
     half = 0.5 * theta
-    q.z, q.w = math.sin(half), math.cos(half)
+    return math.sin(half), math.cos(half)
 
 
-def _theta(q: Any) -> float:
-    return 2.0 * math.atan2(float(q.z), float(q.w))
-
-
-def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * _NS + int(stamp.nanosec)
-
-
-_MESSAGES = threading.local()
-
-
-def _message(distro: str, msgtype: str, new: Callable[[Any], Any]) -> Any:
-    """This thread's reusable message object of ``msgtype`` (built by ``new(typestore)``
-    on first use): an encoder sets its fields and serialises it, instead of building a
-    tree of message objects per sample."""
-    cache = _MESSAGES.__dict__.setdefault("cache", {})
-    msg = cache.get((distro, msgtype))
-    if msg is None:
-        msg = cache[(distro, msgtype)] = new(typestore(distro))
-    return msg
-
-
-def _set_stamp(header: Any, ns: int, frame: str) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(ns, _NS)
-    header.frame_id = frame
-
-
-def _new_twist(ts: Any) -> Any:
-    vec = ts.types["geometry_msgs/msg/Vector3"]
-    return ts.types[TWIST](linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0))
+def _theta(qz: float, qw: float) -> float:
+    return 2.0 * math.atan2(qz, qw)
 
 
 def encode_twist(v: float, omega: float, distro: str = DEFAULT_DISTRO) -> bytes:
-    msg = _message(distro, TWIST, _new_twist)
-    msg.linear.x, msg.angular.z = v, omega
-    return bytes(typestore(distro).serialize_cdr(msg, TWIST))
+    """A Twist (the same bytes in every distro)."""
+    return cdr.encode_twist(v, omega)
 
 
 def decode_twist(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[float, float]:
     """(v, omega) of a Twist; only linear.x and angular.z are used."""
-    msg = _decode(data, TWIST, distro)
-    lin, ang = msg.linear, msg.angular
-    _finite(TWIST, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
-    return float(lin.x), float(ang.z)
+    try:
+        values = cdr.decode_twist(data)
+    except cdr.CdrError as exc:
+        raise _bad(TWIST, exc) from None
+    _finite(TWIST, *values)
+    return values[0], values[5]
 
 
 @dataclass(frozen=True)
@@ -222,25 +176,6 @@ class Pose2D:
     omega: float
 
 
-def _new_odometry(ts: Any) -> Any:
-    t = ts.types
-    return t[ODOMETRY](
-        header=_header(ts, 0, ""),
-        child_frame_id="",
-        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_new_pose(ts), covariance=np.zeros(36)),
-        twist=t["geometry_msgs/msg/TwistWithCovariance"](
-            twist=_new_twist(ts), covariance=np.zeros(36)
-        ),
-    )
-
-
-def _new_pose(ts: Any) -> Any:
-    t = ts.types
-    return t["geometry_msgs/msg/Pose"](
-        position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0), orientation=_yaw(ts, 0.0)
-    )
-
-
 def encode_odometry(
     pose: Pose2D,
     frame: str,
@@ -250,29 +185,42 @@ def encode_odometry(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """An Odometry message; the pose covariance carries the stated x, y and yaw variances."""
-    msg = _message(distro, ODOMETRY, _new_odometry)
-    _set_stamp(msg.header, pose.stamp_ns, frame)
-    msg.child_frame_id = child
-    p = msg.pose.pose
-    p.position.x, p.position.y = pose.x, pose.y
-    _set_yaw(p.orientation, pose.theta)
-    cov = msg.pose.covariance
-    cov[0] = cov[7] = position_var
-    cov[35] = heading_var
-    msg.twist.twist.linear.x, msg.twist.twist.angular.z = pose.v, pose.omega
-    return bytes(typestore(distro).serialize_cdr(msg, ODOMETRY))
+    qz, qw = _yaw(pose.theta)
+    return cdr.encode_odometry(
+        pose.stamp_ns,
+        frame,
+        child,
+        pose.x,
+        pose.y,
+        qz,
+        qw,
+        pose.v,
+        pose.omega,
+        position_var,
+        heading_var,
+    )
+
+
+# offsets in the 85 float64 of an Odometry (cdr.encode_odometry)
+_X, _Y, _QZ, _QW, _V, _OMEGA = 0, 1, 5, 6, 43, 48
 
 
 def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
-    msg = _decode(data, ODOMETRY, distro)
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    _finite(ODOMETRY, p.x, p.y, q.z, q.w, lin.x, ang.z)
-    if abs(float(q.z) ** 2 + float(q.w) ** 2 - 1.0) > 1e-6:
+    try:
+        stamp, f = cdr.decode_odometry(data)
+    except cdr.CdrError as exc:
+        raise _bad(ODOMETRY, exc) from None
+    x, y, qz, qw, v, omega = f[_X], f[_Y], f[_QZ], f[_QW], f[_V], f[_OMEGA]
+    _finite(ODOMETRY, x, y, qz, qw, v, omega)
+    if abs(qz**2 + qw**2 - 1.0) > 1e-6:
         raise WireError(f"{ODOMETRY}: orientation is not a unit yaw quaternion")
-    return Pose2D(
-        _ns(msg.header.stamp), float(p.x), float(p.y), _theta(q), float(lin.x), float(ang.z)
-    )
+    return Pose2D(stamp, x, y, _theta(qz, qw), v, omega)
+
+
+def _variance(distro: str) -> bool:
+    if distro not in cdr.RANGE_VARIANCE:
+        check_distro(distro)
+    return cdr.RANGE_VARIANCE[distro]
 
 
 def encode_range(
@@ -285,60 +233,43 @@ def encode_range(
     variance: float = 0.0,
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
-    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field
-    (built as recordings build it, :class:`formation_control.record.messages.Messages`)."""
-    m = _messages(distro)
-    header = m.header(stamp_ns, frame)
-    return m.serialize(m.range(header, reading, field_of_view, min_range, max_range, variance))
-
-
-@functools.cache
-def _messages(distro: str) -> Any:
-    from formation_control.record.messages import Messages
-
-    return Messages(distro)
+    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field."""
+    return cdr.encode_range(
+        stamp_ns,
+        frame,
+        reading,
+        field_of_view,
+        min_range,
+        max_range,
+        variance,
+        _variance(distro),
+    )
 
 
 def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]:
     """(stamp ns, range m) of a Range message."""
-    msg = _decode(data, RANGE, distro)
-    _finite(RANGE, msg.range)
-    return _ns(msg.header.stamp), float(msg.range)
+    try:
+        stamp, values = cdr.decode_range(data, _variance(distro))
+    except cdr.CdrError as exc:
+        raise _bad(RANGE, exc) from None
+    _finite(RANGE, values[4])
+    return stamp, values[4]
 
 
 def encode_pose_stamped(
     stamp_ns: int, frame: str, x: float, y: float, theta: float, distro: str = DEFAULT_DISTRO
 ) -> bytes:
-    msg = _message(
-        distro,
-        POSE_STAMPED,
-        lambda ts: ts.types[POSE_STAMPED](header=_header(ts, 0, ""), pose=_new_pose(ts)),
-    )
-    _set_stamp(msg.header, stamp_ns, frame)
-    msg.pose.position.x, msg.pose.position.y = x, y
-    _set_yaw(msg.pose.orientation, theta)
-    return bytes(typestore(distro).serialize_cdr(msg, POSE_STAMPED))
+    return cdr.encode_pose_stamped(stamp_ns, frame, x, y, *_yaw(theta))
 
 
 def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float, float]:
     """(stamp ns, x, y) of a PoseStamped."""
-    msg = _decode(data, POSE_STAMPED, distro)
-    p = msg.pose.position
-    _finite(POSE_STAMPED, p.x, p.y)
-    return _ns(msg.header.stamp), float(p.x), float(p.y)
-
-
-def _new_tf(ts: Any) -> Any:
-    t = ts.types
-    tr = t["geometry_msgs/msg/TransformStamped"](
-        header=_header(ts, 0, ""),
-        child_frame_id="",
-        transform=t["geometry_msgs/msg/Transform"](
-            translation=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-            rotation=_yaw(ts, 0.0),
-        ),
-    )
-    return t[TF](transforms=[tr])
+    try:
+        stamp, values = cdr.decode_pose_stamped(data)
+    except cdr.CdrError as exc:
+        raise _bad(POSE_STAMPED, exc) from None
+    _finite(POSE_STAMPED, values[0], values[1])
+    return stamp, values[0], values[1]
 
 
 def encode_tf(
@@ -351,10 +282,4 @@ def encode_tf(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """A TFMessage with one planar transform parent -> child."""
-    msg = _message(distro, TF, _new_tf)
-    tr = msg.transforms[0]
-    _set_stamp(tr.header, stamp_ns, parent)
-    tr.child_frame_id = child
-    tr.transform.translation.x, tr.transform.translation.y = x, y
-    _set_yaw(tr.transform.rotation, theta)
-    return bytes(typestore(distro).serialize_cdr(msg, TF))
+    return cdr.encode_tf(stamp_ns, parent, child, x, y, *_yaw(theta))
