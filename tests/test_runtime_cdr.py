@@ -93,16 +93,13 @@ def _reference(data: bytes, msgtype: str, distro: str) -> tuple | None:
         return (a.x, a.y, a.z, b.x, b.y, b.z)
     ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
     if msgtype == wire.RANGE:
-        vals = [msg.radiation_type, msg.field_of_view, msg.min_range, msg.max_range, msg.range]
-        return ns, (*vals, *([msg.variance] if hasattr(msg, "variance") else []))
+        return ns, msg.range
     p = msg.pose.pose if msgtype == wire.ODOMETRY else msg.pose
-    pose = (p.position.x, p.position.y, p.position.z)
-    pose += (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
     if msgtype == wire.POSE_STAMPED:
-        return ns, pose
+        return ns, p.position.x, p.position.y
     t = msg.twist.twist
-    rest = (*msg.pose.covariance, t.linear.x, t.linear.y, t.linear.z)
-    return ns, (*pose, *rest, t.angular.x, t.angular.y, t.angular.z, *msg.twist.covariance)
+    q = p.orientation
+    return ns, p.position.x, p.position.y, q.z, q.w, t.linear.x, t.angular.z
 
 
 def _ours(data: bytes, msgtype: str, distro: str) -> tuple | None:
@@ -118,11 +115,9 @@ def _ours(data: bytes, msgtype: str, distro: str) -> tuple | None:
         return None
 
 
-def _same(a: object, b: object) -> bool:
-    flat_a, flat_b = np.hstack(np.asarray(a, dtype=object)), np.hstack(np.asarray(b, dtype=object))
-    return len(flat_a) == len(flat_b) and all(
-        (x == y) or (isinstance(x, float) and math.isnan(x) and math.isnan(float(y)))
-        for x, y in zip(flat_a, flat_b, strict=True)
+def _same(a: tuple, b: tuple) -> bool:
+    return len(a) == len(b) and all(
+        (x == y) or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True)
     )
 
 

@@ -49,7 +49,6 @@ RANGE_VARIANCE = {"humble": False, "jazzy": True, "kilted": True}
 """Whether a distro's ``sensor_msgs/msg/Range`` ends in the float32 ``variance``."""
 _NS = 1_000_000_000
 _ULTRASOUND = 0  # sensor_msgs/msg/Range.ULTRASOUND
-_ZEROS36 = (0.0,) * 36
 
 
 class CdrError(ValueError):
@@ -61,15 +60,16 @@ def _pad(offset: int, align: int) -> int:
 
 
 def _layout(order: str, *parts: tuple[str, int]) -> str:
-    """A struct format over ``parts`` ((code, count) with code in ``d f i I B s``; ``s``
-    of ``count`` bytes) with CDR's padding, offsets counted after the 4-byte header."""
-    size = {"d": 8, "f": 4, "i": 4, "I": 4, "B": 1, "s": 1}
+    """A struct format over ``parts`` ((code, count) with code in ``d f i I B s``, ``s``
+    of ``count`` bytes, or ``z``: ``count`` float64 zeros, written as zero bytes) with
+    CDR's padding, offsets counted after the 4-byte header."""
+    size = {"d": 8, "z": 8, "f": 4, "i": 4, "I": 4, "B": 1, "s": 1}
     fmt, pos = [order, "4s"], 0
     for code, count in parts:
         pad = _pad(pos, size[code])
         if pad:
             fmt.append(f"{pad}x")
-        fmt.append(f"{count}{code}")
+        fmt.append(f"{8 * count}x" if code == "z" else f"{count}{code}")
         pos += pad + size[code] * count
     return "".join(fmt)
 
@@ -82,17 +82,21 @@ def _head(frame_len: int) -> tuple[tuple[str, int], ...]:
 # ------------------------------------------------------------------ writers
 
 
-_TWIST = struct.Struct(_layout("<", ("d", 6)))
+_TWIST = struct.Struct(_layout("<", ("d", 1), ("z", 4), ("d", 1)))
 
 
 def encode_twist(v: float, omega: float) -> bytes:
     """A Twist with linear.x ``v`` and angular.z ``omega``, every other field zero."""
-    return _TWIST.pack(HEADER_LE, v, 0.0, 0.0, 0.0, 0.0, omega)
+    return _TWIST.pack(HEADER_LE, v, omega)
 
 
 @functools.lru_cache(maxsize=1024)
 def _odometry(order: str, frame_len: int, child_len: int) -> struct.Struct:
-    return struct.Struct(_layout(order, *_head(frame_len), ("I", 1), ("s", child_len), ("d", 85)))
+    # x y, (z qx qy), qz qw, covariance (x,x) (6) (y,y) (27) (yaw,yaw), linear.x (4)
+    # angular.z, (36 twist covariance)
+    floats = (("d", 2), ("z", 3), ("d", 2), ("d", 1), ("z", 6), ("d", 1), ("z", 27), ("d", 1))
+    floats += (("d", 1), ("z", 4), ("d", 1), ("z", 36))
+    return struct.Struct(_layout(order, *_head(frame_len), ("I", 1), ("s", child_len), *floats))
 
 
 def _str(text: str) -> bytes:
@@ -117,9 +121,6 @@ def encode_odometry(
     and every other entry, the twist covariance included, is zero."""
     f, c = _str(frame), _str(child)
     sec, nsec = divmod(stamp_ns, _NS)
-    cov = [0.0] * 36
-    cov[0] = cov[7] = position_var
-    cov[35] = heading_var
     return _odometry("<", len(f) + 1, len(c) + 1).pack(
         HEADER_LE,
         sec,
@@ -130,19 +131,13 @@ def encode_odometry(
         c,
         x,
         y,
-        0.0,
-        0.0,
-        0.0,
         qz,
         qw,
-        *cov,
+        position_var,
+        position_var,
+        heading_var,
         v,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
         omega,
-        *_ZEROS36,
     )
 
 
@@ -182,7 +177,7 @@ def encode_range(
 
 @functools.lru_cache(maxsize=1024)
 def _pose_stamped(order: str, frame_len: int) -> struct.Struct:
-    return struct.Struct(_layout(order, *_head(frame_len), ("d", 7)))
+    return struct.Struct(_layout(order, *_head(frame_len), ("d", 2), ("z", 3), ("d", 2)))
 
 
 def encode_pose_stamped(
@@ -191,14 +186,12 @@ def encode_pose_stamped(
     """A PoseStamped at (x, y, 0) with orientation (0, 0, qz, qw)."""
     f = _str(frame)
     sec, nsec = divmod(stamp_ns, _NS)
-    return _pose_stamped("<", len(f) + 1).pack(
-        HEADER_LE, sec, nsec, len(f) + 1, f, x, y, 0.0, 0.0, 0.0, qz, qw
-    )
+    return _pose_stamped("<", len(f) + 1).pack(HEADER_LE, sec, nsec, len(f) + 1, f, x, y, qz, qw)
 
 
 @functools.lru_cache(maxsize=1024)
 def _tf(frame_len: int, child_len: int) -> struct.Struct:
-    parts = (("I", 1), *_head(frame_len), ("I", 1), ("s", child_len), ("d", 7))
+    parts = (("I", 1), *_head(frame_len), ("I", 1), ("s", child_len), ("d", 2), ("z", 3), ("d", 2))
     return struct.Struct(_layout("<", *parts))
 
 
@@ -210,98 +203,99 @@ def encode_tf(
     f, c = _str(parent), _str(child)
     sec, nsec = divmod(stamp_ns, _NS)
     return _tf(len(f) + 1, len(c) + 1).pack(
-        HEADER_LE, 1, sec, nsec, len(f) + 1, f, len(c) + 1, c, x, y, 0.0, 0.0, 0.0, qz, qw
+        HEADER_LE, 1, sec, nsec, len(f) + 1, f, len(c) + 1, c, x, y, qz, qw
     )
 
 
 # ------------------------------------------------------------------ readers
+# Each reader unpacks the fields the runtime uses and skips the others (``x`` padding of
+# the same size), so a payload is accepted or refused on its full layout.
 
 
-_U32 = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
-_STAMP = {o: struct.Struct(o + "iI") for o in "<>"}
-_F64 = {(o, n): struct.Struct(f"{o}{n}d") for o in "<>" for n in (6, 7, 85)}
-_F32 = {(o, n): struct.Struct(f"{o}{n}f") for o in "<>" for n in (4, 5)}
+def _both(fmt: str) -> dict[str, struct.Struct]:
+    return {o: struct.Struct(o + fmt) for o in "<>"}
 
 
-def _order(data: bytes) -> str:
-    """'<' or '>' from the encapsulation header (CdrError on any other header)."""
-    if len(data) < 4 or data[0] != 0 or data[1] > 1:
-        raise CdrError("invalid or unsupported CDR encapsulation")
-    return "<" if data[1] else ">"
+_U32 = _both("I")
+_HEAD = _both("4xiII")  # encapsulation, sec, nanosec, frame length
+_TWIST_IN = _both("6d")
+# Odometry's 85 float64: x y (skip z, qx, qy) qz qw (skip 36 covariance) linear.x
+# (skip linear y z, angular x y) angular.z (skip 36 covariance)
+_ODOMETRY_IN = _both("2d24x2d288xd32xd288x")
+# Range's float32 field_of_view min_range max_range (skipped) range [variance (skipped)]
+_RANGE_IN = {(o, v): struct.Struct(o + "12xf" + "4x" * v) for o in "<>" for v in (False, True)}
+_POSE_IN = _both("2d40x")  # position x y (skip z and the orientation)
 
 
-def _string(data: bytes, pos: int, order: str) -> int:
-    """The offset after the string at ``pos`` (after alignment to 4; offsets count from
-    the end of the header), checking its length, terminator and UTF-8."""
-    pos += _pad(pos, 4)
-    if pos + 8 > len(data):
-        raise CdrError("short string length")
-    (length,) = _U32[order].unpack_from(data, 4 + pos)
+def _string(data: bytes, pos: int, length: int) -> int:
+    """The offset after the string whose ``length`` was read at ``pos`` (offsets count
+    from the end of the header), checking the length, the terminator and the UTF-8."""
     end = pos + 4 + length
     if length < 1 or end + 4 > len(data):
         raise CdrError(f"invalid string length {length} at offset {pos}")
-    if data[4 + end - 1] != 0:
+    if data[3 + end] != 0:
         raise CdrError(f"missing string terminator at offset {end - 1}")
     try:
-        data[8 + pos : 4 + end - 1].decode()
+        data[8 + pos : 3 + end].decode()
     except UnicodeDecodeError:
         raise CdrError(f"string at offset {pos} is not UTF-8") from None
     return end
 
 
-def _fixed(data: bytes, pos: int, block: struct.Struct, align: int) -> tuple[tuple, int]:  # type: ignore[type-arg]
-    """``block`` unpacked at ``pos`` aligned to ``align``, the offset after it, and the
-    size check of the whole payload (at most 3 trailing bytes)."""
-    pos += _pad(pos, align)
-    end = pos + block.size
-    if end + 4 > len(data):
+def _header(data: bytes) -> tuple[str, int, int]:
+    """(byte order '<' or '>', stamp ns, offset after the frame) of a payload that starts
+    with the encapsulation header and a std_msgs/Header."""
+    if len(data) < 16 or data[0] != 0 or data[1] > 1:
+        if len(data) >= 4 and data[0] == 0 and data[1] <= 1:
+            raise CdrError("payload too short")
+        raise CdrError("invalid or unsupported CDR encapsulation")
+    order = "<" if data[1] else ">"
+    sec, nsec, length = _HEAD[order].unpack_from(data)
+    return order, sec * _NS + nsec, _string(data, 8, length)
+
+
+def _next_string(data: bytes, pos: int, order: str) -> int:
+    pos += -pos % 4
+    if pos + 8 > len(data):
         raise CdrError("payload too short")
-    if end + 4 + 3 < len(data):
+    return _string(data, pos, _U32[order].unpack_from(data, 4 + pos)[0])
+
+
+def _fixed(data: bytes, pos: int, block: struct.Struct, align: int) -> tuple[float, ...]:
+    """``block`` unpacked at ``pos`` aligned to ``align``, after the size check of the
+    whole payload (it ends with the block, or at most 3 bytes later)."""
+    pos += -pos % align
+    extra = len(data) - 4 - pos - block.size
+    if extra < 0:
+        raise CdrError("payload too short")
+    if extra > 3:
         raise CdrError("payload too long")
-    return block.unpack_from(data, 4 + pos), end
-
-
-def _stamp(data: bytes, order: str) -> int:
-    if len(data) < 12:
-        raise CdrError("payload too short")
-    sec, nsec = _STAMP[order].unpack_from(data, 4)
-    return int(sec) * _NS + int(nsec)
+    return block.unpack_from(data, 4 + pos)
 
 
 def decode_twist(data: bytes) -> tuple[float, ...]:
     """The 6 float64 of a Twist: linear x y z, angular x y z."""
-    order = _order(data)
-    values, _ = _fixed(data, 0, _F64[(order, 6)], 8)
-    return values
+    if len(data) < 4 or data[0] != 0 or data[1] > 1:
+        raise CdrError("invalid or unsupported CDR encapsulation")
+    return _fixed(data, 0, _TWIST_IN["<" if data[1] else ">"], 8)
 
 
-def decode_odometry(data: bytes) -> tuple[int, tuple[float, ...]]:
-    """(stamp ns, the 85 float64 after the frames) of an Odometry."""
-    order = _order(data)
-    stamp = _stamp(data, order)
-    pos = _string(data, 8, order)
-    pos = _string(data, pos, order)
-    values, _ = _fixed(data, pos, _F64[(order, 85)], 8)
-    return stamp, values
+def decode_odometry(data: bytes) -> tuple[int, float, float, float, float, float, float]:
+    """(stamp ns, x, y, qz, qw, linear.x, angular.z) of an Odometry."""
+    order, stamp, pos = _header(data)
+    pos = _next_string(data, pos, order)
+    return (stamp, *_fixed(data, pos, _ODOMETRY_IN[order], 8))  # type: ignore[return-value]
 
 
-def decode_range(data: bytes, with_variance: bool) -> tuple[int, tuple[float, ...]]:
-    """(stamp ns, (radiation_type, field_of_view, min_range, max_range, range[, variance]))
-    of a Range."""
-    order = _order(data)
-    stamp = _stamp(data, order)
-    pos = _string(data, 8, order)
-    if pos + 4 >= len(data):
-        raise CdrError("payload too short")
-    kind = data[4 + pos]
-    values, _ = _fixed(data, pos + 1, _F32[(order, 4 + with_variance)], 4)
-    return stamp, (kind, *values)
+def decode_range(data: bytes, with_variance: bool) -> tuple[int, float]:
+    """(stamp ns, range) of a Range (``with_variance``: Jazzy's layout and later)."""
+    order, stamp, pos = _header(data)
+    # radiation_type (uint8, skipped), then the float32 aligned to 4
+    return stamp, _fixed(data, pos + 1, _RANGE_IN[(order, with_variance)], 4)[0]
 
 
-def decode_pose_stamped(data: bytes) -> tuple[int, tuple[float, ...]]:
-    """(stamp ns, position x y z and orientation x y z w) of a PoseStamped."""
-    order = _order(data)
-    stamp = _stamp(data, order)
-    pos = _string(data, 8, order)
-    values, _ = _fixed(data, pos, _F64[(order, 7)], 8)
-    return stamp, values
+def decode_pose_stamped(data: bytes) -> tuple[int, float, float]:
+    """(stamp ns, x, y) of a PoseStamped."""
+    order, stamp, pos = _header(data)
+    x, y = _fixed(data, pos, _POSE_IN[order], 8)
+    return stamp, x, y

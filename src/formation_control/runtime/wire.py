@@ -131,7 +131,7 @@ class Attachment:
 
 
 def _finite(msgtype: str, *values: float) -> None:
-    if not all(math.isfinite(x) for x in values):
+    if not all(map(math.isfinite, values)):
         raise WireError(f"{msgtype}: non-finite field")
 
 
@@ -201,16 +201,11 @@ def encode_odometry(
     )
 
 
-# offsets in the 85 float64 of an Odometry (cdr.encode_odometry)
-_X, _Y, _QZ, _QW, _V, _OMEGA = 0, 1, 5, 6, 43, 48
-
-
 def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
     try:
-        stamp, f = cdr.decode_odometry(data)
+        stamp, x, y, qz, qw, v, omega = cdr.decode_odometry(data)
     except cdr.CdrError as exc:
         raise _bad(ODOMETRY, exc) from None
-    x, y, qz, qw, v, omega = f[_X], f[_Y], f[_QZ], f[_QW], f[_V], f[_OMEGA]
     _finite(ODOMETRY, x, y, qz, qw, v, omega)
     if abs(qz**2 + qw**2 - 1.0) > 1e-6:
         raise WireError(f"{ODOMETRY}: orientation is not a unit yaw quaternion")
@@ -249,11 +244,11 @@ def encode_range(
 def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]:
     """(stamp ns, range m) of a Range message."""
     try:
-        stamp, values = cdr.decode_range(data, _variance(distro))
+        stamp, reading = cdr.decode_range(data, _variance(distro))
     except cdr.CdrError as exc:
         raise _bad(RANGE, exc) from None
-    _finite(RANGE, values[4])
-    return stamp, values[4]
+    _finite(RANGE, reading)
+    return stamp, reading
 
 
 def encode_pose_stamped(
@@ -265,11 +260,11 @@ def encode_pose_stamped(
 def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float, float]:
     """(stamp ns, x, y) of a PoseStamped."""
     try:
-        stamp, values = cdr.decode_pose_stamped(data)
+        stamp, x, y = cdr.decode_pose_stamped(data)
     except cdr.CdrError as exc:
         raise _bad(POSE_STAMPED, exc) from None
-    _finite(POSE_STAMPED, values[0], values[1])
-    return stamp, values[0], values[1]
+    _finite(POSE_STAMPED, x, y)
+    return stamp, x, y
 
 
 def encode_tf(
