@@ -146,14 +146,16 @@ def restart(folder: Path) -> str:
     t_restart = done.events["restart_robot"]
     back = np.flatnonzero(steered & (t > t_restart))
     s = metrics.summarize(done.result, setup, "entity", "default", seed)
-    spawned = done.events["restart_spawned"]
-    ready = t_restart  # the launcher's clock after the restarted process said ready
+    asked = done.events["restart_requested"]
+    ready = t_restart  # the launcher's clock after the replacement said ready
     return "\n".join([
         "## A robot killed at 8 s and restarted at 12 s (entity, robot 1)", "",
-        f"- restart: process spawned at run time {spawned:.2f} s, ready (scenario loaded, "
-        f"compiled code loaded, session open) at {ready:.2f} s ({ready - spawned:.2f} s); "
-        f"steered again at {t[back[0]]:.2f} s: **rejoined {t[back[0]] - spawned:.2f} s after "
-        f"the restart** (spawn), {t[back[0]] - ready:.2f} s after ready" if back.size
+        "The launcher's standby robot process (scenario and compiled code loaded before "
+        "the run) is told to become robot 1 from its last seen pose.", "",
+        f"- restart: asked at run time {asked:.2f} s, ready (node built, session open) at "
+        f"{ready:.2f} s ({ready - asked:.2f} s); steered again at {t[back[0]]:.2f} s: "
+        f"**rejoined {t[back[0]] - asked:.2f} s after the restart**, "
+        f"{t[back[0]] - ready:.2f} s after ready" if back.size
         else "- never steered again",
         f"- out of the fleet from {t[np.flatnonzero(~steered & (t > 8.0))[0]]:.2f} s; "
         f"collisions {s['collision_steps']}",

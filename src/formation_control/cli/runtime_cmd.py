@@ -142,7 +142,9 @@ def add_parser(sub: Any) -> None:
         "ring, driven by the commands it receives over Zenoh.",
     )
     _common(r, node=True)
-    r.add_argument("--id", type=nonnegative_int, required=True, metavar="N", help="robot index")
+    who = r.add_mutually_exclusive_group(required=True)
+    who.add_argument("--id", type=nonnegative_int, metavar="N", help="robot index")
+    who.add_argument("--standby", action="store_true", help=argparse.SUPPRESS)
     r.add_argument(
         "--cmd-timeout",
         type=_positive,
@@ -269,15 +271,12 @@ def run_control(args: argparse.Namespace) -> int:
 
 
 def _pose(text: str) -> Any:
-    import numpy as np
-
-    from formation_control.model.state import FleetState
+    from formation_control.runtime.process import parse_pose
 
     try:
-        x, y, th = (float(p) for p in text.split(","))
-    except ValueError:
-        raise CLIError(f"--initial: expected X,Y,THETA, got {text!r}") from None
-    return FleetState(np.array([[x, y]]), np.array([th]), np.zeros(1), np.zeros(1))
+        return parse_pose(text)
+    except ValueError as exc:
+        raise CLIError(f"--initial: {exc}") from None
 
 
 def run_robot(args: argparse.Namespace) -> int:
@@ -286,7 +285,9 @@ def run_robot(args: argparse.Namespace) -> int:
     from formation_control.runtime.transport import DEFAULT_ENDPOINT
 
     _, setup, params, seed = _load(args)
-    if args.id >= setup.n:
+    if args.standby and (args.initial or not args.wait_start):
+        raise CLIError("--standby: takes its robot and pose on stdin, after --wait-start")
+    if args.id is not None and args.id >= setup.n:
         raise CLIError(f"--id {args.id}: the scenario has robots 0-{setup.n - 1}")
     cfg = _config(args, (), (DEFAULT_ENDPOINT,))
     initial = _pose(args.initial) if args.initial else None

@@ -94,8 +94,8 @@ def encode_twist(v: float, omega: float) -> bytes:
 def _odometry(order: str, frame_len: int, child_len: int) -> struct.Struct:
     # x y, (z qx qy), qz qw, covariance (x,x) (6) (y,y) (27) (yaw,yaw), linear.x (4)
     # angular.z, (36 twist covariance)
-    floats = (("d", 2), ("z", 3), ("d", 2), ("d", 1), ("z", 6), ("d", 1), ("z", 27), ("d", 1))
-    floats += (("d", 1), ("z", 4), ("d", 1), ("z", 36))
+    floats: tuple[tuple[str, int], ...] = (("d", 2), ("z", 3), ("d", 2), ("d", 1), ("z", 6))
+    floats += (("d", 1), ("z", 27), ("d", 1), ("d", 1), ("z", 4), ("d", 1), ("z", 36))
     return struct.Struct(_layout(order, *_head(frame_len), ("I", 1), ("s", child_len), *floats))
 
 

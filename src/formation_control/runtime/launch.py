@@ -7,7 +7,9 @@ repository) that every process must present, starts ``formation control`` and th
 ``formation robot`` per robot (a few at a time, each batch once the last has said
 ``ready``), hands them all the same start time, and records. Faults can be injected
 for tests and benchmarks: message loss, a robot killed (and restarted) at a given time,
-the controller killed.
+the controller killed. When a restart is planned, a standby robot process (scenario and
+compiled code loaded) waits beside the run and takes the killed robot's place, from
+where it was last seen, so the restart costs no process start.
 """
 
 from __future__ import annotations
@@ -97,6 +99,7 @@ class _Child:
             except (AttributeError, OSError):  # no priorities on this system
                 pass
         self.ready = threading.Event()
+        self.standby = threading.Event()  # a standby robot waiting for its assignment
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
@@ -105,13 +108,23 @@ class _Child:
             for line in self.proc.stdout:
                 if line.strip() == "ready":
                     self.ready.set()
+                elif line.strip() == "standby":
+                    self.standby.set()
         except (ValueError, OSError):  # the pipe was closed under the reader
             pass
 
     def start(self, t: float) -> None:
+        self._say(f"start {t!r}")
+
+    def assign(self, robot: int, pose: str) -> None:
+        """Make a standby robot ``robot``, starting from ``pose`` (X,Y,THETA)."""
+        self.name = f"robot_{robot}"
+        self._say(f"robot {robot} {pose}")
+
+    def _say(self, line: str) -> None:
         assert self.proc.stdin is not None
         try:
-            self.proc.stdin.write(f"start {t!r}\n")
+            self.proc.stdin.write(line + "\n")
             self.proc.stdin.flush()
         except (BrokenPipeError, OSError):
             pass
@@ -182,19 +195,19 @@ def launch(
                 *extra,
             ]
 
-            def robot_argv(i: int, initial: str | None = None) -> list[str]:
-                argv = [
+            def robot_argv(i: int | None) -> list[str]:
+                who = ["--id", str(i)] if i is not None else ["--standby"]
+                name = f"robot_{i}" if i is not None else "standby"
+                return [
                     *base,
                     "robot",
                     str(scenario_file),
-                    "--id",
-                    str(i),
+                    *who,
                     *common,
                     *robot_net,
                     "--stats",
-                    str(workdir / f"robot_{i}.json"),
+                    str(workdir / f"{name}.json"),
                 ]
-                return argv + (["--initial", initial] if initial else [])
 
             children["controller"] = _Child(
                 "controller",
@@ -220,14 +233,16 @@ def launch(
                     batch[f"robot_{i}"] = _Child(f"robot_{i}", robot_argv(i), log, ROBOT_NICE)
                 children.update(batch)
                 _wait_ready(batch, ready_timeout)
+            spare = None
+            if faults.kill_robot is not None and faults.restart_robot is not None:
+                spare = _Child("standby", robot_argv(None), log, ROBOT_NICE)
+                _wait_ready({"standby": spare}, ready_timeout, spare.standby)
             start = time.time() + 1.0 + settle
             recorder.start = start
             for child in children.values():
                 child.start(start)
             run_clock = ScaledClock(start, rate) if rate != 1.0 else clock
-            events = _run_faults(
-                children, faults, run_clock, start, recorder, robot_argv, ready_timeout, log
-            )
+            events = _run_faults(children, faults, run_clock, start, recorder, spare, ready_timeout)
             run_clock.sleep_until(start + setup.duration + 4 * dt)
             _finish(children, timeout=30.0 + 0.05 * setup.n)
         finally:
@@ -237,6 +252,8 @@ def launch(
             log.close()
     diag = _load_diag(workdir / "diagnostics.npz")
     robots = [_load_json(workdir / f"robot_{i}.json") for i in range(setup.n)]
+    if "restart_robot" in events and faults.kill_robot is not None:
+        robots[faults.kill_robot[0]] = _load_json(workdir / "standby.json")
     result = recorder.result(diag)
     return Launched(
         result,
@@ -248,10 +265,13 @@ def launch(
     )
 
 
-def _wait_ready(children: dict[str, _Child], timeout: float) -> None:
+def _wait_ready(
+    children: dict[str, _Child], timeout: float, event: threading.Event | None = None
+) -> None:
+    """Wait for every child to say ``ready`` (or to set ``event``)."""
     deadline = time.time() + timeout
     for child in children.values():
-        while not child.ready.wait(0.2):
+        while not (event or child.ready).wait(0.2):
             if child.proc.poll() is not None:
                 raise RuntimeError(
                     f"{child.name} exited with status {child.proc.returncode} before it was "
@@ -267,11 +287,12 @@ def _run_faults(
     clock: Any,
     start: float,
     recorder: Recorder,
-    robot_argv: Any,
+    spare: _Child | None,
     ready_timeout: float,
-    log: IO[str],
 ) -> dict[str, float]:
-    """Inject the faults at their times; returns when each happened (run seconds)."""
+    """Inject the faults at their times; returns when each happened (run seconds):
+    ``restart_requested`` when the standby ``spare`` was told to replace the killed
+    robot, ``restart_robot`` when it was ready."""
     plan: list[tuple[float, str]] = []
     if faults.kill_robot is not None:
         plan.append((faults.kill_robot[1], "kill_robot"))
@@ -286,12 +307,12 @@ def _run_faults(
             children["controller"].kill()
         elif what == "kill_robot" and faults.kill_robot is not None:
             children[f"robot_{faults.kill_robot[0]}"].kill()
-        elif what == "restart_robot" and faults.kill_robot is not None:
+        elif what == "restart_robot" and faults.kill_robot is not None and spare is not None:
             i = faults.kill_robot[0]
             x, y, th = recorder.last_pose(i)
-            events["restart_spawned"] = clock.now() - start
-            child = _Child(f"robot_{i}", robot_argv(i, f"{x!r},{y!r},{th!r}"), log, ROBOT_NICE)
-            children[f"robot_{i}"] = child
+            events["restart_requested"] = clock.now() - start
+            spare.assign(i, f"{x!r},{y!r},{th!r}")
+            children[f"robot_{i}"] = child = spare
             if not child.ready.wait(ready_timeout):
                 raise RuntimeError(f"restarted robot_{i} was not ready")
             child.start(start)

@@ -1,6 +1,12 @@
 """A node as a process: open the bus, warm the compiled code, say ``ready``, wait for the
 start time, tick until the scenario's end or a signal, then stop cleanly.
 
+A robot started as a standby (``formation robot FILE --standby``) loads the scenario and
+the compiled code, says ``standby``, and waits for the line ``robot <N> [X,Y,THETA]``
+on its standard input: it then becomes robot N (from that pose) as if started with
+``--id N``. ``formation launch`` keeps one ready to replace a robot it restarts, so that
+the replacement skips the process start.
+
 The start time is ``--start-at`` (Unix epoch seconds), or, under ``formation launch``,
 the line ``start <epoch>`` the launcher writes on the process's standard input once
 every process is ready; without either, the next whole second. SIGTERM and SIGINT end
@@ -28,12 +34,13 @@ from formation_control.model.state import FleetState
 from formation_control.runtime.clock import (
     Clock,
     DeferredClock,
+    ManualClock,
     ScaledClock,
     WallClock,
     run_ticks,
 )
 from formation_control.runtime.robot import DEFAULT_SAFETY, RobotNode, RobotSafety
-from formation_control.runtime.transport import TransportConfig, open_bus
+from formation_control.runtime.transport import LocalBus, TransportConfig, open_bus
 from formation_control.sim.setup import Setup
 
 
@@ -105,11 +112,38 @@ def _write_json(path: Path | None, data: dict[str, Any]) -> None:
         path.write_text(json.dumps(data))
 
 
+def parse_pose(text: str) -> FleetState:
+    """The 1-robot state at rest of ``X,Y,THETA`` (ValueError when it is not three
+    finite numbers)."""
+    try:
+        x, y, th = (float(p) for p in text.split(","))
+    except ValueError:
+        raise ValueError(f"expected X,Y,THETA, got {text!r}") from None
+    if not all(map(math.isfinite, (x, y, th))):
+        raise ValueError(f"expected finite X,Y,THETA, got {text!r}")
+    return FleetState(np.array([[x, y]]), np.array([th]), np.zeros(1), np.zeros(1))
+
+
+def _await_assignment(setup: Setup, dt: float, seed: int) -> tuple[int, FleetState | None]:
+    """A standby's wait: warm the compiled plant and the serialisers on a throwaway robot
+    0, say ``standby``, and read ``robot <N> [X,Y,THETA]`` (ValueError otherwise)."""
+    warm = ManualClock(0.0)
+    RobotNode(setup, 0, dt, seed, LocalBus(warm), warm, 0.0).warm_up()
+    print("standby", flush=True)
+    words = sys.stdin.readline().split()
+    if len(words) not in (2, 3) or words[0] != "robot" or not words[1].isdigit():
+        raise ValueError(f"standby: expected 'robot <N> [X,Y,THETA]', got {' '.join(words)!r}")
+    index = int(words[1])
+    if index >= setup.n:
+        raise ValueError(f"standby: robot {index}; the scenario has robots 0-{setup.n - 1}")
+    return index, parse_pose(words[2]) if len(words) == 3 else None
+
+
 def serve_robot(
     setup: Setup,
     params: ControllerParams,
     seed: int,
-    index: int,
+    index: int | None,
     cfg: TransportConfig,
     timing: Timing,
     *,
@@ -118,9 +152,12 @@ def serve_robot(
     loss: float = 0.0,
     stats: Path | None = None,
 ) -> int:
-    """Run robot ``index`` until the scenario's end; returns the exit status."""
+    """Run robot ``index`` until the scenario's end; returns the exit status. ``index``
+    None: a standby, told its robot (and pose) on its standard input."""
     stop = _stop_event()
     dt = params.dt
+    if index is None:
+        index, initial = _await_assignment(setup, dt, seed)
     steps = int(round(setup.duration / dt))
     clock = DeferredClock(WallClock())
     bus = open_bus(cfg, clock, f"robot_{index}")
