@@ -81,6 +81,12 @@ def test_range_has_variance_exactly_in_the_distros_whose_definition_has_it():
         assert cdr.RANGE_VARIANCE[distro] == ("variance" in fields)
 
 
+def test_the_known_type_hashes_are_the_typestores():
+    for (distro, msgtype), digest in wire.KNOWN_HASHES.items():
+        assert digest == str(typestore(distro).hash_rihs01(msgtype))
+    assert len(wire.KNOWN_HASHES) == 5 * len(DISTROS)
+
+
 def _reference(data: bytes, msgtype: str, distro: str) -> tuple | None:
     """What rosbags reads from ``data`` in the shape our reader returns; None when it
     refuses the payload."""

@@ -74,7 +74,7 @@ class TransportConfig:
             raise ValueError(f"transport mode {self.mode!r}; expected peer or client")
         if not 0 <= self.domain <= 232:
             raise ValueError(f"transport domain {self.domain}; expected 0-232")
-        wire.typestore(self.distro)  # an unknown distro is an error here
+        wire.check_distro(self.distro)  # an unknown distro is an error here
 
 
 def env_domain() -> int:

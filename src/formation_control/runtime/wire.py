@@ -58,9 +58,27 @@ def dds_type_name(msgtype: str) -> str:
     return f"{pkg}::{kind}::dds_::{name}_"
 
 
+_SAME = ("humble", "jazzy", "kilted")
+KNOWN_HASHES = {
+    (d, t): "RIHS01_" + h
+    for t, h, distros in [
+        (TWIST, "9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a", _SAME),
+        (ODOMETRY, "3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0", _SAME),
+        (RANGE, "9430b1915b94d4268ff903679e8ecd09b6a67d331bd028738ec1eeb592891ebd", ("humble",)),
+        (RANGE, "b42b62562e93cbfe9d42b82fe5994dfa3d63d7d5c90a317981703f7388adff3a", _SAME[1:]),
+        (POSE_STAMPED, "10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8", _SAME),
+        (TF, "e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087", _SAME),
+    ]
+    for d in distros
+}
+"""The RIHS01 hashes of the runtime's types, as rosbags' typestore computes them (the
+tests check it), so that a robot process needs no typestore to name its topics."""
+
+
 def type_hash(msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
     """The RIHS01 hash of a message type (``RIHS01_<64 hex digits>``)."""
-    return str(typestore(distro).hash_rihs01(msgtype))
+    known = KNOWN_HASHES.get((distro, msgtype))
+    return known if known is not None else str(typestore(distro).hash_rihs01(msgtype))
 
 
 def topic_key(domain: int, topic: str, msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
