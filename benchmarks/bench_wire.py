@@ -4,12 +4,14 @@ and, beside them, of rosbags' generated (de)serialisers on the same messages.
     python benchmarks/bench_wire.py [--repeat 20000]
 
 Every call is a full encode or decode through wire's public functions (the checks
-included), one message at a time, as the controller and the robots call them.
+included), one message at a time, as the controller and the robots call them. Timed in
+CPU time (``time.process_time``), so that a shared machine's other processes count less.
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 import timeit
 from collections.abc import Callable
 
@@ -52,10 +54,11 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=20000)
     args = parser.parse_args()
     print(f"Machine: {describe_machine()}")
-    print("| call | us per message (best of 5) |\n|---|---|")
+    print("| call | CPU us per message (best of 5) |\n|---|---|")
     for name, fn in cases().items():
         fn()
-        best = min(timeit.repeat(fn, number=args.repeat, repeat=5)) / args.repeat
+        runs = timeit.repeat(fn, number=args.repeat, repeat=5, timer=time.process_time)
+        best = min(runs) / args.repeat
         print(f"| {name} | {best * 1e6:.2f} |", flush=True)
     return 0
 

@@ -23,6 +23,7 @@ import math
 import os
 import struct
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from formation_control.runtime import cdr
 
@@ -182,9 +183,9 @@ def decode_twist(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[float, floa
     return values[0], values[5]
 
 
-@dataclass(frozen=True)
-class Pose2D:
-    """A planar pose and body velocity at one instant (an Odometry message's content)."""
+class Pose2D(NamedTuple):
+    """A planar pose and body velocity at one instant (an Odometry message's content; a
+    named tuple: built for every state received)."""
 
     stamp_ns: int
     x: float
