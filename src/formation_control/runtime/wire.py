@@ -19,19 +19,16 @@ message of its type or that carries a non-finite number: the caller drops and co
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import struct
-import threading
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import NamedTuple
 
-import numpy as np
+from formation_control.runtime import cdr
 
 try:
-    from formation_control.record.distro import DEFAULT_DISTRO, typestore
+    from formation_control.record.distro import DEFAULT_DISTRO, check_distro, typestore
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError(
         "formation_control.runtime needs the 'runtime' extra: "
@@ -62,9 +59,27 @@ def dds_type_name(msgtype: str) -> str:
     return f"{pkg}::{kind}::dds_::{name}_"
 
 
+_SAME = ("humble", "jazzy", "kilted")
+KNOWN_HASHES = {
+    (d, t): "RIHS01_" + h
+    for t, h, distros in [
+        (TWIST, "9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a", _SAME),
+        (ODOMETRY, "3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0", _SAME),
+        (RANGE, "9430b1915b94d4268ff903679e8ecd09b6a67d331bd028738ec1eeb592891ebd", ("humble",)),
+        (RANGE, "b42b62562e93cbfe9d42b82fe5994dfa3d63d7d5c90a317981703f7388adff3a", _SAME[1:]),
+        (POSE_STAMPED, "10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8", _SAME),
+        (TF, "e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087", _SAME),
+    ]
+    for d in distros
+}
+"""The RIHS01 hashes of the runtime's types, as rosbags' typestore computes them (the
+tests check it), so that a robot process needs no typestore to name its topics."""
+
+
 def type_hash(msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
     """The RIHS01 hash of a message type (``RIHS01_<64 hex digits>``)."""
-    return str(typestore(distro).hash_rihs01(msgtype))
+    known = KNOWN_HASHES.get((distro, msgtype))
+    return known if known is not None else str(typestore(distro).hash_rihs01(msgtype))
 
 
 def topic_key(domain: int, topic: str, msgtype: str, distro: str = DEFAULT_DISTRO) -> str:
@@ -130,89 +145,47 @@ class Attachment:
 
 
 # ------------------------------------------------------------------ messages
-
-
-def _decode(data: bytes, msgtype: str, distro: str) -> Any:
-    try:
-        return typestore(distro).deserialize_cdr(data, msgtype)
-    except Exception as exc:  # any malformed buffer: struct, index, unicode errors
-        raise WireError(f"{msgtype}: bad CDR ({type(exc).__name__})") from None
+# The payloads come from the fixed layouts of :mod:`formation_control.runtime.cdr`
+# (rosbags' bytes, checked by the tests); a decoder's CdrError becomes a WireError.
 
 
 def _finite(msgtype: str, *values: float) -> None:
-    if not all(math.isfinite(x) for x in values):
+    if not all(map(math.isfinite, values)):
         raise WireError(f"{msgtype}: non-finite field")
 
 
-def _stamp(ts: Any, ns: int) -> Any:
-    sec, nanosec = divmod(ns, _NS)
-    return ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+def _bad(msgtype: str, exc: Exception) -> WireError:
+    return WireError(f"{msgtype}: bad CDR ({exc})")
 
 
-def _header(ts: Any, ns: int, frame: str) -> Any:
-    return ts.types["std_msgs/msg/Header"](stamp=_stamp(ts, ns), frame_id=frame)
-
-
-def _yaw(ts: Any, theta: float) -> Any:
-    q = ts.types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
-    _set_yaw(q, theta)
-    return q
-
-
-def _set_yaw(q: Any, theta: float) -> None:
+def _yaw(theta: float) -> tuple[float, float]:
+    """(z, w) of the unit quaternion of a rotation by ``theta`` about +z."""
     half = 0.5 * theta
-    q.z, q.w = math.sin(half), math.cos(half)
+    return math.sin(half), math.cos(half)
 
 
-def _theta(q: Any) -> float:
-    return 2.0 * math.atan2(float(q.z), float(q.w))
-
-
-def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * _NS + int(stamp.nanosec)
-
-
-_MESSAGES = threading.local()
-
-
-def _message(distro: str, msgtype: str, new: Callable[[Any], Any]) -> Any:
-    """This thread's reusable message object of ``msgtype`` (built by ``new(typestore)``
-    on first use): an encoder sets its fields and serialises it, instead of building a
-    tree of message objects per sample."""
-    cache = _MESSAGES.__dict__.setdefault("cache", {})
-    msg = cache.get((distro, msgtype))
-    if msg is None:
-        msg = cache[(distro, msgtype)] = new(typestore(distro))
-    return msg
-
-
-def _set_stamp(header: Any, ns: int, frame: str) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(ns, _NS)
-    header.frame_id = frame
-
-
-def _new_twist(ts: Any) -> Any:
-    vec = ts.types["geometry_msgs/msg/Vector3"]
-    return ts.types[TWIST](linear=vec(x=0.0, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0))
+def _theta(qz: float, qw: float) -> float:
+    return 2.0 * math.atan2(qz, qw)
 
 
 def encode_twist(v: float, omega: float, distro: str = DEFAULT_DISTRO) -> bytes:
-    msg = _message(distro, TWIST, _new_twist)
-    msg.linear.x, msg.angular.z = v, omega
-    return bytes(typestore(distro).serialize_cdr(msg, TWIST))
+    """A Twist (the same bytes in every distro)."""
+    return cdr.encode_twist(v, omega)
 
 
 def decode_twist(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[float, float]:
     """(v, omega) of a Twist; only linear.x and angular.z are used."""
-    msg = _decode(data, TWIST, distro)
-    lin, ang = msg.linear, msg.angular
-    _finite(TWIST, lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
-    return float(lin.x), float(ang.z)
+    try:
+        values = cdr.decode_twist(data)
+    except cdr.CdrError as exc:
+        raise _bad(TWIST, exc) from None
+    _finite(TWIST, *values)
+    return values[0], values[5]
 
 
-@dataclass(frozen=True)
-class Pose2D:
-    """A planar pose and body velocity at one instant (an Odometry message's content)."""
+class Pose2D(NamedTuple):
+    """A planar pose and body velocity at one instant (an Odometry message's content; a
+    named tuple: built for every state received)."""
 
     stamp_ns: int
     x: float
@@ -220,25 +193,6 @@ class Pose2D:
     theta: float
     v: float
     omega: float
-
-
-def _new_odometry(ts: Any) -> Any:
-    t = ts.types
-    return t[ODOMETRY](
-        header=_header(ts, 0, ""),
-        child_frame_id="",
-        pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=_new_pose(ts), covariance=np.zeros(36)),
-        twist=t["geometry_msgs/msg/TwistWithCovariance"](
-            twist=_new_twist(ts), covariance=np.zeros(36)
-        ),
-    )
-
-
-def _new_pose(ts: Any) -> Any:
-    t = ts.types
-    return t["geometry_msgs/msg/Pose"](
-        position=t["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0), orientation=_yaw(ts, 0.0)
-    )
 
 
 def encode_odometry(
@@ -250,29 +204,37 @@ def encode_odometry(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """An Odometry message; the pose covariance carries the stated x, y and yaw variances."""
-    msg = _message(distro, ODOMETRY, _new_odometry)
-    _set_stamp(msg.header, pose.stamp_ns, frame)
-    msg.child_frame_id = child
-    p = msg.pose.pose
-    p.position.x, p.position.y = pose.x, pose.y
-    _set_yaw(p.orientation, pose.theta)
-    cov = msg.pose.covariance
-    cov[0] = cov[7] = position_var
-    cov[35] = heading_var
-    msg.twist.twist.linear.x, msg.twist.twist.angular.z = pose.v, pose.omega
-    return bytes(typestore(distro).serialize_cdr(msg, ODOMETRY))
+    qz, qw = _yaw(pose.theta)
+    return cdr.encode_odometry(
+        pose.stamp_ns,
+        frame,
+        child,
+        pose.x,
+        pose.y,
+        qz,
+        qw,
+        pose.v,
+        pose.omega,
+        position_var,
+        heading_var,
+    )
 
 
 def decode_odometry(data: bytes, distro: str = DEFAULT_DISTRO) -> Pose2D:
-    msg = _decode(data, ODOMETRY, distro)
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    _finite(ODOMETRY, p.x, p.y, q.z, q.w, lin.x, ang.z)
-    if abs(float(q.z) ** 2 + float(q.w) ** 2 - 1.0) > 1e-6:
+    try:
+        stamp, x, y, qz, qw, v, omega = cdr.decode_odometry(data)
+    except cdr.CdrError as exc:
+        raise _bad(ODOMETRY, exc) from None
+    _finite(ODOMETRY, x, y, qz, qw, v, omega)
+    if abs(qz**2 + qw**2 - 1.0) > 1e-6:
         raise WireError(f"{ODOMETRY}: orientation is not a unit yaw quaternion")
-    return Pose2D(
-        _ns(msg.header.stamp), float(p.x), float(p.y), _theta(q), float(lin.x), float(ang.z)
-    )
+    return Pose2D(stamp, x, y, _theta(qz, qw), v, omega)
+
+
+def _variance(distro: str) -> bool:
+    if distro not in cdr.RANGE_VARIANCE:
+        check_distro(distro)
+    return cdr.RANGE_VARIANCE[distro]
 
 
 def encode_range(
@@ -285,60 +247,43 @@ def encode_range(
     variance: float = 0.0,
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
-    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field
-    (built as recordings build it, :class:`formation_control.record.messages.Messages`)."""
-    m = _messages(distro)
-    header = m.header(stamp_ns, frame)
-    return m.serialize(m.range(header, reading, field_of_view, min_range, max_range, variance))
-
-
-@functools.cache
-def _messages(distro: str) -> Any:
-    from formation_control.record.messages import Messages
-
-    return Messages(distro)
+    """A sensor_msgs/Range (ULTRASOUND); ``variance`` where the distro has the field."""
+    return cdr.encode_range(
+        stamp_ns,
+        frame,
+        reading,
+        field_of_view,
+        min_range,
+        max_range,
+        variance,
+        _variance(distro),
+    )
 
 
 def decode_range(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float]:
     """(stamp ns, range m) of a Range message."""
-    msg = _decode(data, RANGE, distro)
-    _finite(RANGE, msg.range)
-    return _ns(msg.header.stamp), float(msg.range)
+    try:
+        stamp, reading = cdr.decode_range(data, _variance(distro))
+    except cdr.CdrError as exc:
+        raise _bad(RANGE, exc) from None
+    _finite(RANGE, reading)
+    return stamp, reading
 
 
 def encode_pose_stamped(
     stamp_ns: int, frame: str, x: float, y: float, theta: float, distro: str = DEFAULT_DISTRO
 ) -> bytes:
-    msg = _message(
-        distro,
-        POSE_STAMPED,
-        lambda ts: ts.types[POSE_STAMPED](header=_header(ts, 0, ""), pose=_new_pose(ts)),
-    )
-    _set_stamp(msg.header, stamp_ns, frame)
-    msg.pose.position.x, msg.pose.position.y = x, y
-    _set_yaw(msg.pose.orientation, theta)
-    return bytes(typestore(distro).serialize_cdr(msg, POSE_STAMPED))
+    return cdr.encode_pose_stamped(stamp_ns, frame, x, y, *_yaw(theta))
 
 
 def decode_pose_stamped(data: bytes, distro: str = DEFAULT_DISTRO) -> tuple[int, float, float]:
     """(stamp ns, x, y) of a PoseStamped."""
-    msg = _decode(data, POSE_STAMPED, distro)
-    p = msg.pose.position
-    _finite(POSE_STAMPED, p.x, p.y)
-    return _ns(msg.header.stamp), float(p.x), float(p.y)
-
-
-def _new_tf(ts: Any) -> Any:
-    t = ts.types
-    tr = t["geometry_msgs/msg/TransformStamped"](
-        header=_header(ts, 0, ""),
-        child_frame_id="",
-        transform=t["geometry_msgs/msg/Transform"](
-            translation=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
-            rotation=_yaw(ts, 0.0),
-        ),
-    )
-    return t[TF](transforms=[tr])
+    try:
+        stamp, x, y = cdr.decode_pose_stamped(data)
+    except cdr.CdrError as exc:
+        raise _bad(POSE_STAMPED, exc) from None
+    _finite(POSE_STAMPED, x, y)
+    return stamp, x, y
 
 
 def encode_tf(
@@ -351,10 +296,4 @@ def encode_tf(
     distro: str = DEFAULT_DISTRO,
 ) -> bytes:
     """A TFMessage with one planar transform parent -> child."""
-    msg = _message(distro, TF, _new_tf)
-    tr = msg.transforms[0]
-    _set_stamp(tr.header, stamp_ns, parent)
-    tr.child_frame_id = child
-    tr.transform.translation.x, tr.transform.translation.y = x, y
-    _set_yaw(tr.transform.rotation, theta)
-    return bytes(typestore(distro).serialize_cdr(msg, TF))
+    return cdr.encode_tf(stamp_ns, parent, child, x, y, *_yaw(theta))
