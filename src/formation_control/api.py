@@ -74,6 +74,10 @@ class Summary:
     deadlock_events: int
     duration_s: float
     steps: int
+    final_error_mm: dict[str, float | None]
+    arrived: bool
+    arrival_s: float | None
+    stalled_robots: list[int]
     data: dict[str, Any] = field(repr=False)
 
     @classmethod
@@ -86,6 +90,12 @@ class Summary:
     def collisions(self) -> int:
         """Collision steps in all (robot-robot plus robot-obstacle)."""
         return int(sum(self.collision_steps.values()))
+
+    @property
+    def arrived_share(self) -> float | None:
+        """Share of the formations that arrived (0..1; None with one formation)."""
+        share = self.data.get("arrived_share")
+        return None if share is None else float(share)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary.json mapping."""

@@ -140,8 +140,33 @@ def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
         f"{steady_txt}, worst {worst:.1f} mm; {rec_txt}. "
         f"{summary['deadlock_events']} deadlock events, {summary['feedback_activations']} "
         f"feedback activations, {summary['limit_violations']} limit violations. "
-        f"Outputs in {outdir}."
+        f"{_arrival_sentence(summary)} Outputs in {outdir}."
     )
+
+
+def _arrival_sentence(summary: dict[str, Any]) -> str:
+    """``"Arrived at 23.40 s."`` or ``"Did not arrive: robots 1, 3 stalled."``."""
+    text = str(summary.get("verdict", ""))
+    if not text:
+        return ""
+    if summary.get("arrived") and summary.get("arrival_s") is not None:
+        text += f" at {summary['arrival_s']:.2f} s"
+    return text[0].upper() + text[1:] + "."
+
+
+def check_failure(summary: dict[str, Any]) -> str | None:
+    """Why a run fails ``--check`` (it collided or did not arrive), on one line; None when
+    it passes."""
+    why = []
+    coll = summary["collision_steps"]
+    if sum(coll.values()):
+        why.append(
+            f"{coll['robot_robot']} robot-robot and {coll['robot_obstacle']} robot-obstacle "
+            "collision steps"
+        )
+    if not summary.get("arrived", False):
+        why.append(str(summary.get("verdict") or "did not arrive"))
+    return "; ".join(why) or None
 
 
 def run(args: argparse.Namespace) -> int:

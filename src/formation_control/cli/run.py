@@ -1,8 +1,9 @@
 """``formation run FILE --out DIR [--seed N] [--animate] [--record [--ros-distro NAME]]
-[--force] [--quiet]``: run a scenario file and write summary.json, table1.csv/.md,
+[--force] [--quiet] [--check]``: run a scenario file and write summary.json, table1.csv/.md,
 trajectory.npz/.parquet, trajectory.png and errors.png into DIR (what the file's
 ``outputs:`` asks for), then, on request, a rosbag (with the message definitions of
-ROS 2 ``NAME``, default kilted) and an animation.
+ROS 2 ``NAME``, default kilted) and an animation. ``--check`` exits with status 1 when the
+run collided or did not arrive (summary.json's ``arrived``), saying why on one line.
 
 A DIR that holds the results of an earlier run (any of :func:`result_names`) is refused
 unless ``--force`` is given, which removes them first: the directory then holds this
@@ -19,6 +20,7 @@ from typing import Any
 
 from formation_control.cli.main import PROG, CLIError, RunFailure
 from formation_control.cli.reproduce import (
+    check_failure,
     check_parquet,
     check_writable,
     nonnegative_int,
@@ -54,6 +56,11 @@ def add_parser(sub: Any) -> None:
         help="DIR holds results of an earlier run: remove them, then write this run's",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit with status 1 when the run collided or did not arrive (one line says why)",
+    )
     p.set_defaults(func=run)
 
 
@@ -154,7 +161,8 @@ def run_extra(extra: str, setup: Any, result: Any, out: Path, **options: Any) ->
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the scenario; 0, or 2 when a requested extra could not be written."""
+    """Run the scenario; 0, or 2 when a requested extra could not be written, else 1 when
+    ``--check`` finds that it collided or did not arrive."""
     from formation_control.cli.progress import Progress
     from formation_control.pipeline import Outputs, simulate_and_write
     from formation_control.scenario import ScenarioError, load
@@ -204,4 +212,8 @@ def run(args: argparse.Namespace) -> int:
             if problem:
                 print(f"{PROG}: error: {problem}", file=sys.stderr)
                 status = 2
+    failed = check_failure(done.summary) if args.check else None
+    if failed:
+        print(f"{PROG}: check failed: {failed}", file=sys.stderr)
+        status = status or 1
     return status

@@ -203,6 +203,7 @@ def assemble(
         steady_windows=tuple((float(a), float(b)) for a, b in m.steady_windows),
         recovery_threshold=m.recovery_threshold,
         passing_radius=m.passing_radius,
+        arrival_tolerance=m.arrival_tolerance,
         table_times=tuple(float(t) for t in times),
         paper_table={k: list(v) for k, v in m.paper_table.items()},
         leader_robots=lead,

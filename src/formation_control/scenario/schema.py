@@ -73,6 +73,14 @@ class Metrics(Spec):
         gt=0,
         le=MAX_COORD,
     )
+    arrival_tolerance: float = field(
+        _SETUP_DEFAULTS["arrival_tolerance"],
+        "m",
+        "a robot this close to its slot at the end has arrived (summary.json's arrived, "
+        "arrival_s, arrived_share)",
+        gt=0,
+        le=MAX_COORD,
+    )
     table_times: list[float] | None = field(
         None, "s", "times of the Table 1 rows (null: every 10 s to the end)"
     )

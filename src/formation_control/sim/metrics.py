@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from formation_control.geometry import clearance, rect_vertices
+from formation_control.sim.arrival import arrival, verdict
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import SimResult
 
@@ -371,9 +372,14 @@ def summarize(
     see :func:`error_stats`, 0.1 mm), ``recovery_s`` (see :func:`recovery_time`, None if
     not applicable), ``recovery_threshold_mm``, ``passing_radius_m``, ``steady_windows_s``,
     ``deadlock_events``, ``feedback_activations``, ``governor_steps`` (robot-ticks),
-    ``limit_violations`` (total) and ``limit_violation_detail``, ``duration_s``, ``steps``.
+    ``limit_violations`` (total) and ``limit_violation_detail``, ``duration_s``, ``steps``;
+    how the run ended (:mod:`formation_control.sim.arrival`): ``final_error_mm`` (per
+    robot), ``arrival_tolerance_mm``, ``arrived``, ``arrival_s`` (None if it did not
+    arrive), ``stalled_robots`` (robot numbers 1..N), ``verdict`` (``"arrived"`` or
+    ``"did not arrive: ..."``) and, with more than one formation, ``arrived_share``.
     Metres and seconds are rounded to 1e-4, millimetres to 0.1.
     """
+
     t = np.asarray(result.t, dtype=np.float64)
     err = tracking_error(result)
     rr = min_robot_clearance(result, setup)
@@ -388,6 +394,21 @@ def summarize(
         x = x[~np.isnan(x)]
         return _round(float(np.min(x))) if x.size else None
 
+    end = arrival(result, setup)
+    final_mm = [_round(e * 1000.0, 1) for e in end.final_error]
+    tol_mm = float(setup.arrival_tolerance * 1000.0)
+    stalled = [int(k) + 1 for k in np.flatnonzero(end.stalled)]
+    share = end.share if end.formations.size > 1 else None
+    arrived = {
+        "final_error_mm": {str(k + 1): e for k, e in enumerate(final_mm)},
+        "arrival_tolerance_mm": _round(tol_mm, 1),
+        "arrived": end.arrived,
+        "arrival_s": _round(end.arrival_s),
+        "stalled_robots": stalled,
+        "verdict": verdict(end.arrived, stalled, final_mm, tol_mm, share),
+    }
+    if share is not None:
+        arrived["arrived_share"] = _round(share)
     return {
         "experiment": str(experiment),
         "controller": str(controller),
@@ -413,6 +434,7 @@ def summarize(
         "limit_violation_detail": limits,
         "duration_s": _round(float(t[-1] - t[0])) if t.size else 0.0,
         "steps": max(int(t.shape[0]) - 1, 0),
+        **arrived,
     }
 
 

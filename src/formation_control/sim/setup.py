@@ -25,7 +25,8 @@ class Setup:
     offsets (N, 2) slot offsets in the leader frame; group (N,) leader index of each
     robot; steady_windows are (start, end) times in s over which the steady-state
     error is averaged; recovery_threshold is the error (m) under which a formation
-    counts as restored after the obstacle.
+    counts as restored after the obstacle; arrival_tolerance is the distance (m) from
+    its slot within which a robot has arrived (:mod:`formation_control.sim.arrival`).
     """
 
     name: str
@@ -41,6 +42,7 @@ class Setup:
     steady_windows: tuple[tuple[float, float], ...] = ()
     recovery_threshold: float = 0.05
     passing_radius: float = 0.30
+    arrival_tolerance: float = 0.05
     table_times: tuple[float, ...] = ()
     paper_table: dict[str, list[float]] = field(default_factory=dict)
     leader_robots: tuple[int, ...] = ()
