@@ -73,12 +73,12 @@ def test_stalled_needs_ten_seconds_away_and_still(make_setup, make_result) -> No
     np.testing.assert_array_equal(end.stalled, [False, True, False, True, False])
     assert not end.arrived and end.arrival_s is None
     summary = metrics.summarize(res, make_setup(5), "stall", "default", 0)
-    assert summary["stalled_robots"] == [2, 4]
-    assert summary["final_error_mm"]["1"] == 0.0
-    assert summary["final_error_mm"]["2"] == pytest.approx(2400.0)
-    assert summary["final_error_mm"]["3"] == pytest.approx(300.0)
+    assert summary["stalled_robots"] == [1, 3]
+    final = summary["final_error_mm"]
+    assert final[0] == 0.0 and final[1] == pytest.approx(2400.0)
+    assert final[2] == pytest.approx(300.0) and final[4] == pytest.approx(2600.0)
     assert summary["verdict"] == (
-        "did not arrive: robots 2, 4 stalled; robots 3, 5 ended over 50 mm from their slots"
+        "did not arrive: robots 1, 3 stalled; robots 2, 4 ended over 50 mm from their slots"
     )
     assert "arrived_share" not in summary  # one formation
     json.dumps(summary, allow_nan=False)
@@ -116,9 +116,10 @@ def test_arrived_share_counts_formations(make_setup, make_result) -> None:
     np.testing.assert_array_equal(end.formations, [True, False, False])
     summary = metrics.summarize(res, setup, "share", "default", 0)
     assert summary["arrived_share"] == pytest.approx(0.3333)
-    assert summary["arrived"] is False and summary["final_error_mm"]["6"] is None
+    assert summary["arrived"] is False and summary["final_error_mm"][5] is None
+    assert summary["final_error_mm"][3] == pytest.approx(80.0)
     assert summary["verdict"] == (
-        "did not arrive: robots 4, 6 ended over 50 mm from their slots; "
+        "did not arrive: robots 3, 5 ended over 50 mm from their slots; "
         "33.3 % of the formations arrived"
     )
     json.dumps(summary, allow_nan=False)
@@ -126,14 +127,14 @@ def test_arrived_share_counts_formations(make_setup, make_result) -> None:
 
 def test_verdict_lists_few_robots_then_counts() -> None:
     errs = [100.0] * 12
-    text = arrival.verdict(False, list(range(1, 11)), errs, 50.0)
+    text = arrival.verdict(False, list(range(10)), errs, 50.0)
     assert text == (
-        "did not arrive: robots 1, 2, 3, 4, 5, 6, 7, 8, ... (10 in all) stalled; "
-        "robots 11, 12 ended over 50 mm from their slots"
+        "did not arrive: robots 0, 1, 2, 3, 4, 5, 6, 7, ... (10 in all) stalled; "
+        "robots 10, 11 ended over 50 mm from their slots"
     )
     assert arrival.verdict(True, [], [1.0], 50.0) == "arrived"
     assert arrival.verdict(False, [], [10.0, 70.0], 50.0) == (
-        "did not arrive: robot 2 ended over 50 mm from its slot"
+        "did not arrive: robot 1 ended over 50 mm from its slot"
     )
 
 
@@ -176,7 +177,7 @@ def test_run_check_passes_and_fails_on_arrival(tmp_path, capsys) -> None:
     assert summary["arrived"] is True and summary["arrival_tolerance_mm"] == 50.0
     assert summary["arrival_s"] is not None and 0.0 <= summary["arrival_s"] <= 4.0
     assert f" Arrived at {summary['arrival_s']:.2f} s. " in stdout and stderr == ""
-    worst = max(summary["final_error_mm"].values())
+    worst = max(summary["final_error_mm"])
     assert 0.0 < worst < 50.0
     # the same run with a tolerance under its worst final error does not arrive
     tight = tmp_path / "tight.yaml"

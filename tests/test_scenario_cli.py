@@ -77,8 +77,10 @@ def test_run_seed_and_outputs_switches(tmp_path, capsys) -> None:
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--seed", "7"]) == 0
     _, stderr = capsys.readouterr()
-    # stderr is not a terminal under capsys: a start and a finish line, no bar
-    lines = stderr.strip().splitlines()
+    # the obstacle lies on the path: a warning; stderr is not a terminal under capsys: a
+    # start and a finish line, no bar
+    warning, *lines = stderr.strip().splitlines()
+    assert warning.startswith(f"formation: warning: {path}:5: leader: the path runs")
     assert len(lines) == 2 and "simulating 2.0 s" in lines[0] and "x real time" in lines[1]
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
     assert json.loads((out / "summary.json").read_text())["seed"] == 7

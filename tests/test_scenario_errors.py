@@ -112,7 +112,10 @@ def test_validate_several_files(capsys) -> None:
     assert main(["validate", str(good), str(bad)]) == 2
     out, err = capsys.readouterr()
     assert out == f"{good}: ok\n"
-    assert _one_line(err) == _line("wrong_type.yaml")
+    # entity's obstacle lies on its leader's path (the paper's set-up): a warning, not an error
+    warning, error = err.splitlines()
+    assert warning.startswith(f"formation: warning: {good}:16: leader: the path runs through")
+    assert _one_line(error) == _line("wrong_type.yaml")
     assert main(["validate", str(good)]) == 0
 
 

@@ -74,7 +74,7 @@ class Summary:
     deadlock_events: int
     duration_s: float
     steps: int
-    final_error_mm: dict[str, float | None]
+    final_error_mm: list[float | None]
     arrived: bool
     arrival_s: float | None
     stalled_robots: list[int]

@@ -55,7 +55,11 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="DIR holds results of an earlier run: remove them, then write this run's",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress output, notes or warnings on stderr (errors still print)",
+    )
     p.add_argument(
         "--check",
         action="store_true",
@@ -164,8 +168,9 @@ def run(args: argparse.Namespace) -> int:
     """Run the scenario; 0, or 2 when a requested extra could not be written, else 1 when
     ``--check`` finds that it collided or did not arrive."""
     from formation_control.cli.progress import Progress
+    from formation_control.cli.validate import print_warnings
     from formation_control.pipeline import Outputs, simulate_and_write
-    from formation_control.scenario import ScenarioError, load
+    from formation_control.scenario import ScenarioError, load, warnings_of
 
     record = record_options(args)
     try:
@@ -174,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(exc.summary()) from None
     if args.seed is not None:
         seed = args.seed
+    if not args.quiet:
+        print_warnings(warnings_of(args.file, setup))
     check_parquet(scenario.outputs.parquet, args.quiet)
     out: Path = args.out
     check_writable(out)

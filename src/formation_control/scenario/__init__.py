@@ -12,9 +12,10 @@ Modules: :mod:`.schema` (the model), :mod:`.registry` (``type:`` names), :mod:`.
 :mod:`.sensing`, :mod:`.noise`), :mod:`.loader` (files, line numbers, messages),
 :mod:`.checks` and :mod:`.build` (consistency, Setup), :mod:`.jitter` (per-trial
 perturbations), :mod:`.library` (built-ins, the trap files included),
-:mod:`.errors`, :mod:`.yamlread` (the strict YAML reading: YAML 1.2 core scalars, no
-aliases, bounded size and depth), :mod:`.limits` (what a run may allocate, checked at
-validation).
+:mod:`.hazards` (warnings about the world: narrow gaps, goal slots in obstacles,
+paths through obstacles), :mod:`.errors`, :mod:`.yamlread` (the strict YAML reading:
+YAML 1.2 core scalars, no aliases, bounded size and depth), :mod:`.limits` (what a run
+may allocate, checked at validation).
 """
 
 from __future__ import annotations
@@ -27,7 +28,14 @@ from formation_control.scenario.library import (
     describe_builtins,
     load_builtin,
 )
-from formation_control.scenario.loader import dump_scenario, load, load_scenario, problems
+from formation_control.scenario.loader import (
+    dump_scenario,
+    load,
+    load_scenario,
+    problems,
+    review,
+    warnings_of,
+)
 from formation_control.scenario.schema import Scenario, json_schema
 
 __all__ = [
@@ -44,4 +52,6 @@ __all__ = [
     "load_builtin",
     "load_scenario",
     "problems",
+    "review",
+    "warnings_of",
 ]

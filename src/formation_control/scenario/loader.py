@@ -2,7 +2,8 @@
 
 ``load_scenario(path_or_text)`` returns a validated
 :class:`~formation_control.scenario.schema.Scenario`; :func:`load` also builds it;
-:func:`problems` lists *every* problem of a file (what ``formation validate`` prints).
+:func:`problems` lists *every* problem of a file (what ``formation validate`` prints);
+:func:`review` adds the warnings about its world (:mod:`.hazards`).
 Each problem becomes one line ``FILE:LINE: key.path: expected ..., got ...``: the YAML
 is composed into nodes first so that every key path has the line it starts on, and
 pydantic's error locations are mapped back onto the file's keys (union tags removed,
@@ -31,12 +32,22 @@ from formation_control.scenario.build import assemble
 from formation_control.scenario.controllers import ControllerBase
 from formation_control.scenario.errors import KEY_CHARS, Path_, Problem, ScenarioError, clip, dotted
 from formation_control.scenario.fields import unit_of
+from formation_control.scenario.hazards import hazards
 from formation_control.scenario.registry import type_name
 from formation_control.scenario.schema import Scenario
 from formation_control.scenario.yamlread import CoreDumper, compose, read_source
 from formation_control.sim.setup import Setup
 
-__all__ = ["Source", "dump_scenario", "load", "load_scenario", "parse", "problems"]
+__all__ = [
+    "Source",
+    "dump_scenario",
+    "load",
+    "load_scenario",
+    "parse",
+    "problems",
+    "review",
+    "warnings_of",
+]
 
 
 # ---------------------------------------------------------------------------- the source
@@ -306,6 +317,26 @@ def _validate(data: Any, src: Source) -> tuple[Scenario | None, list[Problem]]:
 # ----------------------------------------------------------------------------- public
 
 
+def review(source: str | Path) -> tuple[list[Problem], list[Problem]]:
+    """``(problems, warnings)`` of a scenario, located in the file: every problem
+    (schema, then consistency when the schema holds; see :func:`problems`), and, when
+    there is none, the warnings about its world (:mod:`.hazards`: narrow gaps, goal slots
+    in obstacles, paths through obstacles), which a run goes ahead with."""
+    try:
+        data, src, found = parse(source)
+    except ScenarioError as exc:
+        return exc.problems, []
+    scenario, schema_problems = _validate(data, src)
+    found += schema_problems
+    warned: list[Problem] = []
+    if scenario is not None:
+        built, consistency = assemble(scenario)
+        found += [src.locate(p) for p in consistency]
+        if built is not None and not found:
+            warned = [src.locate(p) for p in hazards(built[0])]
+    return sorted(found, key=lambda p: p.line or 0), warned
+
+
 def problems(source: str | Path) -> list[Problem]:
     """Every problem of a scenario (schema, then consistency when the schema holds),
     located in the file; [] when it is fine."""
@@ -319,6 +350,13 @@ def problems(source: str | Path) -> list[Problem]:
         _, consistency = assemble(scenario)
         found += [src.locate(p) for p in consistency]
     return sorted(found, key=lambda p: p.line or 0)
+
+
+def warnings_of(source: str | Path, setup: Setup) -> list[Problem]:
+    """The warnings (:mod:`.hazards`) about ``setup``, built from the scenario file or
+    text ``source``, located in it."""
+    _, src, _ = parse(source)
+    return [src.locate(p) for p in hazards(setup)]
 
 
 def load_scenario(source: str | Path) -> Scenario:

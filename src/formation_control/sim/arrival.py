@@ -2,8 +2,7 @@
 
 Pure functions over a :class:`~formation_control.sim.simulator.SimResult` and its
 :class:`~formation_control.sim.setup.Setup`; no plotting, no I/O. Distances in m, times
-in s. Robots are indexed 0..N-1 here; the summary numbers them 1..N, like its
-``tracking_error_mm`` keys.
+in s. Robots are indexed 0..N-1, as in scenario files and messages.
 
 * A formation has **arrived** at sample k when every one of its robots is within the
   tolerance (``Setup.arrival_tolerance``, 0.05 m by default, ``metrics:
@@ -160,8 +159,9 @@ def verdict(
     arrived_share: float | None = None,
 ) -> str:
     """The one-line verdict of a run: ``"arrived"`` or ``"did not arrive: ..."`` naming
-    why (stalled robots, 1-based; the other robots that ended off their slots; the share
-    of formations that arrived)."""
+    why: the stalled robots (indices from 0), the other robots that ended off their slots
+    (``final_error_mm`` per robot, None for a lost one), the share of formations that
+    arrived."""
     if arrived:
         return "arrived"
     why = []
@@ -169,9 +169,9 @@ def verdict(
         why.append(f"{_robots(list(stalled_robots))} stalled")
     held = set(stalled_robots)
     off = [
-        k + 1
+        k
         for k, e in enumerate(final_error_mm)
-        if (e is None or not e <= tolerance_mm) and k + 1 not in held
+        if (e is None or not e <= tolerance_mm) and k not in held
     ]
     if off:
         slots = "its slot" if len(off) == 1 else "their slots"

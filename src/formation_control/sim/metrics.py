@@ -373,9 +373,9 @@ def summarize(
     not applicable), ``recovery_threshold_mm``, ``passing_radius_m``, ``steady_windows_s``,
     ``deadlock_events``, ``feedback_activations``, ``governor_steps`` (robot-ticks),
     ``limit_violations`` (total) and ``limit_violation_detail``, ``duration_s``, ``steps``;
-    how the run ended (:mod:`formation_control.sim.arrival`): ``final_error_mm`` (per
-    robot), ``arrival_tolerance_mm``, ``arrived``, ``arrival_s`` (None if it did not
-    arrive), ``stalled_robots`` (robot numbers 1..N), ``verdict`` (``"arrived"`` or
+    how the run ended (:mod:`formation_control.sim.arrival`): ``final_error_mm`` (a list,
+    robot 0 first), ``arrival_tolerance_mm``, ``arrived``, ``arrival_s`` (None if it did
+    not arrive), ``stalled_robots`` (robot indices from 0), ``verdict`` (``"arrived"`` or
     ``"did not arrive: ..."``) and, with more than one formation, ``arrived_share``.
     Metres and seconds are rounded to 1e-4, millimetres to 0.1.
     """
@@ -397,10 +397,10 @@ def summarize(
     end = arrival(result, setup)
     final_mm = [_round(e * 1000.0, 1) for e in end.final_error]
     tol_mm = float(setup.arrival_tolerance * 1000.0)
-    stalled = [int(k) + 1 for k in np.flatnonzero(end.stalled)]
+    stalled = [int(k) for k in np.flatnonzero(end.stalled)]
     share = end.share if end.formations.size > 1 else None
     arrived = {
-        "final_error_mm": {str(k + 1): e for k, e in enumerate(final_mm)},
+        "final_error_mm": final_mm,
         "arrival_tolerance_mm": _round(tol_mm, 1),
         "arrived": end.arrived,
         "arrival_s": _round(end.arrival_s),
