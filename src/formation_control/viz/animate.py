@@ -44,13 +44,14 @@ from formation_control.sim.simulator import SimResult
 from formation_control.viz.plots import (
     _OBSTACLE_EDGE,
     _OBSTACLE_FACE,
-    _colours,
     _draw_obstacles,
     _obstacle_outline,
     _set_window,
     _window,
+    robot_colours,
     run_points,
 )
+from formation_control.viz.plots import title as run_title
 
 Array = NDArray[np.float64]
 
@@ -142,7 +143,7 @@ class _Renderer:
         n = setup.n
         dt = float(result.t[1] - result.t[0]) if result.t.size > 1 else 1.0
         self.trail = max(1, round(TRAIL_VIDEO_S * speed / dt))  # samples
-        self.colours = _colours(n)
+        self.colours = robot_colours(n)
         self.front = 0.5 * rb.length + rb.radius  # body centre to front edge, m
 
         # Body-frame footprint (M, 2) unless it is a plain rectangle (rect_vertices per frame).
@@ -203,7 +204,7 @@ class _Renderer:
             animated=True,
         )
         room = self.width - left - right - self.stamp.get_window_extent(renderer).width - 2 * pad
-        title_text = f"{setup.name}: {setup.description}  (x{speed:g} real time)"
+        title_text = run_title(setup, f"x{speed:g} real time")
         title = fig.text(left / self.width, 0.0, title_text, ha="left", va="top", fontsize=8)
         chars = len(title_text)
         while title.get_window_extent(renderer).width > room and chars > 20:

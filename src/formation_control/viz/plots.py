@@ -26,20 +26,45 @@ from formation_control.sim.simulator import SimResult
 
 Array = NDArray[np.float64]
 
-__all__ = ["panel_times", "plot_errors", "plot_trajectory"]
+__all__ = [
+    "OKABE_ITO",
+    "errors_figure",
+    "panel_times",
+    "plot_errors",
+    "plot_trajectory",
+    "robot_colours",
+    "title",
+    "trajectory_figure",
+]
 
 _OBSTACLE_FACE = "0.35"
 _OBSTACLE_EDGE = "black"
 _DPI = 130
 
+OKABE_ITO = ("#E69F00", "#56B4E9", "#009E73", "#0072B2", "#D55E00", "#CC79A7", "#F0E442")
+"""Okabe and Ito's colour-blind-safe palette (orange, sky blue, bluish green, blue,
+vermillion, reddish purple, yellow), without its black: black draws the slots and
+headings."""
 
-def _colours(n: int) -> list[tuple[float, float, float, float]]:
+
+def robot_colours(n: int) -> list[tuple[float, float, float, float]]:
+    """RGBA colour of each of ``n`` robots, readers with a colour-vision deficiency
+    included: :data:`OKABE_ITO` for up to 7 robots, else evenly along ``cividis`` (a map
+    whose lightness rises steadily, so neighbours differ in lightness, not only hue)."""
     from matplotlib import colormaps
+    from matplotlib.colors import to_rgba
 
-    cmap = colormaps["tab10"] if n <= 10 else colormaps["turbo"]
-    if n <= 10:
-        return [cmap(i) for i in range(n)]
-    return [cmap(x) for x in np.linspace(0.05, 0.95, n)]
+    if n <= len(OKABE_ITO):
+        return [to_rgba(c) for c in OKABE_ITO[:n]]
+    cmap = colormaps["cividis"]
+    return [cmap(x) for x in np.linspace(0.0, 0.9, n)]
+
+
+def title(setup: Setup, detail: str) -> str:
+    """``"name: description (detail)"``, or ``"name (detail)"`` when the description is
+    empty or blank."""
+    text = setup.description.strip()
+    return f"{setup.name}: {text} ({detail})" if text else f"{setup.name} ({detail})"
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
@@ -236,7 +261,12 @@ def run_points(setup: Setup, result: SimResult) -> Array:
 
 
 def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
-    """Draw the run's trajectory, Fig. 1 style, to ``path`` (PNG); returns the path.
+    """Draw :func:`trajectory_figure` to ``path`` (PNG); returns the path."""
+    return _save(trajectory_figure(setup, result), path)
+
+
+def trajectory_figure(setup: Setup, result: SimResult) -> Figure:
+    """The run's trajectory, Fig. 1 style.
 
     An overview of the full tracks (one colour per robot), the obstacles and the formation
     at the three panel times, and three close-ups (before / at / after the obstacle, see
@@ -246,7 +276,7 @@ def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
     metres, equal aspect.
     """
     n = setup.n
-    colours = _colours(n)
+    colours = robot_colours(n)
     ks, labels = panel_times(setup, result)
     step = _snapshot_step(result)
     rb = setup.robot
@@ -311,8 +341,8 @@ def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
         pts_k = np.vstack([result.xy[[*shown, k]].reshape(-1, 2), result.slot_xy[k]])
         pts_k = np.vstack([pts_k, *_nearby_obstacle_corners(setup.obstacles, pts_k, 0.3)])
         _set_window(ax, _window(pts_k, margin, 1.0))
-        title = f"t = {result.t[k]:.1f} s"
-        ax.set_title(f"{label}, {title}" if label else title, fontsize=10)
+        when = f"t = {result.t[k]:.1f} s"
+        ax.set_title(f"{label}, {when}" if label else when, fontsize=10)
         ax.set_xlabel("x / m")
         ax.set_ylabel("y / m")
         ax.grid(True, lw=0.4, alpha=0.5)
@@ -324,12 +354,9 @@ def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
     if len(setup.obstacles):
         handles.append(Patch(facecolor=_OBSTACLE_FACE, edgecolor=_OBSTACLE_EDGE, label="obstacle"))
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 8), fontsize=9)
-    fig.suptitle(
-        f"{setup.name}: {setup.description} (noise {setup.noise.name}; faded snapshots every"
-        f" {step * _dt(result):.1f} s)",
-        fontsize=11,
-    )
-    return _save(fig, path)
+    detail = f"noise {setup.noise.name}; faded snapshots every {step * _dt(result):.1f} s"
+    fig.suptitle(title(setup, detail), fontsize=11)
+    return fig
 
 
 def _dt(result: SimResult) -> float:
@@ -340,18 +367,46 @@ def _dt(result: SimResult) -> float:
 
 
 def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
-    """Draw the tracking error (mm) of every robot over time to ``path`` (PNG).
+    """Draw :func:`errors_figure` to ``path`` (PNG); returns the path."""
+    return _save(errors_figure(setup, result), path)
 
-    Top: the full range.  Bottom: a close-up of the small errors with the recovery
-    threshold (dotted), the shaded steady-state windows, the interval in which a robot
-    passes an obstacle (red band, clearance below ``setup.passing_radius``), the recovery
-    instant and, when ``setup.paper_table`` is set, the paper's Table 1 values as open
-    markers at ``setup.table_times``.  Returns the path.
+
+def close_up_top(err_mm: Array, t: Array, setup: Setup, paper_max_mm: float | None = None) -> float:
+    """Upper limit (mm) of the close-up of the small errors.
+
+    ``max(2.5 x threshold, 3 x the 95th percentile of the steady-state errors of the
+    robots that settle, 1.25 x the paper's largest value)``: a robot settles when its own
+    steady-state p95 is below the recovery threshold, so a robot that never recovers
+    leaves the scale alone (its line leaves the panel). err_mm (T+1, N) mm, t (T+1,) s."""
+    thr_mm = setup.recovery_threshold * 1000.0
+    top = 2.5 * thr_mm
+    steady = np.zeros(t.shape, dtype=bool)
+    for a, b in setup.steady_windows:
+        steady |= (t >= a) & (t <= b)
+    if steady.any() and err_mm.shape[1]:
+        window = err_mm[steady]
+        settled = np.percentile(window, 95, axis=0) < thr_mm  # NaN: not settled
+        if settled.any():
+            top = max(top, 3.0 * float(np.percentile(window[:, settled], 95)))
+    if paper_max_mm is not None:
+        top = max(top, 1.25 * paper_max_mm)
+    return top
+
+
+def errors_figure(setup: Setup, result: SimResult) -> Figure:
+    """The tracking error (mm) of every robot over time.
+
+    Top: the full range.  Bottom: a close-up of the small errors (scale:
+    :func:`close_up_top`; robots above it at the end are named in the panel) with the
+    recovery threshold (dotted), the grey steady-state windows, the hatched interval in
+    which a robot passes an obstacle (clearance below ``setup.passing_radius``), the
+    recovery instant and, when ``setup.paper_table`` is set, the paper's Table 1 values
+    as open markers at ``setup.table_times``.
     """
     t = result.t
     err_mm = metrics.tracking_error(result) * 1000.0
     n = setup.n
-    colours = _colours(n)
+    colours = robot_colours(n)
     thr_mm = setup.recovery_threshold * 1000.0
 
     passing_span: tuple[float, float] | None = None
@@ -373,37 +428,32 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
 
     fig = Figure(figsize=(11.0, 7.5), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[1.0, 1.3])
-    steady = np.zeros(t.shape, dtype=bool)
-    for a, b in setup.steady_windows:
-        steady |= (t >= a) & (t <= b)
-    zoom_top = 2.5 * thr_mm
-    if steady.any():
-        zoom_top = max(zoom_top, 3.0 * float(np.percentile(err_mm[steady], 95)))
-    if paper:
-        zoom_top = max(zoom_top, 1.25 * max(float(v.max()) for _, _, v in paper))
+    paper_max = max(float(v.max()) for _, _, v in paper) if paper else None
+    zoom_top = close_up_top(err_mm, t, setup, paper_max)
 
     for ax in (top, bottom):
         for j, (a, b) in enumerate(setup.steady_windows):
             ax.axvspan(
                 a,
                 b,
-                color="tab:green",
-                alpha=0.10,
+                color="0.5",
+                alpha=0.15,
                 lw=0,
                 label="steady-state window" if j == 0 else None,
             )
         if passing_span is not None:
             ax.axvspan(
                 *passing_span,
-                color="tab:red",
-                alpha=0.10,
+                facecolor="none",
+                edgecolor="0.55",
+                hatch="///",
                 lw=0,
                 label="passing the obstacle",
             )
             if recovery is not None:
                 ax.axvline(
                     passing_span[1] + recovery,
-                    color="tab:red",
+                    color="black",
                     ls="-.",
                     lw=1.0,
                     label=f"recovered (+{recovery:.1f} s)",
@@ -433,6 +483,18 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
         f"{setup.name}: tracking error |p_i - p_i*| (noise {setup.noise.name})", fontsize=11
     )
     bottom.set_ylim(0.0, zoom_top)
+    above = [i for i in range(n) if t.size and not err_mm[-1, i] <= zoom_top]
+    if above:
+        shown = ", ".join(str(i + 1) for i in above[:8]) + (", ..." if len(above) > 8 else "")
+        bottom.text(
+            0.99,
+            0.97,
+            f"above this scale at the end: robot{'s' if len(above) > 1 else ''} {shown}",
+            transform=bottom.transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+        )
     bottom.set_title("close-up of the small errors", fontsize=10)
     bottom.set_xlabel("time / s")
     if t.size:
@@ -450,4 +512,4 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
             va="top",
             fontsize=8,
         )
-    return _save(fig, path)
+    return fig

@@ -1,0 +1,75 @@
+"""The figures: the close-up's scale, titles, and a palette colour-blind readers can separate."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+
+from formation_control.viz import plots
+
+
+def _run(make_setup, make_result, stuck: float | None):
+    """3 robots over 20 s at 0.1 s, steady window 5-20 s: robots 1-2 settle at 10 and 20 mm
+    after 2 s; robot 3 too, or (``stuck`` m) stays that far from its slot to the end."""
+    n_t = 201
+    t = np.arange(n_t) * 0.1
+    slot = np.zeros((n_t, 3, 2))
+    slot[:, :, 0] = 0.05 * t[:, None]
+    slot[:, :, 1] = [0.0, 1.0, 2.0]
+    err = np.where(t[:, None] < 2.0, 0.2, [0.010, 0.020, 0.020])
+    if stuck is not None:
+        err[:, 2] = stuck
+    xy = slot.copy()
+    xy[:, :, 1] += err
+    setup = make_setup(3, steady_windows=((5.0, 20.0),), duration=20.0)
+    return setup, make_result(xy, slot_xy=slot)
+
+
+def test_the_close_up_keeps_its_scale_when_a_robot_never_recovers(make_setup, make_result):
+    setup, good = _run(make_setup, make_result, None)
+    fig = plots.errors_figure(setup, good)
+    close_up = fig.axes[1]
+    # 2.5 x the 50 mm threshold (3 x the settled robots' 20 mm p95 is 60 mm)
+    assert close_up.get_ylim() == pytest.approx((0.0, 125.0))
+    assert not [t for t in close_up.texts if t.get_text().startswith("above this scale")]
+    _, bad = _run(make_setup, make_result, 2.0)  # robot 3 stays 2 m off
+    fig = plots.errors_figure(setup, bad)
+    assert fig.axes[1].get_ylim() == pytest.approx((0.0, 125.0))
+    assert fig.axes[0].get_ylim()[1] >= 2000.0  # the full range still shows it
+    notes = [t.get_text() for t in fig.axes[1].texts]
+    assert "above this scale at the end: robot 3" in notes
+    # under a 22 mm threshold robots 1 and 2 still settle (p95 10 and 20 mm): 3 x 20 mm
+    # beats 2.5 x 22 mm
+    tight = replace(setup, recovery_threshold=0.022)
+    assert plots.close_up_top(bad.error * 1000.0, bad.t, tight) == pytest.approx(60.0)
+    # the paper's values widen it
+    assert plots.close_up_top(bad.error * 1000.0, bad.t, setup, 200.0) == pytest.approx(250.0)
+
+
+def test_titles_with_and_without_a_description(make_setup, make_result):
+    setup, result = _run(make_setup, make_result, None)
+    assert plots.title(setup, "noise ideal") == "tiny: hand-made test set-up (noise ideal)"
+    bare = replace(setup, description="")
+    assert plots.title(bare, "noise ideal") == "tiny (noise ideal)"
+    assert plots.title(replace(setup, description="  "), "x") == "tiny (x)"
+    fig = plots.trajectory_figure(bare, result)
+    assert fig.get_suptitle().startswith("tiny (noise ideal; faded snapshots every ")
+
+
+def test_robot_colours_are_okabe_ito_then_cividis(make_setup, make_result):
+    setup, result = _run(make_setup, make_result, None)
+    fig = plots.errors_figure(setup, result)
+    lines = {ln.get_label(): ln.get_color() for ln in fig.axes[0].get_lines()}
+    assert [to_rgba(lines[f"robot {i}"]) for i in (1, 2, 3)] == [
+        to_rgba("#E69F00"),
+        to_rgba("#56B4E9"),
+        to_rgba("#009E73"),
+    ]
+    seven = plots.robot_colours(7)
+    assert len(set(seven)) == 7 and to_rgba("black") not in seven
+    many = np.array(plots.robot_colours(40))[:, :3]
+    # cividis: lightness (here the channel mean) rises steadily from robot to robot
+    assert np.all(np.diff(many.mean(axis=1)) > 0)
