@@ -60,11 +60,17 @@ _NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
 _WORD = re.compile(r"(?<=[:\[{,]\s)[A-Za-z_][A-Za-z_0-9]*|(?<=type: )[a-z_]+")
 
 
+SEED_CHARS = 100_000
+"""Built-ins longer than this are not mutated: the 10,000-robot ``crossing`` (its
+400-robot twin, from the same generator, is) would make each mutant cost seconds."""
+
+
 def seeds() -> list[tuple[str, str]]:
-    """(name, text) of every built-in scenario."""
+    """(name, text) of every built-in scenario of at most :data:`SEED_CHARS` characters."""
     from formation_control.scenario import builtin_names, builtin_text
 
-    return [(n, builtin_text(n)) for n in builtin_names()]
+    texts = [(n, builtin_text(n)) for n in builtin_names()]
+    return [(n, text) for n, text in texts if len(text) <= SEED_CHARS]
 
 
 # ---------------------------------------------------------------------------- mutations

@@ -5,6 +5,7 @@ validate`` and ``formation run``, and the run goes ahead."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -141,6 +142,13 @@ for _n in (5,):
 def test_builtin_warnings_are_the_intended_ones(name: str) -> None:
     _, setup, _, _ = load_builtin(name)
     got = [w.format() for w in hazards(setup)]
+    if name.startswith("crossing"):  # obstacles on lanes: their formations must leave them
+        assert len(got) > 3
+        for line in got:
+            assert re.match(r"(groups\.\d+\.)?leader: the path runs through obstacle \d", line) or (
+                re.match(r"groups: \.\.\. and \d+ more paths through obstacles$", line)
+            ), line
+        return
     want = EXPECTED_BUILTIN.get(name, [])
     assert len(got) == len(want), got
     for line, start in zip(got, want, strict=True):

@@ -113,6 +113,10 @@ def _fmt_m(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3f} m"
 
 
+STEADY_LISTED = 10
+"""Robots whose steady-state errors the paragraph lists one by one (more: the largest)."""
+
+
 def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
     """One paragraph describing a run's summary (see ``metrics.summarize``)."""
     coll = summary["collision_steps"]
@@ -123,6 +127,13 @@ def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
         " / ".join("-" if v is None else f"{v:.1f}" for v in steady)
         + f" mm (robots 1-{len(steady)})"
     )
+    if len(steady) > STEADY_LISTED:  # a large fleet: the largest, not one value a robot
+        known = [v for v in steady if v is not None]
+        steady_txt = (
+            f"at most {max(known):.1f} mm over {len(steady)} robots"
+            if known
+            else f"- (no steady-state window; {len(steady)} robots)"
+        )
     worst = max((errs[k]["max"] or 0.0) for k in errs) if errs else 0.0
     rec = summary["recovery_s"]
     thr = summary["recovery_threshold_mm"]
