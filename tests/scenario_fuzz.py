@@ -60,9 +60,10 @@ _NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
 _WORD = re.compile(r"(?<=[:\[{,]\s)[A-Za-z_][A-Za-z_0-9]*|(?<=type: )[a-z_]+")
 
 
-SEED_CHARS = 100_000
-"""Built-ins longer than this are not mutated: the 10,000-robot ``crossing`` (its
-400-robot twin, from the same generator, is) would make each mutant cost seconds."""
+SEED_CHARS = 10_000
+"""Built-ins longer than this are not mutated: the generated ``crossing`` scenes (one
+line per formation; 100 and 2,500 formations) would make each mutant cost up to seconds,
+and their lines are the same few keys over and over."""
 
 
 def seeds() -> list[tuple[str, str]]:
