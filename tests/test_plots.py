@@ -73,3 +73,15 @@ def test_robot_colours_are_okabe_ito_then_cividis(make_setup, make_result):
     many = np.array(plots.robot_colours(40))[:, :3]
     # cividis: lightness (here the channel mean) rises steadily from robot to robot
     assert np.all(np.diff(many.mean(axis=1)) > 0)
+
+
+def test_a_large_fleet_gets_one_legend_entry(make_setup, make_result):
+    n = 20
+    xy = np.zeros((11, n, 2))
+    xy[:, :, 0] = np.linspace(0.0, 1.0, 11)[:, None]
+    xy[:, :, 1] = np.arange(n)[None, :]
+    setup, result = make_setup(n), make_result(xy)
+    for fig in (plots.errors_figure(setup, result), plots.trajectory_figure(setup, result)):
+        names = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert names.count("robots 1-20 (colour by number, dark to light)") == 1
+        assert not [x for x in names if x.startswith("robot ")]

@@ -60,6 +60,14 @@ def robot_colours(n: int) -> list[tuple[float, float, float, float]]:
     return [cmap(x) for x in np.linspace(0.0, 0.9, n)]
 
 
+LEGEND_ROBOTS = 12
+"""Robots named one by one in a legend; a larger fleet gets one entry."""
+
+
+def _fleet_label(n: int) -> str:
+    return f"robots 1-{n} (colour by number, dark to light)"
+
+
 def title(setup: Setup, detail: str) -> str:
     """``"name: description (detail)"``, or ``"name (detail)"`` when the description is
     empty or blank."""
@@ -350,6 +358,8 @@ def trajectory_figure(setup: Setup, result: SimResult) -> Figure:
     handles: list[Line2D | Patch] = [
         Line2D([], [], color=colours[i], lw=2.0, label=f"robot {i + 1}") for i in range(n)
     ]
+    if n > LEGEND_ROBOTS:  # a large fleet: one entry for the colour scale
+        handles = [Line2D([], [], color=colours[n // 2], lw=2.0, label=_fleet_label(n))]
     handles.append(Line2D([], [], color="black", ls="--", marker="+", label="formation slots"))
     if len(setup.obstacles):
         handles.append(Patch(facecolor=_OBSTACLE_FACE, edgecolor=_OBSTACLE_EDGE, label="obstacle"))
@@ -459,7 +469,8 @@ def errors_figure(setup: Setup, result: SimResult) -> Figure:
                     label=f"recovered (+{recovery:.1f} s)",
                 )
         for i in range(n):
-            ax.plot(t, err_mm[:, i], color=colours[i], lw=1.0, label=f"robot {i + 1}")
+            name = f"robot {i + 1}" if n <= LEGEND_ROBOTS else (_fleet_label(n) if i == 0 else None)
+            ax.plot(t, err_mm[:, i], color=colours[i], lw=1.0, label=name)
         ax.axhline(
             thr_mm, color="black", ls=":", lw=1.2, label=f"recovery threshold {thr_mm:.0f} mm"
         )
