@@ -263,7 +263,7 @@ def _check_one(k: int, path: Path, text: str, simulate_it: bool, tally: Tally) -
     from formation_control.sim.simulator import simulate
 
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
-    if k % CLI_EVERY == 0:  # the command itself: exit status 0 or 2, one line a problem
+    if k % CLI_EVERY == 0:  # the command: status 0 (a line a warning) or 2 (a line a problem)
         _check_cli(k, path, tally)
     found = problems(path)
     if found:
@@ -300,7 +300,8 @@ def _check_cli(k: int, path: Path, tally: Tally) -> None:
         status = main(["validate", str(path)])
     lines = err.getvalue().splitlines()
     good = all(x.startswith(f"formation: error: {path}") for x in lines)
-    if not ((status == 0 and not lines) or (status == 2 and lines and good)):
+    warned = all(x.startswith(f"formation: warning: {path}") for x in lines)  # or none
+    if not ((status == 0 and warned) or (status == 2 and lines and good)):
         tally.classes["formation validate: not one line a problem"] += 1
         tally.failures.append((k, "cli", f"status {status}: {err.getvalue()[:300]}"))
 
