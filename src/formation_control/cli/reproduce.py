@@ -113,6 +113,10 @@ def _fmt_m(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.3f} m"
 
 
+STEADY_LISTED = 10
+"""Robots whose steady-state errors the paragraph lists one by one (more: the largest)."""
+
+
 def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
     """One paragraph describing a run's summary (see ``metrics.summarize``)."""
     coll = summary["collision_steps"]
@@ -123,6 +127,13 @@ def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
         " / ".join("-" if v is None else f"{v:.1f}" for v in steady)
         + f" mm (robots 1-{len(steady)})"
     )
+    if len(steady) > STEADY_LISTED:  # a large fleet: the largest, not one value a robot
+        known = [v for v in steady if v is not None]
+        steady_txt = (
+            f"at most {max(known):.1f} mm over {len(steady)} robots"
+            if known
+            else f"- (no steady-state window; {len(steady)} robots)"
+        )
     worst = max((errs[k]["max"] or 0.0) for k in errs) if errs else 0.0
     rec = summary["recovery_s"]
     thr = summary["recovery_threshold_mm"]
@@ -140,8 +151,33 @@ def summary_paragraph(summary: dict[str, Any], outdir: Path) -> str:
         f"{steady_txt}, worst {worst:.1f} mm; {rec_txt}. "
         f"{summary['deadlock_events']} deadlock events, {summary['feedback_activations']} "
         f"feedback activations, {summary['limit_violations']} limit violations. "
-        f"Outputs in {outdir}."
+        f"{_arrival_sentence(summary)} Outputs in {outdir}."
     )
+
+
+def _arrival_sentence(summary: dict[str, Any]) -> str:
+    """``"Arrived at 23.40 s."`` or ``"Did not arrive: robots 1, 3 stalled."``."""
+    text = str(summary.get("verdict", ""))
+    if not text:
+        return ""
+    if summary.get("arrived") and summary.get("arrival_s") is not None:
+        text += f" at {summary['arrival_s']:.2f} s"
+    return text[0].upper() + text[1:] + "."
+
+
+def check_failure(summary: dict[str, Any]) -> str | None:
+    """Why a run fails ``--check`` (it collided or did not arrive), on one line; None when
+    it passes."""
+    why = []
+    coll = summary["collision_steps"]
+    if sum(coll.values()):
+        why.append(
+            f"{coll['robot_robot']} robot-robot and {coll['robot_obstacle']} robot-obstacle "
+            "collision steps"
+        )
+    if not summary.get("arrived", False):
+        why.append(str(summary.get("verdict") or "did not arrive"))
+    return "; ".join(why) or None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,8 +1,9 @@
 """``formation run FILE --out DIR [--seed N] [--animate] [--record [--ros-distro NAME]]
-[--force] [--quiet]``: run a scenario file and write summary.json, table1.csv/.md,
+[--force] [--quiet] [--check]``: run a scenario file and write summary.json, table1.csv/.md,
 trajectory.npz/.parquet, trajectory.png and errors.png into DIR (what the file's
 ``outputs:`` asks for), then, on request, a rosbag (with the message definitions of
-ROS 2 ``NAME``, default kilted) and an animation.
+ROS 2 ``NAME``, default kilted) and an animation. ``--check`` exits with status 1 when the
+run collided or did not arrive (summary.json's ``arrived``), saying why on one line.
 
 A DIR that holds the results of an earlier run (any of :func:`result_names`) is refused
 unless ``--force`` is given, which removes them first: the directory then holds this
@@ -19,6 +20,7 @@ from typing import Any
 
 from formation_control.cli.errors import PROG, CLIError, RunFailure
 from formation_control.cli.reproduce import (
+    check_failure,
     check_parquet,
     check_writable,
     nonnegative_int,
@@ -53,7 +55,16 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="DIR holds results of an earlier run: remove them, then write this run's",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress output, notes or warnings on stderr (errors still print)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="exit with status 1 when the run collided or did not arrive (one line says why)",
+    )
     p.set_defaults(func=run)
 
 
@@ -154,10 +165,12 @@ def run_extra(extra: str, setup: Any, result: Any, out: Path, **options: Any) ->
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the scenario; 0, or 2 when a requested extra could not be written."""
+    """Run the scenario; 0, or 2 when a requested extra could not be written, else 1 when
+    ``--check`` finds that it collided or did not arrive."""
     from formation_control.cli.progress import Progress
+    from formation_control.cli.validate import print_warnings
     from formation_control.outputs.write_run import Outputs, simulate_and_write
-    from formation_control.scenario import ScenarioError, load
+    from formation_control.scenario import ScenarioError, load, warnings_of
 
     record = record_options(args)
     try:
@@ -166,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(exc.summary()) from None
     if args.seed is not None:
         seed = args.seed
+    if not args.quiet:
+        print_warnings(warnings_of(args.file, setup))
     check_parquet(scenario.outputs.parquet, args.quiet)
     out: Path = args.out
     check_writable(out)
@@ -204,4 +219,8 @@ def run(args: argparse.Namespace) -> int:
             if problem:
                 print(f"{PROG}: error: {problem}", file=sys.stderr)
                 status = 2
+    failed = check_failure(done.summary) if args.check else None
+    if failed:
+        print(f"{PROG}: check failed: {failed}", file=sys.stderr)
+        status = status or 1
     return status

@@ -23,13 +23,30 @@ OBSTACLE_FACE = "0.35"
 OBSTACLE_EDGE = "black"
 
 
-def robot_colours(n: int) -> list[tuple[float, float, float, float]]:
-    from matplotlib import colormaps
+OKABE_ITO = ("#E69F00", "#56B4E9", "#009E73", "#0072B2", "#D55E00", "#CC79A7", "#F0E442")
+"""Okabe and Ito's colour-blind-safe palette (orange, sky blue, bluish green, blue,
+vermillion, reddish purple, yellow), without its black: black draws the slots and
+headings."""
 
-    cmap = colormaps["tab10"] if n <= 10 else colormaps["turbo"]
-    if n <= 10:
-        return [cmap(i) for i in range(n)]
-    return [cmap(x) for x in np.linspace(0.05, 0.95, n)]
+
+def robot_colours(n: int) -> list[tuple[float, float, float, float]]:
+    """RGBA colour of each of ``n`` robots, readers with a colour-vision deficiency
+    included: :data:`OKABE_ITO` for up to 7 robots, else evenly along ``cividis`` (a map
+    whose lightness rises steadily, so neighbours differ in lightness, not only hue)."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_rgba
+
+    if n <= len(OKABE_ITO):
+        return [to_rgba(c) for c in OKABE_ITO[:n]]
+    cmap = colormaps["cividis"]
+    return [cmap(x) for x in np.linspace(0.0, 0.9, n)]
+
+
+def run_title(setup: Setup, detail: str) -> str:
+    """``"name: description (detail)"``, or ``"name (detail)"`` when the description is
+    empty or blank."""
+    text = setup.description.strip()
+    return f"{setup.name}: {text} ({detail})" if text else f"{setup.name} ({detail})"
 
 
 def obstacle_outline(verts: Array, radius: float, arc_points: int = 48) -> Array:

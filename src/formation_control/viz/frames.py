@@ -33,6 +33,7 @@ from formation_control.viz.drawing import (
     obstacle_outline,
     robot_colours,
     run_points,
+    run_title,
     set_window,
     window,
 )
@@ -139,7 +140,7 @@ class FrameRenderer:
             animated=True,
         )
         room = self.width - left - right - self.stamp.get_window_extent(renderer).width - 2 * pad
-        title_text = f"{setup.name}: {setup.description}  (x{speed:g} real time)"
+        title_text = run_title(setup, f"x{speed:g} real time")
         title = fig.text(left / self.width, 0.0, title_text, ha="left", va="top", fontsize=8)
         chars = len(title_text)
         while title.get_window_extent(renderer).width > room and chars > 20:

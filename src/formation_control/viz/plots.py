@@ -31,6 +31,7 @@ from formation_control.viz.drawing import (
     nearby_obstacle_corners,
     robot_colours,
     run_points,
+    run_title,
     set_window,
     snapshot_step,
     window,
@@ -38,9 +39,16 @@ from formation_control.viz.drawing import (
 
 Array = NDArray[np.float64]
 
-__all__ = ["panel_times", "plot_errors", "plot_trajectory"]
+__all__ = ["errors_figure", "panel_times", "plot_errors", "plot_trajectory", "trajectory_figure"]
 
 _DPI = 130
+
+LEGEND_ROBOTS = 12
+"""Robots named one by one in a legend; a larger fleet gets one entry."""
+
+
+def _fleet_label(n: int) -> str:
+    return f"robots 1-{n} (colour by number, dark to light)"
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
@@ -72,11 +80,16 @@ def panel_times(setup: Setup, result: SimResult) -> tuple[list[int], list[str]]:
     return ks, ["", "", ""]
 
 
-# ------------------------------------------------------------------------ primitives
+# ------------------------------------------------------------------------ trajectory
 
 
 def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
-    """Draw the run's trajectory, Fig. 1 style, to ``path`` (PNG); returns the path.
+    """Draw :func:`trajectory_figure` to ``path`` (PNG); returns the path."""
+    return _save(trajectory_figure(setup, result), path)
+
+
+def trajectory_figure(setup: Setup, result: SimResult) -> Figure:
+    """The run's trajectory, Fig. 1 style.
 
     An overview of the full tracks (one colour per robot), the obstacles and the formation
     at the three panel times, and three close-ups (before / at / after the obstacle, see
@@ -151,8 +164,8 @@ def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
         pts_k = np.vstack([result.xy[[*shown, k]].reshape(-1, 2), result.slot_xy[k]])
         pts_k = np.vstack([pts_k, *nearby_obstacle_corners(setup.obstacles, pts_k, 0.3)])
         set_window(ax, window(pts_k, margin, 1.0))
-        title = f"t = {result.t[k]:.1f} s"
-        ax.set_title(f"{label}, {title}" if label else title, fontsize=10)
+        when = f"t = {result.t[k]:.1f} s"
+        ax.set_title(f"{label}, {when}" if label else when, fontsize=10)
         ax.set_xlabel("x / m")
         ax.set_ylabel("y / m")
         ax.grid(True, lw=0.4, alpha=0.5)
@@ -160,16 +173,15 @@ def plot_trajectory(setup: Setup, result: SimResult, path: str | Path) -> Path:
     handles: list[Line2D | Patch] = [
         Line2D([], [], color=colours[i], lw=2.0, label=f"robot {i + 1}") for i in range(n)
     ]
+    if n > LEGEND_ROBOTS:  # a large fleet: one entry for the colour scale
+        handles = [Line2D([], [], color=colours[n // 2], lw=2.0, label=_fleet_label(n))]
     handles.append(Line2D([], [], color="black", ls="--", marker="+", label="formation slots"))
     if len(setup.obstacles):
         handles.append(Patch(facecolor=OBSTACLE_FACE, edgecolor=OBSTACLE_EDGE, label="obstacle"))
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 8), fontsize=9)
-    fig.suptitle(
-        f"{setup.name}: {setup.description} (noise {setup.noise.name}; faded snapshots every"
-        f" {step * _dt(result):.1f} s)",
-        fontsize=11,
-    )
-    return _save(fig, path)
+    detail = f"noise {setup.noise.name}; faded snapshots every {step * _dt(result):.1f} s"
+    fig.suptitle(run_title(setup, detail), fontsize=11)
+    return fig
 
 
 def _dt(result: SimResult) -> float:
@@ -180,13 +192,41 @@ def _dt(result: SimResult) -> float:
 
 
 def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
-    """Draw the tracking error (mm) of every robot over time to ``path`` (PNG).
+    """Draw :func:`errors_figure` to ``path`` (PNG); returns the path."""
+    return _save(errors_figure(setup, result), path)
 
-    Top: the full range.  Bottom: a close-up of the small errors with the recovery
-    threshold (dotted), the shaded steady-state windows, the interval in which a robot
-    passes an obstacle (red band, clearance below ``setup.passing_radius``), the recovery
-    instant and, when ``setup.paper_table`` is set, the paper's Table 1 values as open
-    markers at ``setup.table_times``.  Returns the path.
+
+def close_up_top(err_mm: Array, t: Array, setup: Setup, paper_max_mm: float | None = None) -> float:
+    """Upper limit (mm) of the close-up of the small errors.
+
+    ``max(2.5 x threshold, 3 x the 95th percentile of the steady-state errors of the
+    robots that settle, 1.25 x the paper's largest value)``: a robot settles when its own
+    steady-state p95 is below the recovery threshold, so a robot that never recovers
+    leaves the scale alone (its line leaves the panel). err_mm (T+1, N) mm, t (T+1,) s."""
+    thr_mm = setup.recovery_threshold * 1000.0
+    top = 2.5 * thr_mm
+    steady = np.zeros(t.shape, dtype=bool)
+    for a, b in setup.steady_windows:
+        steady |= (t >= a) & (t <= b)
+    if steady.any() and err_mm.shape[1]:
+        window = err_mm[steady]
+        settled = np.percentile(window, 95, axis=0) < thr_mm  # NaN: not settled
+        if settled.any():
+            top = max(top, 3.0 * float(np.percentile(window[:, settled], 95)))
+    if paper_max_mm is not None:
+        top = max(top, 1.25 * paper_max_mm)
+    return top
+
+
+def errors_figure(setup: Setup, result: SimResult) -> Figure:
+    """The tracking error (mm) of every robot over time.
+
+    Top: the full range.  Bottom: a close-up of the small errors (scale:
+    :func:`close_up_top`; robots above it at the end are named in the panel) with the
+    recovery threshold (dotted), the grey steady-state windows, the hatched interval in
+    which a robot passes an obstacle (clearance below ``setup.passing_radius``), the
+    recovery instant and, when ``setup.paper_table`` is set, the paper's Table 1 values
+    as open markers at ``setup.table_times``.
     """
     t = result.t
     err_mm = metrics.tracking_error(result) * 1000.0
@@ -213,43 +253,39 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
 
     fig = Figure(figsize=(11.0, 7.5), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[1.0, 1.3])
-    steady = np.zeros(t.shape, dtype=bool)
-    for a, b in setup.steady_windows:
-        steady |= (t >= a) & (t <= b)
-    zoom_top = 2.5 * thr_mm
-    if steady.any():
-        zoom_top = max(zoom_top, 3.0 * float(np.percentile(err_mm[steady], 95)))
-    if paper:
-        zoom_top = max(zoom_top, 1.25 * max(float(v.max()) for _, _, v in paper))
+    paper_max = max(float(v.max()) for _, _, v in paper) if paper else None
+    zoom_top = close_up_top(err_mm, t, setup, paper_max)
 
     for ax in (top, bottom):
         for j, (a, b) in enumerate(setup.steady_windows):
             ax.axvspan(
                 a,
                 b,
-                color="tab:green",
-                alpha=0.10,
+                color="0.5",
+                alpha=0.15,
                 lw=0,
                 label="steady-state window" if j == 0 else None,
             )
         if passing_span is not None:
             ax.axvspan(
                 *passing_span,
-                color="tab:red",
-                alpha=0.10,
+                facecolor="none",
+                edgecolor="0.55",
+                hatch="///",
                 lw=0,
                 label="passing the obstacle",
             )
             if recovery is not None:
                 ax.axvline(
                     passing_span[1] + recovery,
-                    color="tab:red",
+                    color="black",
                     ls="-.",
                     lw=1.0,
                     label=f"recovered (+{recovery:.1f} s)",
                 )
         for i in range(n):
-            ax.plot(t, err_mm[:, i], color=colours[i], lw=1.0, label=f"robot {i + 1}")
+            name = f"robot {i + 1}" if n <= LEGEND_ROBOTS else (_fleet_label(n) if i == 0 else None)
+            ax.plot(t, err_mm[:, i], color=colours[i], lw=1.0, label=name)
         ax.axhline(
             thr_mm, color="black", ls=":", lw=1.2, label=f"recovery threshold {thr_mm:.0f} mm"
         )
@@ -273,6 +309,18 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
         f"{setup.name}: tracking error |p_i - p_i*| (noise {setup.noise.name})", fontsize=11
     )
     bottom.set_ylim(0.0, zoom_top)
+    above = [i for i in range(n) if t.size and not err_mm[-1, i] <= zoom_top]
+    if above:
+        shown = ", ".join(str(i + 1) for i in above[:8]) + (", ..." if len(above) > 8 else "")
+        bottom.text(
+            0.99,
+            0.97,
+            f"above this scale at the end: robot{'s' if len(above) > 1 else ''} {shown}",
+            transform=bottom.transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+        )
     bottom.set_title("close-up of the small errors", fontsize=10)
     bottom.set_xlabel("time / s")
     if t.size:
@@ -290,4 +338,4 @@ def plot_errors(setup: Setup, result: SimResult, path: str | Path) -> Path:
             va="top",
             fontsize=8,
         )
-    return _save(fig, path)
+    return fig
