@@ -79,6 +79,17 @@ class FleetController:
         object.__setattr__(self, "_group", grp)
         object.__setattr__(self, "offsets", np.ascontiguousarray(self.offsets, dtype=np.float64))
 
+    @property
+    def settings_record(self) -> np.ndarray:
+        """The step's settings record (:func:`~formation_control.control.settings.as_record`,
+        shape (1,)), as the compiled loops take it."""
+        return self._settings
+
+    @property
+    def group_index(self) -> Index:
+        """(N,) formation index of each robot, as the compiled loops take it."""
+        return self._group
+
     def initial_memory(self, state: FleetState) -> ControllerMemory:
         n = state.n
         w = self.params.window_steps

@@ -345,7 +345,7 @@ def simulate_batch(
     rec_force = np.zeros((nb, len(_FORCES), steps + 1, n, 2))
     rec_flag = np.zeros((nb, len(_FLAGS), steps + 1, n), np.bool_)
     run_args: tuple[Any, ...] = (
-        dt, ctrl._settings, leaders, ctrl.offsets, ctrl._group, state,
+        dt, ctrl.settings_record, leaders, ctrl.offsets, ctrl.group_index, state,
         (np.empty_like(state[0]), np.empty_like(state[1])), shapes, roads, memory, history,
         np.zeros(2, np.intp), (params.exchange.enabled, params.estimator.gain < 1.0),
         (nz.position_sigma, nz.heading_sigma, nz.wheel_sigma),
