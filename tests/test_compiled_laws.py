@@ -7,7 +7,6 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
@@ -371,25 +370,3 @@ def test_eq9_10_match_numpy(seed: int, n: int, window_full: bool, kp: float) -> 
     want_term, want_active = conflict.repulsion_feedback(now, prev, kp)
     assert_allclose(term, want_term, **EXACT)
     assert_array_equal(active, want_active)
-
-
-# ==================================================================== single home
-
-
-@pytest.mark.parametrize(
-    "name, law",
-    [
-        ("attraction_paper_robot", A.attraction_paper_robot),
-        ("attraction_pd_robot", A.attraction_pd_robot),
-        ("neighbour_magnitude", NB.neighbour_magnitude),
-        ("repulsion_feedback_robot", C.repulsion_feedback_robot),
-        ("deadlocked", C.deadlocked),
-        ("force_to_velocity_robot", D.force_to_velocity_robot),
-        ("wheel_command_robot", D.wheel_command_robot),
-        ("finite_or_zero", R.finite_or_zero),
-    ],
-)
-def test_swarm_kernel_uses_the_laws(name: str, law: object) -> None:
-    from formation_control.swarm import kernel
-
-    assert getattr(kernel, name) is law

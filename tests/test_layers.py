@@ -21,8 +21,8 @@ LAYERS: list[set[str]] = [
     {"control"},
     # 4: the simulator
     {"sim"},
-    # 5: scenarios and the trap families, the fused kernel for large fleets of the paper preset
-    {"scenario", "swarm"},
+    # 5: scenarios and the trap families
+    {"scenario"},
     # 6: everything that uses a simulation: output files, recordings, pictures, benchmarks,
     # the Python API, sweeps
     {"outputs", "record", "viz", "bench", "api", "sweep"},
@@ -35,8 +35,6 @@ TOP_LEVEL_MODULES = {"__init__", "__main__", "api"}
 """The only modules outside a folder: the package's face and the API it loads."""
 MAX_LINES = 450
 """No module runs past about 400 lines."""
-LONG = {"swarm/kernel.py"}
-"""The paper-only fused kernel, which the one fleet step is to replace."""
 
 ROOT = Path(formation_control.__file__).parent
 
@@ -92,7 +90,6 @@ def test_no_module_runs_long():
         f"{path.relative_to(ROOT)}: {n} lines"
         for _, path in _modules()
         if (n := len(path.read_text().splitlines())) > MAX_LINES
-        and str(path.relative_to(ROOT)) not in LONG
     ]
     assert not long, "\n".join(long)
 

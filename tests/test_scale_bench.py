@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from formation_control.bench.scale import field, measure, run_scale
+from formation_control.bench.scale import field, footprint_clearance, measure, run_scale
 
 
 def test_field_places_small_formations_at_the_stated_density() -> None:
@@ -57,17 +57,31 @@ def test_cli_bench_scale_writes_and_rejects_unknown_controllers(tmp_path, capsys
     assert err == ["formation: error: unknown controller 'nope'; expected one of: default, paper"]
 
 
-def test_compiled_backend_rows_and_a_real_batch() -> None:
-    row = measure(4, "paper", batch=50, steps=1, warmup=0, backend="swarm")
-    assert (row.n, row.batch, row.backend) == (4, 50, "swarm")
-    assert measure(10, "default", steps=1, warmup=0).backend == "fleet"
-    with pytest.raises(ValueError, match=r"ControllerParams\.safety\.enabled="):
-        measure(10, "default", steps=1, warmup=0, backend="swarm")
+def test_footprint_clearance_is_the_gap_between_the_squares() -> None:
+    from formation_control.model import RobotParams
+    from formation_control.model.state import FleetState
+
+    robot = RobotParams()  # 0.30 x 0.30 m squares, rounding robot.radius
+    xy = np.array([[0.0, 0.0], [0.5, 0.0], [1.5, 0.0]])
+    state = FleetState.at_rest(xy, np.zeros(3))
+    want = 0.5 - robot.length - 2.0 * robot.radius  # face to face along x
+    assert footprint_clearance(state, robot) == pytest.approx(want, abs=1e-12)
+    turned = FleetState.at_rest(xy[:2], np.array([0.0, np.pi / 4]))  # a corner points at a face
+    corner = 0.5 - 0.5 * robot.length - robot.half_diagonal - robot.radius
+    assert footprint_clearance(turned, robot) == pytest.approx(corner, abs=1e-12)
+    assert footprint_clearance(FleetState.at_rest(xy[[0, 2]], np.zeros(2)), robot) == np.inf
 
 
-def test_cli_bench_scale_refuses_compiled_default(tmp_path, capsys) -> None:
+def test_scale_rows_report_safety_and_both_presets_run_on_the_fleet_step() -> None:
+    row = measure(40, "default", steps=3, warmup=1)
+    assert row.collision_steps == 0 and row.min_clearance_m > 0.0
+    paper = measure(7, "paper", steps=1, warmup=0)
+    assert np.isfinite(paper.min_clearance_m) and paper.collision_steps >= 0
+
+
+def test_cli_bench_scale_has_no_backend_choice(tmp_path, capsys) -> None:
     from formation_control.cli.main import main
 
-    argv = ["bench", "scale", "--controllers", "default", "--backend", "swarm"]
-    assert main([*argv, "--quiet", "--out", str(tmp_path)]) == 2
-    assert "needs safety.enabled" in capsys.readouterr().err
+    argv = ["bench", "scale", "--n", "10", "--backend", "swarm", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "unrecognized arguments: --backend" in capsys.readouterr().err

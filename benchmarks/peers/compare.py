@@ -4,19 +4,17 @@ Run with the project's venv, after installing the peers (see README.md):
 ``.venv/bin/python benchmarks/peers/compare.py --n 1000,10000``.
 
 For each fleet size it times the compiled ``control.FleetController.step`` +
-``DiffDrivePlant.step`` (presets ``default`` and ``paper``), and the separate swarm kernel
-``swarm.SwarmController.step_and_drive`` (preset ``paper``, controller and ideal plant in
-one numba call) on the workload of ``workload.py``: every robot its own group (offsets
-zero, group = its index), its slot fixed at its goal (zero velocity and acceleration), no
-obstacles, ideal sensing. Then it runs ``run_irsim.py``, ``run_navground.py`` and
-``run_pyrvo.py`` with the peers' interpreter (``--peers-python``, default
-``/tmp/venv-peers/bin/python``), one process per simulator and size, skipping any that
-is missing. Every runner also records its robots after every step (outside the timed
-region) for the safety columns of ``crowd_safety.py``; this project's rows add the
-exact clearance of the 0.30 x 0.30 m square footprints (:func:`square_safety`). It
-writes ``results/peers.csv`` (columns of ``workload.COLUMNS``) and ``results/peers.md``,
-and prints the tables. The ratios divide robot-steps per second: above 1 this project is
-faster than the peer on that row.
+``DiffDrivePlant.step`` (presets ``default`` and ``paper``) on the workload of
+``workload.py``: every robot its own group (offsets zero, group = its index), its slot
+fixed at its goal (zero velocity and acceleration), no obstacles, ideal sensing. Then it
+runs ``run_irsim.py``, ``run_navground.py`` and ``run_pyrvo.py`` with the peers'
+interpreter (``--peers-python``, default ``/tmp/venv-peers/bin/python``), one process per
+simulator and size, skipping any that is missing. Every runner also records its robots
+after every step (outside the timed region) for the safety columns of
+``crowd_safety.py``; this project's rows add the exact clearance of the 0.30 x 0.30 m
+square footprints (:func:`square_safety`). It writes ``results/peers.csv`` (columns of
+``workload.COLUMNS``) and ``results/peers.md``, and prints the tables. The ratios divide
+robot-steps per second: above 1 this project is faster than the peer on that row.
 """
 
 from __future__ import annotations
@@ -51,18 +49,15 @@ from formation_control.model import RobotParams, preset
 from formation_control.model.state import FleetState, SlotTargets
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.swarm.controller import SwarmController
 
 HERE = Path(__file__).resolve().parent
 PEERS = ("irsim", "navground", "pyrvo")
 OURS = {
     "default": "formation-control default (FleetController)",
     "paper": "formation-control paper (FleetController)",
-    "compiled": "formation-control paper (swarm kernel)",
 }
 """This project's rows: the compiled one-controller step ``control.FleetController``
-with each preset, and the separate swarm kernel ``formation_control.swarm``
-(``SwarmController``, paper preset) with the ideal plant in the same compiled call."""
+with each preset."""
 SQUARE_COLUMNS = ("square_overlap_pairs", "square_overlap_pair_steps", "square_min_clearance_m")
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -97,12 +92,7 @@ def time_ours(name: str, n: int, steps: int, warmup: int, run: int, seed: int) -
     ``n``: the speed over the timed steps, the safety over the ``run`` steps."""
     w = wl.make_workload(n, seed)
     robot = RobotParams()
-    compiled = name == "compiled"
-    params = preset("paper" if compiled else name)
-    cls = SwarmController if compiled else FleetController
-    ctrl: SwarmController | FleetController = cls(
-        params, robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp)
-    )
+    ctrl = FleetController(preset(name), robot, np.zeros((n, 2)), np.arange(n, dtype=np.intp))
     plant = DiffDrivePlant(robot, IDEAL)
     slots = SlotTargets(
         w.goals.copy(), np.zeros((n, 2)), np.zeros((n, 2)), w.theta.copy(), np.zeros(n)
@@ -114,11 +104,6 @@ def time_ours(name: str, n: int, steps: int, warmup: int, run: int, seed: int) -
     rec = cs.Recorder(n, run, headings=True)
 
     def step() -> None:
-        if isinstance(ctrl, SwarmController):  # controller and ideal plant, one call
-            _, box["memory"], _, box["state"], box["left"], box["right"] = ctrl.step_and_drive(
-                box["state"], slots, obstacles, box["memory"], rng, box["left"], box["right"]
-            )
-            return
         cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rng)
         box["state"], box["left"], box["right"] = plant.step(
             box["state"], cmd.left, cmd.right, box["left"], box["right"], w.dt, rng
@@ -205,7 +190,7 @@ def headline(rows: list[dict[str, object]]) -> list[str]:
             continue
         best, who, best_cpu = max(peers)
         for r in at_n:
-            if str(r["simulator"]) in (OURS["default"], OURS["compiled"]):
+            if str(r["simulator"]) in (OURS["default"], OURS["paper"]):
                 rate = float(r["robot_steps_per_s"])
                 lines.append(
                     f"| {n} | {r['simulator']} | {rate:,.0f} | {who} | {best:,.0f}"
@@ -226,7 +211,7 @@ def headline(rows: list[dict[str, object]]) -> list[str]:
 
 
 def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]) -> str:
-    """The Markdown tables: speed (every row with this project's three rows divided by
+    """The Markdown tables: speed (every row with this project's two rows divided by
     it), then safety over the run."""
     lines = [
         "# Peer comparison: robot-steps per second (one thread) and safety over the run",
@@ -236,8 +221,8 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
         "",
         *headline(rows),
         "| n | simulator | version | timed steps | ms/step | CPU ms/step | robot-steps/s "
-        "| ratio (default / peer) | (paper / peer) | (paper swarm kernel / peer) |",
-        "|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| ratio (default / peer) | (paper / peer) |",
+        "|---:|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     sizes = sorted({int(r["n"]) for r in rows})
     for n in sizes:
@@ -245,13 +230,12 @@ def markdown(rows: list[dict[str, object]], notes: list[str], context: list[str]
         mine = {r["simulator"]: float(r["robot_steps_per_s"]) for r in at_n}
         default = mine.get(OURS["default"], float("nan"))
         paper = mine.get(OURS["paper"], float("nan"))
-        compiled = mine.get(OURS["compiled"], float("nan"))
         for r in at_n:
             rate = float(r["robot_steps_per_s"])
             lines.append(
                 f"| {n} | {r['simulator']} | {r['version']} | {r.get('steps', '')} "
                 f"| {float(r['ms_per_step']):.2f} | {_cpu_cell(r)} | {rate:,.0f} "
-                f"| {ratio(default, rate)} | {ratio(paper, rate)} | {ratio(compiled, rate)} |"
+                f"| {ratio(default, rate)} | {ratio(paper, rate)} |"
             )
     lines += [
         "",

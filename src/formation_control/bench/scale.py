@@ -7,7 +7,9 @@ neighbours inside P = 2.1 m) or a sparse one (formations 3 m apart). Every step
 runs the whole controller (neighbours, forces, eq. 9/10, safety filter) and the
 plant, rendering off, one process. The median wall time per step after a warm-up
 gives ms/step, robot-steps per second and the real-time factor at 20 Hz; peak
-memory is the process's maximum resident set size.
+memory is the process's maximum resident set size. After every step (outside the
+timing) the exact footprint clearances of close pairs count the steps with a
+robot-robot overlap and give the smallest clearance.
 """
 
 from __future__ import annotations
@@ -18,7 +20,6 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -28,17 +29,13 @@ from numpy.typing import NDArray
 
 from formation_control import formation, geometry
 from formation_control.control.fleet import FleetController
+from formation_control.control.pairs import neighbour_pairs
 from formation_control.formation.leader import LeaderSet, PolylineLeader, slot_targets
 from formation_control.model import RobotParams, preset
 from formation_control.model.state import FleetState
 from formation_control.outputs import atomic
 from formation_control.sim.noise import IDEAL
 from formation_control.sim.plant import DiffDrivePlant
-from formation_control.swarm.batch import batch_controller
-from formation_control.swarm.controller import SwarmController
-from formation_control.swarm.plant import plant_step
-from formation_control.swarm.slots import slot_targets as compiled_slots
-from formation_control.swarm.support import choose_backend
 
 Array = NDArray[np.float64]
 
@@ -48,17 +45,20 @@ SPACING = {"paper": 1.2, "sparse": 3.0}
 
 @dataclass(frozen=True)
 class ScaleRow:
-    """One measurement: n robots (x batch copies), median ms per step and derived rates."""
+    """One measurement: n robots (x batch copies), median ms per step and derived rates,
+    and the safety over the steps run: steps with a robot-robot footprint overlap and the
+    smallest footprint clearance (m)."""
 
     n: int
     batch: int
     controller: str
-    backend: str
     density: str
     ms_per_step: float
     robot_steps_per_s: float
     realtime_factor: float
     peak_mem_mb: float
+    collision_steps: int
+    min_clearance_m: float
 
 
 def field(n: int, density: str) -> tuple[Array, NDArray[np.intp], list[PolylineLeader]]:
@@ -87,71 +87,61 @@ def field(n: int, density: str) -> tuple[Array, NDArray[np.intp], list[PolylineL
 
 
 def _stepper(
-    n: int, controller: str, density: str, batch: int, backend: str
-) -> tuple[Callable[[int], None], float, str]:
-    """Build one full step (slot targets, controller, plant) for ``batch`` scenes of n
-    robots; returns (step(k), dt, backend used)."""
+    n: int, controller: str, density: str, batch: int
+) -> tuple[Callable[[int], None], Callable[[], FleetState], float]:
+    """Build one full step (slot targets, controller, plant) for ``batch`` copies of the
+    field of n robots, side by side in one fleet and far enough apart never to meet;
+    returns (step(k), the current state, dt)."""
     offsets, group, leaders = field(n, density)
     robot = RobotParams()
     params = preset(controller)
-    backend = choose_backend(params, n * batch, backend)  # as make_controller decides
-    ctrl: FleetController | SwarmController
-    plant_of: Callable[..., tuple[FleetState, Array, Array]]
-    if backend == "swarm":
-        # a real batch: B independent scenes at the same place, one kernel call a tick
-        g = len(leaders)
-        leader_set = LeaderSet(leaders * batch)
-        group_b = np.concatenate([group + k * g for k in range(batch)])
-        offsets_b = np.tile(offsets, (batch, 1))
-        ctrl = batch_controller(params, robot, [offsets] * batch, [group] * batch)
-        rngs: Any = [np.random.default_rng(k) for k in range(batch)]
-        slots_of = partial(compiled_slots, leader_set, group_b, offsets_b)
-        plant_of = partial(plant_step, robot)  # (fused into step_and_drive below)
-    else:
-        if batch > 1:  # fleet: copies of the field side by side, far enough apart never to meet
-            width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
-            shift = [np.array([k * (width + 300.0), 0.0]) for k in range(batch)]
-            leaders = [
-                PolylineLeader(ld.waypoints + s, 0.1, 0.1, stop_at_end=False)
-                for s in shift
-                for ld in leaders
-            ]
-            group = np.concatenate([group + k * (int(group.max()) + 1) for k in range(batch)])
-            offsets = np.tile(offsets, (batch, 1))
-        leader_set = LeaderSet(leaders)
-        group_b, offsets_b = group, offsets
-        ctrl = FleetController(params, robot, offsets_b, group_b)
-        rngs = np.random.default_rng(0)
-        slots_of = partial(slot_targets, leader_set, group_b, offsets_b)
-        plant = DiffDrivePlant(robot, IDEAL)
-        plant_rng = np.random.default_rng(1)
-
-        def fleet_plant(
-            state: FleetState, left: Array, right: Array, pl: Array, pr: Array, dt: float
-        ) -> tuple[FleetState, Array, Array]:
-            return plant.step(state, left, right, pl, pr, dt, plant_rng)
-
-        plant_of = fleet_plant
-
-    slots0 = slots_of(0.0)
+    if batch > 1:
+        width = (np.max(offsets[:, 0]) + 200.0) if len(offsets) else 200.0
+        shift = [np.array([k * (width + 300.0), 0.0]) for k in range(batch)]
+        leaders = [
+            PolylineLeader(ld.waypoints + s, 0.1, 0.1, stop_at_end=False)
+            for s in shift
+            for ld in leaders
+        ]
+        group = np.concatenate([group + k * (int(group.max()) + 1) for k in range(batch)])
+        offsets = np.tile(offsets, (batch, 1))
+    leader_set = LeaderSet(leaders)
+    ctrl = FleetController(params, robot, offsets, group)
+    rng = np.random.default_rng(0)
+    plant = DiffDrivePlant(robot, IDEAL)
+    plant_rng = np.random.default_rng(1)
+    slots0 = slot_targets(leader_set, group, offsets, 0.0)
     box: dict[str, Any] = {"state": FleetState.at_rest(slots0.xy, slots0.heading)}
     box["memory"] = ctrl.initial_memory(box["state"])
     box["left"] = box["right"] = np.zeros(box["state"].n)
     obstacles = geometry.empty_shapes()
 
     def step(k: int) -> None:
-        slots = slots_of(k * params.dt)
-        if isinstance(ctrl, SwarmController):  # controller and plant in one compiled call
-            _, box["memory"], _, box["state"], box["left"], box["right"] = ctrl.step_and_drive(
-                box["state"], slots, obstacles, box["memory"], rngs, box["left"], box["right"]
-            )
-            return
-        cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rngs)
-        box["state"], box["left"], box["right"] = plant_of(
-            box["state"], cmd.left, cmd.right, box["left"], box["right"], params.dt
+        slots = slot_targets(leader_set, group, offsets, k * params.dt)
+        cmd, box["memory"], _ = ctrl.step(box["state"], slots, obstacles, box["memory"], rng)
+        box["state"], box["left"], box["right"] = plant.step(
+            box["state"], cmd.left, cmd.right, box["left"], box["right"], params.dt, plant_rng
         )
 
-    return step, params.dt, backend
+    return step, lambda: box["state"], params.dt
+
+
+CLEARANCE_REACH = 0.5
+"""m: :func:`footprint_clearance` measures gaps up to this exactly (larger ones are +inf)."""
+
+
+def footprint_clearance(state: FleetState, robot: RobotParams) -> float:
+    """The smallest footprint clearance between two robots of ``state`` (m; <= 0: an
+    overlap; +inf when every gap exceeds :data:`CLEARANCE_REACH`): exact rectangle
+    clearances (:func:`geometry.clearance`) over the pairs whose centres are closer than
+    twice the footprint's enclosing radius plus that reach
+    (:func:`~formation_control.control.pairs.neighbour_pairs`)."""
+    i, j = neighbour_pairs(state.xy, 2.0 * robot.half_diagonal + CLEARANCE_REACH)
+    if i.shape[0] == 0:
+        return float("inf")
+    va = geometry.rect_vertices(state.xy[i], state.theta[i], robot.length, robot.width)
+    vb = geometry.rect_vertices(state.xy[j], state.theta[j], robot.length, robot.width)
+    return float(geometry.clearance(va, robot.radius, vb, robot.radius)[0].min())
 
 
 def measure(
@@ -161,28 +151,28 @@ def measure(
     batch: int = 1,
     steps: int = 10,
     warmup: int = 2,
-    backend: str = "auto",
 ) -> ScaleRow:
-    """Median wall time of one full step (slot targets + controller + plant) for
-    ``batch`` independent scenes of ``n`` robots each.
-
-    ``backend``: ``fleet`` (the one controller step, FleetController, with the
-    simulator's slot targets and plant; a batch is copies side by side in one fleet),
-    ``swarm`` (the paper-only swarm kernel, SwarmController, with its slot targets and
-    plant; a batch is B scenes in one kernel call, see :mod:`formation_control.swarm.batch`)
-    or ``auto`` (``swarm`` where the preset allows, as ``swarm.make_controller`` decides).
-    Peak memory is the process's maximum resident set size so far (run each size in a
-    fresh process, as :func:`run_scale` does, for a per-size figure)."""
+    """Median wall time of one full step (slot targets, the one controller step
+    :class:`~formation_control.control.FleetController`, the plant) for ``batch`` copies
+    of the field of ``n`` robots, side by side in one fleet. After every step, outside the
+    timed region, :func:`footprint_clearance` checks the footprints. Peak memory is the
+    process's maximum resident set size so far (run each size in a fresh process, as
+    :func:`run_scale` does, for a per-size figure)."""
     from formation_control.control.heap import keep_freed_memory
 
     keep_freed_memory()  # as the formation command does (control.heap)
-    step, dt, used = _stepper(n, controller, density, batch, backend)
+    step, state, dt = _stepper(n, controller, density, batch)
+    robot = RobotParams()
     times = []
+    lowest, collided = float("inf"), 0
     for k in range(warmup + steps):
         t0 = time.perf_counter()
         step(k)
         if k >= warmup:
             times.append(time.perf_counter() - t0)
+        clear = footprint_clearance(state(), robot)
+        lowest = min(lowest, clear)
+        collided += int(not clear > 0.0)
     ms = 1000.0 * float(np.median(times))
     total = n * batch
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -190,18 +180,19 @@ def measure(
         n=n,
         batch=batch,
         controller=controller,
-        backend=used,
         density=density,
         ms_per_step=ms,
         robot_steps_per_s=total / (ms / 1000.0),
         realtime_factor=(dt * 1000.0) / ms,
         peak_mem_mb=rss_kb / 1024.0,
+        collision_steps=collided,
+        min_clearance_m=lowest,
     )
 
 
 def write_csv(rows: list[ScaleRow], path: Path) -> Path:
-    """``scale.csv`` with the columns n, batch, controller, backend, density, ms_per_step,
-    robot_steps_per_s, realtime_factor, peak_mem_mb."""
+    """``scale.csv`` with the columns n, batch, controller, density, ms_per_step,
+    robot_steps_per_s, realtime_factor, peak_mem_mb, collision_steps, min_clearance_m."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic.replacing(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -212,24 +203,25 @@ def write_csv(rows: list[ScaleRow], path: Path) -> Path:
                     r.n,
                     r.batch,
                     r.controller,
-                    r.backend,
                     r.density,
                     f"{r.ms_per_step:.3f}",
                     f"{r.robot_steps_per_s:.0f}",
                     f"{r.realtime_factor:.4f}",
                     f"{r.peak_mem_mb:.1f}",
+                    r.collision_steps,
+                    f"{r.min_clearance_m:.4f}",
                 ]
             )
     return path
 
 
 def _label(r: ScaleRow) -> str:
-    return f"{r.controller} ({r.backend})" + (f", batches of {r.n}" if r.batch > 1 else "")
+    return r.controller + (f", batches of {r.n}" if r.batch > 1 else "")
 
 
 def plot(rows: list[ScaleRow], path: Path) -> Path:
     """Log-log plot of robot-steps per second against the robots stepped together
-    (n x batch), one line per controller / backend / scene size, with the real-time
+    (n x batch), one line per controller / scene size, with the real-time
     line at 20 Hz."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -269,7 +261,6 @@ def run_scale(
     batch: int = 1,
     steps: int = 10,
     progress: bool = False,
-    backend: str = "auto",
     isolate: bool = True,
 ) -> list[ScaleRow]:
     """Measure every (n, controller) and write ``scale.csv`` and ``scale.png`` into
@@ -282,7 +273,7 @@ def run_scale(
     bar = tqdm(jobs, desc="bench scale", unit="run", disable=not progress, leave=False)
     for n, name in bar:
         bar.set_postfix_str(f"n={n} x {batch} {name}")
-        args = (n, name, density, batch, steps, 2, backend)
+        args = (n, name, density, batch, steps, 2)
         rows.append(_measure_in_fresh_process(*args) if isolate else measure(*args))
         write_csv(rows, out_dir / "scale.csv")  # nothing measured is lost
     plot(rows, out_dir / "scale.png")

@@ -152,13 +152,6 @@ def add_parser(sub: Any) -> None:
         metavar="K",
         help="timed steps per size (after 2 warm-up steps)",
     )
-    sc.add_argument(
-        "--backend",
-        choices=["auto", "fleet", "swarm"],
-        default="auto",
-        help="fleet: the one controller step (every rule); swarm: the paper-only swarm "
-        "kernel; auto: swarm where the preset allows",
-    )
     sc.add_argument("--out", required=True, type=out_dir, metavar="DIR", help="output directory")
     sc.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     sc.set_defaults(func=run_scale_cmd)
@@ -188,16 +181,6 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_writable(out)
 
-    if args.backend == "swarm":
-        from formation_control.swarm import unsupported
-
-        bad = [c for c in args.controllers if unsupported(PRESETS[c]) is not None]
-        if bad:
-            field = unsupported(PRESETS[bad[0]])
-            raise CLIError(
-                f"--backend swarm: preset {bad[0]!r} needs {field}, which only the fleet "
-                "step implements"
-            )
     rows = run_scale(
         args.n,
         out,
@@ -206,16 +189,16 @@ def run_scale_cmd(args: argparse.Namespace) -> int:
         args.batch,
         args.steps,
         progress=not args.quiet,
-        backend=args.backend,
     )
     print(
-        f"{'n':>8} {'batch':>5} {'controller':>10} {'backend':>8} {'ms/step':>9} "
-        f"{'robot-steps/s':>14} {'x real time':>11} {'peak MB':>8}"
+        f"{'n':>8} {'batch':>5} {'controller':>10} {'ms/step':>9} {'robot-steps/s':>14} "
+        f"{'x real time':>11} {'peak MB':>8} {'collisions':>10} {'min clear m':>11}"
     )
     for r in rows:
         print(
-            f"{r.n:>8} {r.batch:>5} {r.controller:>10} {r.backend:>8} {r.ms_per_step:>9.2f} "
-            f"{r.robot_steps_per_s:>14.0f} {r.realtime_factor:>11.3f} {r.peak_mem_mb:>8.1f}"
+            f"{r.n:>8} {r.batch:>5} {r.controller:>10} {r.ms_per_step:>9.2f} "
+            f"{r.robot_steps_per_s:>14.0f} {r.realtime_factor:>11.3f} {r.peak_mem_mb:>8.1f} "
+            f"{r.collision_steps:>10} {r.min_clearance_m:>11.4f}"
         )
     print(f"wrote {out / 'scale.csv'} and {out / 'scale.png'}")
     return 0

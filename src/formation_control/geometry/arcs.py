@@ -2,7 +2,8 @@
 compiled: the one implementation of the arc motion.
 
 Used by the simulated plant (:mod:`formation_control.sim.plant`), the odometry, the
-controller's pose estimator and the compiled fleet step (:mod:`formation_control.swarm`).
+controller's pose estimator (:mod:`formation_control.rules.estimator`) and the compiled
+simulation loop (:mod:`formation_control.sim.batch`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Simulated differential-drive robots: exact kinematics over each tick, the
 hardware's wheel limits, execution noise and the measurements they report.
 
-The motion is compiled (one implementation, also used by the compiled fleet step of
-:mod:`formation_control.swarm`); the noise is drawn here, from the caller's Generator,
+The motion is compiled (the one implementation of the arc motion,
+:mod:`formation_control.geometry.arcs`); the noise is drawn here, from the caller's Generator,
 in a fixed order."""
 
 from __future__ import annotations
