@@ -155,6 +155,10 @@ def _differences(
             ):
                 out.append(f"tick {k}: {key} differs")
             continue
+        if f.name == "head":  # the ring's start: compared through the window below
+            continue
+        if f.name == "history":  # the deadlock window, oldest row first
+            x, y = np.roll(x, -a.head, axis=0), np.roll(y, -b.head, axis=0)
         if x is None or y is None:
             if (x is None) != (y is None):
                 out.append(f"tick {k}: {key} is None in one step only")

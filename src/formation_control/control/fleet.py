@@ -22,7 +22,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry
-from formation_control.control.memory import ControllerMemory, Diagnostics, packed
+from formation_control.control.memory import (
+    ControllerMemory,
+    Diagnostics,
+    advance_history,
+    packed,
+)
 from formation_control.control.settings import as_record, settings
 from formation_control.model import ControllerParams, RobotParams
 from formation_control.model.state import FleetState, SlotTargets, WheelCommand
@@ -177,8 +182,7 @@ class FleetController:
         outs = (out1, out2, out_i8, out_b, out_assign)
         if tick.control_tick(*args, _NO_ANGLES, *outs):  # eq. 9: someone draws
             tick.control_tick(*args, rng.uniform(0.0, 2.0 * np.pi, size=n), *outs)
-        out_hist = hist.copy()
-        out_hist[memory.head] = out2[3]
+        out_hist, window = advance_history(memory, out2[3])
         estimating = p.estimator.gain < 1.0
         new_memory = ControllerMemory(
             v=out1[0],
@@ -188,7 +192,7 @@ class FleetController:
             rep_prev=out2[0],
             history=out_hist,
             filled=min(memory.filled + 1, hist.shape[0]),
-            head=(memory.head + 1) % hist.shape[0],
+            head=0,
             disturbance=out2[1],
             hold=out1[4],
             side=out_i8[0],
@@ -202,6 +206,7 @@ class FleetController:
             assign=out_assign if p.exchange.enabled else None,
             backoff=out1[5] if p.knot.speed != 0.0 else None,
             packed=(out1, out2, out_i8, out_b, out_assign),
+            window=window,
         )
         diag = Diagnostics(
             attraction=out2[4],

@@ -36,6 +36,8 @@ class ControllerMemory:
     backoff : (N,) seconds each robot has left backing out of a knot (None: off).
     packed : the arrays of :mod:`formation_control.control.tick` that the fields above
         are rows of, as the tick wrote them (None: :func:`packed` builds them).
+    window : the buffer ``history`` is a window of (see :func:`advance_history`; None:
+        a buffer of its own).
     """
 
     v: Array
@@ -59,11 +61,45 @@ class ControllerMemory:
     assign: Index | None = None
     backoff: Array | None = None
     packed: Packed | None = field(default=None, repr=False, compare=False)
+    window: Window | None = field(default=None, repr=False, compare=False)
 
 
 Packed = tuple[Array, Array, NDArray[np.int8], NDArray[np.bool_], Index]
 """The packed memory of :func:`formation_control.control.tick.control_tick`: (7, N)
 floats, (>= 4, N, 2) floats, (2, N) int8, (>= 1, N) bool and (N,) slot indices."""
+
+
+Window = tuple[Array, NDArray[np.intp], int]
+"""A history buffer (C, N, 2) with C >= W, the number of its rows written (a shared
+(1,) counter) and the first row of this memory's window."""
+
+
+def advance_history(memory: ControllerMemory, row: Array) -> tuple[Array, Window]:
+    """The deadlock window one tick on: ``memory.history`` (W, N, 2) without its oldest
+    row (row ``memory.head`` of the ring), with ``row`` (N, 2) appended, oldest first
+    (so the next memory's ``head`` is 0); and the buffer it is a window of.
+
+    No memory is ever changed: the new window is the next W rows of the same buffer when
+    this memory's window ends where the buffer's written rows end (the usual case: each
+    memory stepped once), so a tick writes one row; otherwise (the buffer is full, or
+    this memory was stepped before) the window is copied into a new buffer of 2 W rows.
+    That costs W rows once every W ticks, instead of a copy of the whole window a tick.
+    """
+    hist, w = memory.history, memory.history.shape[0]
+    win = memory.window
+    if win is not None and memory.head == 0:
+        buf, used, start = win
+        end = start + w
+        if hist.base is buf and used[0] == end and end < buf.shape[0]:
+            buf[end] = row
+            used[0] = end + 1
+            return buf[start + 1 : end + 1], (buf, used, start + 1)
+    buf = np.empty((2 * w,) + hist.shape[1:])
+    head = memory.head
+    buf[: w - 1 - head] = hist[head + 1 :]  # the ring, oldest first, without its oldest row
+    buf[w - 1 - head : w - 1] = hist[:head]
+    buf[w - 1] = row
+    return buf[:w], (buf, np.array([w], np.intp), 0)
 
 
 def packed(memory: ControllerMemory) -> Packed:
