@@ -310,6 +310,37 @@ def test_segment_free_samples_as_the_batch_longest_needs() -> None:
     assert detours.sample_count(0.0, cell) == 2 and detours.sample_count(0.4, cell) == 21
 
 
+def test_line_clear_samples_each_segment_as_its_own_length_needs() -> None:
+    # the field of the test above: the short segment alone is sampled at its ends only
+    # (free) whatever segment is checked beside it; a 0.06 m segment through the cell
+    # gets 4 samples (s = 0, 1/3, 2/3, 1) and the one at s = 1/3 falls in it
+    field = np.ones((3, 3))
+    field[1, 1] = -1.0
+    origin = np.zeros(2)
+    rm = navigate.Roadmap.from_dense(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), 0.0)
+    args = (origin, rm.index, rm.tiles, navigate.CELL)
+    assert detours.line_clear(0.036, 0.072, 0.048, 0.084, -navigate.TOL, *args)
+    assert not detours.line_clear(0.03, 0.06, 0.09, 0.06, -navigate.TOL, *args)
+    a = np.array([[0.036, 0.072], [0.0, 0.11], [0.03, 0.06]])
+    b = np.array([[0.048, 0.084], [0.4, 0.11], [0.09, 0.06]])
+    assert_array_equal(ref_detour.line_free(rm, a, b, np.zeros(3)), [True, True, False])
+
+
+def test_best_path_skips_blocked_segments_and_breaks_ties_row_major() -> None:
+    # three nodes; straight distances robot -> node d_x and node -> goal d_g, node-to-node
+    # dist. Pairs (a, c): (0, 0) = 1 + 0 + 5 = 6, (1, 1) = 2 + 0 + 2 = 4, (0, 1) = 1 + 1 +
+    # 2 = 4 (before (1, 1) in row-major order), (2, 2) = 9
+    d_x, d_g = np.array([1.0, 2.0, 3.0]), np.array([5.0, 2.0, 6.0])
+    dist = np.array([[0.0, 1.0, 9.0], [1.0, 0.0, 9.0], [9.0, 9.0, 0.0]])
+    unknown = np.full(3, -1, np.int8)
+    assert detours.best_path(d_x, d_g, dist, unknown, unknown.copy()) == (0, 1, 4.0)
+    no_x0 = np.array([0, -1, -1], np.int8)  # x -> node 0 blocked
+    assert detours.best_path(d_x, d_g, dist, no_x0, unknown.copy()) == (1, 1, 4.0)
+    none = np.zeros(3, np.int8)
+    a, c, length = detours.best_path(d_x, d_g, dist, none, unknown.copy())
+    assert length == np.inf
+
+
 def test_detour_hand_value() -> None:
     # a wall from (0, -1) to (0, 1) between a robot at (-1, 0) and its slot at (1, 0):
     # the path goes round an end, |x - a| + path + |b - goal| >= 2 hypot(1, 1) = 2.83 m

@@ -9,8 +9,8 @@ tile ``index[r // T, c // T]``), nodes (V, 2) m, dist (V, V) m (inf: no path), t
 required clearance m, and the constants CELL and TOL (m) of :mod:`.roadmap`.
 
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
-batch's longest segment needs (numpy samples the whole batch at once); each fleet-level
-function here computes that count over the same batch as numpy does.
+batch's longest segment needs (the roadmap's build checks its node pairs so); the
+per-tick rule samples each segment as its own length needs (:func:`line_clear`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ Index = NDArray[np.int32]
 
 __all__ = [
     "detour",
+    "best_path",
     "detour_targets",
+    "line_clear",
     "next_node",
     "lookup",
     "lookup_point",
@@ -129,6 +131,61 @@ def segment_free(
     return out
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def line_clear(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    threshold: float,
+    origin: Array,
+    index: Index,
+    tiles: Array,
+    cell: float,
+) -> bool:
+    """Whether the field stays >= ``threshold`` (m) along the segment (ax, ay) -> (bx, by)
+    m, sampled as its own length needs (:func:`sample_count`: one sample every half
+    cell, ends included)."""
+    steps = sample_count(math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), cell)
+    return segment_clear(ax, ay, bx, by, steps, threshold, origin, index, tiles, cell)
+
+
+@njit(cache=True, error_model="numpy")
+def best_path(
+    d_x: Array,
+    d_g: Array,
+    dist: Array,
+    free_x: NDArray[np.int8],
+    free_g: NDArray[np.int8],
+) -> tuple[int, int, float]:
+    """The node pair (a, c) of smallest d_x[a] + dist[a, c] + d_g[c] (first minimum in
+    row-major order) over the pairs whose segments x -> a and c -> goal are free, as
+    ``free_x`` / ``free_g`` (V,) record it: 1 free, 0 blocked, -1 not yet checked.
+
+    d_x, d_g (V,) m the straight distances robot -> node and node -> goal, dist (V, V) m.
+    An unchecked segment counts as free, so the sum is a lower bound of the pair's true
+    length; the caller checks the segments of the pair returned and calls again until
+    both are known free (the minimum is then exact: a check only ever turns a sum into
+    +inf, and a pair before it in row-major order has a larger bound). Returns
+    (a, c, length); length +inf: no free path."""
+    v = d_x.shape[0]
+    best = np.inf
+    first = 0
+    last = 0
+    for a in range(v):
+        if free_x[a] == 0:
+            continue
+        for c in range(v):
+            if free_g[c] == 0:
+                continue
+            tot = d_x[a] + dist[a, c] + d_g[c]
+            if tot < best:
+                best = tot
+                first = a
+                last = c
+    return first, last, best
+
+
 @njit(cache=True, error_model="numpy")
 def detour(
     xy: Array,
@@ -147,13 +204,14 @@ def detour(
 
     xy, goal (N, 2) robot centres and their slots, m; the roadmap as in the module
     docstring. A robot whose straight line to its goal is not free (clearance
-    min(clearance, c(x), c(goal))) takes the node pair (a, b) with the smallest
-    |x - a| + dist(a, b) + |b - goal| (first minimum in row-major order) over the free
-    segments x -> a and b -> goal, and heads for a. Returns aim (N, 2) (the goal, or node
-    a), length (N,) m (|goal - x|, or that path's length) and blocked (N,) bool; a robot
-    with no free path keeps its straight line; no node: nobody is blocked. A robot
-    within ``capture`` m of node a heads instead for the next node of its path
-    (:func:`next_node`), or for its goal when a is the path's last node.
+    min(clearance, c(x), c(goal)), :func:`line_clear`) takes the node pair (a, b) with
+    the smallest |x - a| + dist(a, b) + |b - goal| (first minimum in row-major order)
+    over the free segments x -> a and b -> goal, and heads for a. Only the segments of
+    the pairs that could still be the shortest are checked (:func:`best_path`). Returns
+    aim (N, 2) (the goal, or node a), length (N,) m (|goal - x|, or that path's length)
+    and blocked (N,) bool; a robot with no free path keeps its straight line; no node:
+    nobody is blocked. A robot within ``capture`` m of node a heads instead for the next
+    node of its path (:func:`next_node`), or for its goal when a is the path's last node.
     """
     n = xy.shape[0]
     v = nodes.shape[0]
@@ -166,76 +224,45 @@ def detour(
     blocked = np.zeros(n, dtype=np.bool_)
     if v == 0 or n == 0:
         return aim, length, blocked
-    c_x = lookup(xy, origin, index, tiles, cell)
-    c_g = lookup(goal, origin, index, tiles, cell)
-    steps = sample_count(np.max(length), cell)
-    idx = np.empty(n, dtype=np.intp)
-    nb = 0
+    d_x = np.empty(v)
+    d_g = np.empty(v)
+    free_x = np.empty(v, np.int8)
+    free_g = np.empty(v, np.int8)
     for r in range(n):
-        need = min(clearance, min(c_x[r], c_g[r]))
-        free = segment_clear(
-            xy[r, 0],
-            xy[r, 1],
-            goal[r, 0],
-            goal[r, 1],
-            steps,
-            need - tol,
-            origin,
-            index,
-            tiles,
-            cell,
-        )
-        if not free:
-            idx[nb] = r
-            nb += 1
-    if nb == 0:
-        return aim, length, blocked
-    # distances robot -> node and node -> goal of the blocked robots, and the batches'
-    # sample counts (numpy samples the (B, V) batches x -> nodes and nodes -> goal)
-    d_x = np.empty((nb, v))
-    d_g = np.empty((nb, v))
-    for b in range(nb):
-        r = idx[b]
+        xr, yr, gxr, gyr = xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1]
+        c_x = lookup_point(xr, yr, origin, index, tiles, cell)
+        c_g = lookup_point(gxr, gyr, origin, index, tiles, cell)
+        need = min(clearance, min(c_x, c_g))
+        if line_clear(xr, yr, gxr, gyr, need - tol, origin, index, tiles, cell):
+            continue
+        need_x = min(clearance, c_x) - tol
+        need_g = min(clearance, c_g) - tol
         for a in range(v):
-            dx = nodes[a, 0] - xy[r, 0]
-            dy = nodes[a, 1] - xy[r, 1]
-            d_x[b, a] = math.sqrt(dx * dx + dy * dy)
-            gx = goal[r, 0] - nodes[a, 0]
-            gy = goal[r, 1] - nodes[a, 1]
-            d_g[b, a] = math.sqrt(gx * gx + gy * gy)
-    steps_x = sample_count(np.max(d_x), cell)
-    steps_g = sample_count(np.max(d_g), cell)
-    for b in range(nb):
-        r = idx[b]
-        need_x = min(clearance, c_x[r]) - tol
-        need_g = min(clearance, c_g[r]) - tol
-        for a in range(v):
-            nx, ny = nodes[a, 0], nodes[a, 1]
-            if not segment_clear(
-                xy[r, 0], xy[r, 1], nx, ny, steps_x, need_x, origin, index, tiles, cell
-            ):
-                d_x[b, a] = np.inf
-            if not segment_clear(
-                nx, ny, goal[r, 0], goal[r, 1], steps_g, need_g, origin, index, tiles, cell
-            ):
-                d_g[b, a] = np.inf
-        best = np.inf
-        first = 0
-        last = 0
-        for a in range(v):
-            for c in range(v):
-                tot = d_x[b, a] + dist[a, c] + d_g[b, c]
-                if (a == 0 and c == 0) or tot < best:
-                    best = tot
-                    first = a
-                    last = c
+            d_x[a] = math.sqrt((nodes[a, 0] - xr) ** 2 + (nodes[a, 1] - yr) ** 2)
+            d_g[a] = math.sqrt((gxr - nodes[a, 0]) ** 2 + (gyr - nodes[a, 1]) ** 2)
+        free_x[:] = -1
+        free_g[:] = -1
+        while True:
+            first, last, best = best_path(d_x, d_g, dist, free_x, free_g)
+            if not np.isfinite(best):
+                break
+            if free_x[first] < 0:
+                ok = line_clear(xr, yr, nodes[first, 0], nodes[first, 1], need_x, origin,
+                                index, tiles, cell)  # fmt: skip
+                free_x[first] = 1 if ok else 0
+            if free_g[last] < 0:
+                ok = line_clear(nodes[last, 0], nodes[last, 1], gxr, gyr, need_g, origin,
+                                index, tiles, cell)  # fmt: skip
+                free_g[last] = 1 if ok else 0
+            if free_x[first] == 1 and free_g[last] == 1:
+                break
         if np.isfinite(best):
             aim[r, 0] = nodes[first, 0]
             aim[r, 1] = nodes[first, 1]
-            if d_x[b, first] < capture:
+            if d_x[first] < capture:
                 if first == last:
-                    aim[r, 0] = goal[r, 0]
-                    aim[r, 1] = goal[r, 1]
+                    aim[r, 0] = gxr
+                    aim[r, 1] = gyr
                 else:
                     h = next_node(nodes, dist, first, last)
                     aim[r, 0] = nodes[h, 0]
