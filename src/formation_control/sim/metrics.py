@@ -114,7 +114,9 @@ def error_stats(
     return out
 
 
-def passing_time(result: SimResult, setup: Setup, near: float = 1.0) -> float | None:
+def passing_time(
+    result: SimResult, setup: Setup, near: float = 1.0, clear: Array | None = None
+) -> float | None:
     """When the last robot has passed the last obstacle it came close to, s.
 
     Robot i has passed obstacle k at time t when its whole footprint lies beyond the
@@ -124,7 +126,8 @@ def passing_time(result: SimResult, setup: Setup, near: float = 1.0) -> float | 
     count, and only samples with the body within ``near`` (m) of the obstacle are
     examined, so a later turn of the path cannot make an obstacle "ahead" again.
     Returns the sample time just after the last not-yet-passed sample, or None when no
-    robot came within the passing radius.
+    robot came within the passing radius. ``clear``: the run's
+    :func:`~formation_control.sim.clearances.robot_obstacle_pairs`, when already computed.
     """
     t = result.t
     k = len(setup.obstacles)
@@ -141,7 +144,8 @@ def passing_time(result: SimResult, setup: Setup, near: float = 1.0) -> float | 
     obs_v = setup.obstacles.vertices  # (K, V, 2)
     obs_max = np.einsum("kvd,tnd->tnkv", obs_v, hv).max(axis=3) + setup.obstacles.radius
     passed = rob_min[:, :, None] > obs_max  # (T+1, N, K)
-    clear = robot_obstacle_pairs(result, setup)  # (T+1, N, K)
+    if clear is None:
+        clear = robot_obstacle_pairs(result, setup)  # (T+1, N, K)
     close = np.any(clear < setup.passing_radius, axis=0)  # (N, K)
     if not np.any(close):
         return None
@@ -251,10 +255,10 @@ def summarize(
     t = np.asarray(result.t, dtype=np.float64)
     err = tracking_error(result)
     rr = min_robot_clearance(result, setup)
-    ro_robot = robot_obstacle_clearance(result, setup)
-    ro = ro_robot.min(axis=1) if ro_robot.shape[1] else np.full(t.shape, np.inf)
+    ro_pairs = robot_obstacle_pairs(result, setup)  # (T+1, N, K), once for both uses
+    ro = ro_pairs.min(axis=(1, 2)) if ro_pairs.size else np.full(t.shape, np.inf)
     stats = error_stats(err, t, setup.steady_windows)
-    t_pass = passing_time(result, setup)
+    t_pass = passing_time(result, setup, clear=ro_pairs)
     rec = recovery_time(err, t, t_pass, setup.recovery_threshold)
     limits = limit_violations(result, setup, _sample_dt(t))
 

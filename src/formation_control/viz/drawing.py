@@ -7,8 +7,11 @@ Lengths are in metres.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import Collection, EllipseCollection, LineCollection, PolyCollection
 from matplotlib.patches import Circle, Polygon
 from numpy.typing import NDArray
 
@@ -89,40 +92,28 @@ def draw_robots(
     colours: list[tuple[float, float, float, float]],
     alpha: float,
 ) -> None:
+    """Every robot's footprint at sample k (one collection of polygons, or of circles for
+    round robots) and a black heading tick from its centre to its front."""
     rb = setup.robot
-    corners = rect_vertices(result.xy[k], result.theta[k], rb.length, rb.width)  # (N, 4, 2)
-    heading = np.stack([np.cos(result.theta[k]), np.sin(result.theta[k])], axis=1)
-    for i in range(setup.n):
-        if rb.radius > 0 and rb.length == 0 and rb.width == 0:
-            patch: Polygon | Circle = Circle(
-                tuple(result.xy[k, i]),
-                rb.radius,
-                facecolor=colours[i],
-                edgecolor=colours[i],
-                alpha=alpha,
-                lw=1.0,
-                zorder=4,
-            )
-        else:
-            patch = Polygon(
-                corners[i],
-                closed=True,
-                facecolor=colours[i],
-                edgecolor=colours[i],
-                alpha=alpha,
-                lw=1.0,
-                zorder=4,
-            )
-        ax.add_patch(patch)
-        tip = result.xy[k, i] + (0.5 * rb.length + rb.radius) * heading[i]
-        ax.plot(
-            [result.xy[k, i, 0], tip[0]],
-            [result.xy[k, i, 1], tip[1]],
-            color="black",
-            lw=1.0,
-            alpha=min(1.0, alpha + 0.2),
-            zorder=5,
-        )
+    xy, theta = result.xy[k], result.theta[k]
+    style: dict[str, Any] = dict(
+        facecolors=colours, edgecolors=colours, alpha=alpha, linewidths=1.0, zorder=4
+    )
+    if rb.radius > 0 and rb.length == 0 and rb.width == 0:
+        bodies: Collection = EllipseCollection(
+            2.0 * rb.radius, 2.0 * rb.radius, 0.0, units="xy", offsets=xy,
+            offset_transform=ax.transData, **style,
+        )  # fmt: skip
+    else:
+        bodies = PolyCollection(list(rect_vertices(xy, theta, rb.length, rb.width)), **style)
+    ax.add_collection(bodies)
+    heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    tip = xy + (0.5 * rb.length + rb.radius) * heading
+    ticks = LineCollection(
+        list(np.stack([xy, tip], axis=1)), colors="black", linewidths=1.0,
+        alpha=min(1.0, alpha + 0.2), zorder=5,
+    )  # fmt: skip
+    ax.add_collection(ticks)
 
 
 def draw_formation(ax: Axes, setup: Setup, result: SimResult, k: int, alpha: float) -> None:
@@ -146,8 +137,11 @@ def draw_formation(ax: Axes, setup: Setup, result: SimResult, k: int, alpha: flo
 def draw_tracks(
     ax: Axes, result: SimResult, colours: list[tuple[float, float, float, float]], lw: float
 ) -> None:
-    for i in range(result.xy.shape[1]):
-        ax.plot(result.xy[:, i, 0], result.xy[:, i, 1], color=colours[i], lw=lw, zorder=1)
+    """Every robot's path over the run, one collection of N polylines."""
+    paths = np.ascontiguousarray(np.swapaxes(result.xy, 0, 1))  # (N, T, 2)
+    ax.add_collection(LineCollection(list(paths), colors=colours, linewidths=lw, zorder=1))
+    ax.update_datalim(result.xy.reshape(-1, 2))
+    ax.autoscale_view()
 
 
 def snapshot_step(result: SimResult) -> int:
