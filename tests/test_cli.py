@@ -241,7 +241,7 @@ def test_plots_without_obstacles(tmp_path, make_setup, make_result):
     xy[:, 0, 0] = np.linspace(0.0, 1.0, n_t)
     setup = make_setup(1)
     result = make_result(xy)
-    ks, labels = plots.panel_times(setup, result)
-    assert ks == [5, 10, 15] and labels == ["", "", ""]
+    ks, labels, focus = plots.panel_times(setup, result)
+    assert ks == [5, 10, 15] and labels == ["", "", ""] and focus == 0
     assert plots.plot_trajectory(setup, result, tmp_path / "t.png").stat().st_size > 0
     assert plots.plot_errors(setup, result, tmp_path / "e.png").stat().st_size > 0

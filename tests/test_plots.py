@@ -85,3 +85,25 @@ def test_a_large_fleet_gets_one_legend_entry(make_setup, make_result):
         names = [t.get_text() for t in fig.legends[0].get_texts()]
         assert names.count("robots 1-20 (colour by number, dark to light)") == 1
         assert not [x for x in names if x.startswith("robot ")]
+
+
+def test_a_large_fleet_s_close_ups_follow_the_robot_closest_to_an_obstacle(
+    make_setup, make_result
+) -> None:
+    from formation_control import geometry
+
+    # 60 robots in a 6 x 10 grid, 1 m apart, drifting +x by 0.5 m; a disc beside
+    # robot 17 (row 1, column 7) at the end of the run (gap 0.3 m): the close-ups follow it
+    n, n_t = 60, 11
+    grid = np.stack(np.meshgrid(np.arange(10.0), np.arange(6.0)), axis=-1).reshape(-1, 2)
+    xy = grid[None] + np.linspace(0.0, 0.5, n_t)[:, None, None] * np.array([1.0, 0.0])
+    setup = make_setup(n, obstacles=geometry.circle((7.65, 1.45), 0.05))
+    setup = replace(setup, group=np.arange(n, dtype=np.intp) // 4)
+    ks, labels, focus = plots.panel_times(setup, make_result(xy))
+    assert ks[1] == n_t - 1 and focus == 17
+    fig = plots.trajectory_figure(setup, make_result(xy))
+    for ax, k in zip(fig.axes[1:4], ks, strict=True):
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        assert x1 - x0 < plots.CLOSE_UP_SIDE + 1.0 and y1 - y0 < plots.CLOSE_UP_SIDE + 1.0
+        assert x0 < xy[k, 17, 0] < x1 and y0 < xy[k, 17, 1] < y1

@@ -117,11 +117,18 @@ def draw_robots(
 
 
 def draw_formation(ax: Axes, setup: Setup, result: SimResult, k: int, alpha: float) -> None:
-    order = formation.outline_order(setup.offsets)
-    ring = result.slot_xy[k, order]
-    if ring.shape[0] >= 3:
-        ring = np.vstack([ring, ring[:1]])
-    ax.plot(ring[:, 0], ring[:, 1], ls="--", color="black", lw=1.0, alpha=alpha, zorder=3)
+    """Every formation's outline (its slots' convex hull, dashed) and its slots (+) at
+    sample k: one collection of outlines, one marker line."""
+    rings = []
+    for g in np.unique(setup.group):
+        members = np.flatnonzero(setup.group == g)
+        ring = result.slot_xy[k, members[formation.outline_order(setup.offsets[members])]]
+        rings.append(np.vstack([ring, ring[:1]]) if ring.shape[0] >= 3 else ring)
+    ax.add_collection(
+        LineCollection(
+            rings, linestyles="--", colors="black", linewidths=1.0, alpha=alpha, zorder=3
+        )  # fmt: skip
+    )
     ax.plot(
         result.slot_xy[k, :, 0],
         result.slot_xy[k, :, 1],

@@ -62,22 +62,34 @@ def _save(fig: Figure, path: str | Path) -> Path:
 # ----------------------------------------------------------------------- panel choice
 
 
-def panel_times(setup: Setup, result: SimResult) -> tuple[list[int], list[str]]:
-    """Sample indices and labels of the three trajectory panels.
+LARGE_FLEET = 40
+"""Above this many robots a close-up shows a square of :data:`CLOSE_UP_SIDE` round one
+robot (the one closest to an obstacle), not the whole fleet."""
+CLOSE_UP_SIDE = 8.0
+"""m: the side of a large fleet's close-up."""
+
+
+def panel_times(setup: Setup, result: SimResult) -> tuple[list[int], list[str], int]:
+    """Sample indices and labels of the three trajectory panels, and the robot a large
+    fleet's close-ups follow.
 
     With obstacles: the sample of minimum robot-obstacle clearance ("at the obstacle") and
     the samples a third of the way from the start to it ("before") and from it to the end
-    ("after").  Without obstacles: samples at 1/4, 1/2 and 3/4 of the run.
+    ("after"); the robot is the one of that minimum. Without obstacles: samples at 1/4,
+    1/2 and 3/4 of the run, and the robot nearest the fleet's centre at the middle one.
     """
     n_t = result.t.shape[0]
     last = max(n_t - 1, 0)
     if len(setup.obstacles) and setup.n:
-        ro = metrics.robot_obstacle_clearance(result, setup).min(axis=1)
-        k = int(np.argmin(ro))
+        ro = metrics.robot_obstacle_clearance(result, setup)
+        k = int(np.argmin(ro.min(axis=1)))
         ks = [round(k - k / 3.0), k, round(k + (last - k) / 3.0)]
-        return ks, ["before the obstacle", "at the obstacle", "after the obstacle"]
+        robot = int(np.argmin(ro[k]))
+        return ks, ["before the obstacle", "at the obstacle", "after the obstacle"], robot
     ks = [round(last * f) for f in (0.25, 0.5, 0.75)]
-    return ks, ["", "", ""]
+    xy = result.xy[ks[1]] if setup.n else np.zeros((1, 2))
+    robot = int(np.argmin(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
+    return ks, ["", "", ""], robot
 
 
 # ------------------------------------------------------------------------ trajectory
@@ -100,7 +112,7 @@ def trajectory_figure(setup: Setup, result: SimResult) -> Figure:
     """
     n = setup.n
     colours = robot_colours(n)
-    ks, labels = panel_times(setup, result)
+    ks, labels, focus = panel_times(setup, result)
     step = snapshot_step(result)
     rb = setup.robot
 
@@ -161,8 +173,12 @@ def trajectory_figure(setup: Setup, result: SimResult) -> Figure:
                 draw_formation(ax, setup, result, j, alpha=0.25)
         draw_robots(ax, setup, result, k, colours, alpha=0.9)
         draw_formation(ax, setup, result, k, alpha=0.9)
-        pts_k = np.vstack([result.xy[[*shown, k]].reshape(-1, 2), result.slot_xy[k]])
-        pts_k = np.vstack([pts_k, *nearby_obstacle_corners(setup.obstacles, pts_k, 0.3)])
+        if n > LARGE_FLEET:  # a square round one robot
+            half = 0.5 * CLOSE_UP_SIDE
+            pts_k = result.xy[k, focus] + np.array([[-half, -half], [half, half]])
+        else:
+            pts_k = np.vstack([result.xy[[*shown, k]].reshape(-1, 2), result.slot_xy[k]])
+            pts_k = np.vstack([pts_k, *nearby_obstacle_corners(setup.obstacles, pts_k, 0.3)])
         set_window(ax, window(pts_k, margin, 1.0))
         when = f"t = {result.t[k]:.1f} s"
         ax.set_title(f"{label}, {when}" if label else when, fontsize=10)
