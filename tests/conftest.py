@@ -19,6 +19,16 @@ from formation_control.sim.noise import IDEAL  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult  # noqa: E402
 
+REALTIME_MODULES = {"test_runtime_zenoh", "test_runtime_restart", "test_runtime_ros2_bridge"}
+"""Test modules whose processes keep 20 Hz on the wall clock: marked ``realtime``, so that
+``make test`` runs them on their own after the parallel run of the rest."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.stem in REALTIME_MODULES:
+            item.add_marker(pytest.mark.realtime)
+
 
 def tiny_setup(
     n: int,
