@@ -2,6 +2,7 @@
 leaders whose slots the robots track (:mod:`.leader`, the virtual robots of eq. 1)."""
 
 from formation_control.formation.shapes import (
+    ALONG_PATH,
     SHAPES,
     circle,
     column,
@@ -10,11 +11,13 @@ from formation_control.formation.shapes import (
     outline_order,
     pair_rest_lengths,
     quadrilateral,
+    trail,
     triangle,
     wedge,
 )
 
 __all__ = [
+    "ALONG_PATH",
     "SHAPES",
     "circle",
     "column",
@@ -23,6 +26,7 @@ __all__ = [
     "outline_order",
     "pair_rest_lengths",
     "quadrilateral",
+    "trail",
     "triangle",
     "wedge",
 ]

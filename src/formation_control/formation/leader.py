@@ -17,13 +17,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.formation.path import curve_at, path_slot
 from formation_control.model.state import SlotTargets
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
-
-STRAIGHT_CURVATURE = 1e-12
-"""1/m: a path segment with |curvature| below this is a straight line."""
 
 
 @dataclass(frozen=True)
@@ -210,32 +208,13 @@ def leader_at(
     t: float, g: int, p0: Array, h0: Array, kappa: Array, s0: Array, prof: Array, count: Index
 ) -> tuple[float, float, float, float, float, float]:
     """Leader g at time t (s): its :func:`trapezoid` arc length s, clipped to [0, total],
-    falls on segment k (the last whose start s0[g, k] <= s, at least 0, at most
-    count[g] - 1); u = s - s0[g, k] along it from p0[g, k] (m) with start heading
-    h0[g, k] (rad) and curvature kappa[g, k] (1/m):
-    h = h0 + kappa u; p = p0 + (sin h - sin h0, -(cos h - cos h0)) / kappa, or
-    p0 + u (cos h0, sin h0) where |kappa| < STRAIGHT_CURVATURE.
+    gives the point (x, y), heading h and curvature kappa of :func:`.path.curve_at`.
     Tables as in :class:`LeaderSet`. Returns (x, y, h, speed, accel, kappa)."""
     pr = prof[g]
     s, spd, acc = trapezoid(t, pr[0], pr[1], pr[2], pr[3], pr[4], pr[5], pr[6], pr[7])
     s = min(max(s, 0.0), pr[7])
-    k = -1
-    for q in range(count[g]):  # segment starts are sorted
-        if s0[g, q] <= s:
-            k = q
-        else:
-            break
-    k = min(max(k, 0), count[g] - 1)
-    u = s - s0[g, k]
-    kap = kappa[g, k]
-    hh0 = h0[g, k]
-    h = hh0 + kap * u
-    if abs(kap) < STRAIGHT_CURVATURE:
-        dx, dy = u * math.cos(hh0), u * math.sin(hh0)
-    else:
-        dx = (math.sin(h) - math.sin(hh0)) / kap
-        dy = -(math.cos(h) - math.cos(hh0)) / kap
-    return p0[g, k, 0] + dx, p0[g, k, 1] + dy, h, spd, acc, kap
+    x, y, h, kap = curve_at(s, g, p0, h0, kappa, s0, count)
+    return x, y, h, spd, acc, kap
 
 
 @njit(cache=True, error_model="numpy")
@@ -313,6 +292,7 @@ def slot_arrays(
     count: Index,
     group: Index,
     offsets: Array,
+    follow: NDArray[np.bool_],
     xy: Array,
     vel: Array,
     acc: Array,
@@ -321,13 +301,15 @@ def slot_arrays(
 ) -> None:
     """Slots of N robots at time t (s) (the fleet function of :func:`slot_targets`):
     robot i is :func:`rigid_slot` at offsets[i] (N, 2) of leader group[i] (N,)
-    (:func:`leader_at`, once per leader). Tables as in :class:`LeaderSet`.
+    (:func:`leader_at`, once per leader), or, where follow[i] (N,), the
+    :func:`.path.path_slot` at offsets[i] = (along, across) along that leader's path.
+    Tables as in :class:`LeaderSet`.
     Writes xy (N, 2) m, vel (N, 2) m/s, acc (N, 2) m/s^2, heading (N,) rad and
     rate (N,) rad/s into the arrays given (allocated by the caller: cheaper than
     returning new arrays to Python). A group index outside the leaders raises
     IndexError."""
-    if offsets.shape[0] != group.shape[0]:
-        raise ValueError("slot_targets: group (N,) and offsets (N, 2) differ in N")
+    if offsets.shape[0] != group.shape[0] or follow.shape[0] != group.shape[0]:
+        raise ValueError("slot_targets: group (N,), offsets (N, 2) and follow (N,) differ in N")
     g_n = prof.shape[0]
     lead = np.empty((g_n, 6))
     for g in range(g_n):
@@ -339,6 +321,15 @@ def slot_arrays(
         if g < 0 or g >= g_n:
             raise IndexError("slot_targets: group index outside the leaders")
         ld = lead[g]
+        if follow[i]:
+            pr = prof[g]
+            s = trapezoid(t, pr[0], pr[1], pr[2], pr[3], pr[4], pr[5], pr[6], pr[7])[0]
+            s = min(max(s, 0.0), pr[7])
+            xy[i, 0], xy[i, 1], vel[i, 0], vel[i, 1], acc[i, 0], acc[i, 1], h, w = path_slot(
+                s, ld[3], ld[4], offsets[i, 0], offsets[i, 1], g, p0, h0, kappa, s0, count
+            )
+            heading[i], rate[i] = h, w
+            continue
         xy[i, 0], xy[i, 1], vel[i, 0], vel[i, 1], acc[i, 0], acc[i, 1], rate[i] = rigid_slot(
             ld[0], ld[1], ld[2], ld[3], ld[4], ld[5], offsets[i, 0], offsets[i, 1]
         )
@@ -394,7 +385,11 @@ def _as(a: object, dtype: type, ndim: int) -> np.ndarray:
 
 
 def slot_targets(
-    leaders: list[PolylineLeader] | LeaderSet, group: NDArray[np.intp], offsets: Array, t: float
+    leaders: list[PolylineLeader] | LeaderSet,
+    group: NDArray[np.intp],
+    offsets: Array,
+    t: float,
+    follow: NDArray[np.bool_] | None = None,
 ) -> SlotTargets:
     """Slots of N robots at time t: robot i rides at ``offsets[i]`` (leader frame) of leader
     ``group[i]``.
@@ -404,8 +399,10 @@ def slot_targets(
     slot = p + R(psi) o; vel = s t + psi_dot R(psi) J o;
     acc = a t + s^2 kappa n + psi_ddot R(psi) J o - psi_dot^2 R(psi) o,
     with t, n the path tangent and normal and J the 90-degree rotation
-    (:func:`rigid_slot`). ``leaders`` may be a :class:`LeaderSet` (built once: large
-    fleets, every tick) or a list (a LeaderSet is built for the call).
+    (:func:`rigid_slot`). Robots with ``follow[i]`` (N,) bool (default: none) ride
+    along the leader's path instead (:func:`.path.path_slot`). ``leaders`` may be a
+    :class:`LeaderSet` (built once: large fleets, every tick) or a list (a LeaderSet is
+    built for the call).
     Shapes: group (N,), offsets (N, 2); returns (N, ...) arrays.
     """
     ls = leaders if isinstance(leaders, LeaderSet) else LeaderSet(list(leaders))
@@ -423,6 +420,7 @@ def slot_targets(
         ls._count,
         grp,
         _as(offsets, np.float64, 2),
+        np.zeros(n, np.bool_) if follow is None else np.ascontiguousarray(follow, np.bool_),
         xy,
         vel,
         acc,

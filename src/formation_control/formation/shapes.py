@@ -42,6 +42,12 @@ def column(n: int, spacing: float = 0.40) -> Array:
     return np.stack([-np.arange(n) * spacing, np.zeros(n)], axis=1)
 
 
+def trail(n: int, spacing: float = 0.60) -> Array:
+    """``n`` robots in file behind the leader along the path it drove: robot k (from 1)
+    at arc length k * spacing back (the offsets are measured along the path)."""
+    return np.stack([-np.arange(1, n + 1) * spacing, np.zeros(n)], axis=1)
+
+
 def wedge(n: int, spacing: float = 0.40, angle_deg: float = 45.0) -> Array:
     """A V opening backwards: robot 0 at the tip, then alternating left/right arms."""
     k = (np.arange(n) + 1) // 2
@@ -75,7 +81,11 @@ SHAPES: dict[str, Callable[..., Array]] = {
     "column": column,
     "wedge": wedge,
     "circle": circle,
+    "trail": trail,
 }
+
+ALONG_PATH = frozenset({"trail"})
+"""Shapes whose offsets are measured along the leader's driven path unless told otherwise."""
 
 
 def outline_order(offsets: Array) -> NDArray[np.intp]:

@@ -94,6 +94,7 @@ class ControllerNode:
         self.points: deque[tuple[float, np.ndarray]] = deque()
         self.sensed = geometry.empty_shapes()
         self.active: tuple[int, ...] = ()
+        self.track = setup.new_track()  # robot leaders: filtered heading, driven path
         self.ctrl: FleetController | None = None
         self.memory: ControllerMemory | None = None
         self._obstacles: tuple[tuple[int, ...], geometry.Shapes] | None = None
@@ -198,7 +199,7 @@ class ControllerNode:
         if idx.size == 0:
             return
         t = k * self.dt
-        slots_all = setup.slots(t, state)
+        slots_all = setup.slots(t, state, self.track)
         obstacles = self._world(t, state, lost)
         mine = FleetState(state.xy[idx], state.theta[idx], state.v[idx], state.omega[idx])
         slots = take(slots_all, idx)

@@ -176,6 +176,7 @@ def assemble(
             offsets_g = offsets_g[nearest_assignment(xy[members], slot_xy[members])]
         offsets_parts.append(offsets_g)
     offsets = np.concatenate(offsets_parts)
+    follow = np.repeat([form.follows_path() for _, form, _ in groups], counts).astype(np.bool_)
 
     if duration < params.dt:
         bad(
@@ -208,6 +209,8 @@ def assemble(
         paper_table={k: list(v) for k, v in m.paper_table.items()},
         leader_robots=lead,
         sensors=scenario.sensors.suite(),
+        follow=follow if follow.any() else None,
+        heading_filters=tuple(ld.heading_filter_core() for _, _, ld in groups) if lead else (),
     )
     return (setup, params, scenario.seed), []
 

@@ -5,11 +5,16 @@
     formation: {type: triangle, side: 0.40}           # any shape of formation.SHAPES
     formation: {type: line, spacing: 0.5, assignment: nearest}
     formation: {type: custom, offsets: [[0.2, 0.2], [0.2, -0.2], [-0.35, 0.0]]}
+    formation: {type: trail, spacing: 0.6}            # robot k at k * 0.6 m back along the path
+    formation: {type: wedge, follow: path}            # offsets along and across the path
 
 One model per shape of :data:`formation_control.formation.SHAPES`, its fields taken
 from the shape function's keyword arguments and their defaults (``n`` is the robot
 count).  ``assignment: nearest`` gives robot i the slot that minimises the total
 distance from the robots' start poses to their slots (Hungarian method).
+``follow: path`` measures each offset (along, across) along the path the leader drove
+(:mod:`formation_control.formation.path`) instead of in the leader's frame; ``trail``
+does so unless ``follow: frame``.
 """
 
 from __future__ import annotations
@@ -49,6 +54,18 @@ class FormationBase(Spec):
         description="fixed: robot i takes slot i; nearest: slots assigned to minimise the "
         "total distance from the start poses (only with initial poses not on the slots)",
     )
+    follow: Literal["frame", "path"] | None = Field(
+        default=None,
+        description="frame: offsets (x forward, y left) in the leader's frame, rigid; path: "
+        "offset x measured along the path the leader drove (behind it: x < 0) and y across "
+        "it, so the formation bends with the path; null: path for trail, frame otherwise",
+    )
+
+    def follows_path(self) -> bool:
+        """Whether the offsets are measured along the leader's driven path."""
+        if self.follow is None:
+            return self.type in formation.ALONG_PATH
+        return self.follow == "path"
 
     def slot_offsets(self, n: int) -> Array:
         """(K, 2) offsets for a fleet of n robots (K may differ from n: a consistency

@@ -7,7 +7,9 @@
 
 ``waypoints`` builds a :class:`formation_control.formation.leader.PolylineLeader`;
 ``robot`` makes robot ``robot`` (0-based index) track that path on its slot while the
-others keep their offsets from that robot's actual pose (``Setup.leader_robots``).
+others keep their offsets from that robot's actual pose (``Setup.leader_robots``), in
+the frame of that robot's filtered path heading (``heading_filter:``,
+:mod:`formation_control.formation.track`).
 The defaults are :class:`~formation_control.formation.leader.PolylineLeader`'s.
 """
 
@@ -15,14 +17,15 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, field_validator
 
 from formation_control.formation.leader import PolylineLeader
+from formation_control.formation.track import HeadingFilter
 from formation_control.model import MIN_LIMIT
-from formation_control.scenario.base import Point, Spec
-from formation_control.scenario.fields import field
+from formation_control.scenario.base import Point, Spec, generated
+from formation_control.scenario.fields import field, param_fields, values
 from formation_control.scenario.limits import MAX_ACCEL, MAX_COORD, MAX_SPEED, MAX_TIME
 from formation_control.scenario.registry import Registry
 
@@ -89,6 +92,27 @@ class LeaderBase(Spec):
         """``Setup.leader_robots``: () for a virtual leader."""
         return ()
 
+    def heading_filter_core(self) -> HeadingFilter:
+        """The filter of a robot leader's path heading (the defaults for a virtual one)."""
+        return HeadingFilter()
+
+
+class _HeadingFilter(Spec):
+    def core(self) -> HeadingFilter:
+        return HeadingFilter(**values(self, HeadingFilter))
+
+
+if TYPE_CHECKING:
+    HeadingFilterSpec = _HeadingFilter
+else:
+    HeadingFilterSpec = generated(
+        "HeadingFilterSpec",
+        _HeadingFilter,
+        "How the formation's frame follows a robot leader: its path heading, low-pass "
+        "filtered over the distance driven and held at rest.",
+        param_fields(HeadingFilter),
+    )
+
 
 @LEADERS.register
 class WaypointLeader(LeaderBase):
@@ -103,6 +127,13 @@ class RobotLeader(LeaderBase):
 
     type: Literal["robot"]
     robot: int = Field(ge=0, description="index of the leading robot (0-based)")
+    heading_filter: HeadingFilterSpec = Field(
+        default_factory=lambda: HeadingFilterSpec(),
+        description="the formation's frame: the leading robot's filtered path heading",
+    )
 
     def leader_robots(self) -> tuple[int, ...]:
         return (self.robot,)
+
+    def heading_filter_core(self) -> HeadingFilter:
+        return self.heading_filter.core()

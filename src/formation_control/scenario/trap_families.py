@@ -33,6 +33,9 @@ Families (:data:`FAMILIES`), 0.30 x 0.30 m robots, leaders at 0.12 m/s, platform
 ``clutter``
     a random field of discs and rectangles covering 8 % of a 10 x 4 m strip
     (:func:`clutter_obstacles`, seed 0), start and goal areas kept clear.
+``slalom``
+    a trail of 4 (0.6 m apart along the path) weaving round four posts of radius 0.2 m,
+    a U-turn of radius 0.6 m round each.
 
 Scoring (:func:`evaluate`; distances in m, times in s):
 
@@ -91,6 +94,7 @@ FAMILIES: dict[str, tuple[str, ...]] = {
     "head_on": ("head_on_3", "head_on_5"),
     "antipodal": ("antipodal_8", "antipodal_16", "antipodal_32"),
     "clutter": ("clutter_3", "clutter_5"),
+    "slalom": ("slalom_4",),
 }
 """Family -> names of its scenarios (loadable by :func:`trial_setup` and the scenario
 library), fewest robots first."""

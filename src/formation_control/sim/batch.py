@@ -60,6 +60,7 @@ def batchable(setups: Sequence[Setup]) -> str:
             and s.leader_robots == a.leader_robots
             and (s.leaders is a.leaders or _same_leaders(s, a))
         )
+        same = same and np.array_equal(s.follow_mask, a.follow_mask)
         if not (same and np.array_equal(s.offsets, a.offsets) and np.array_equal(s.group, a.group)):
             return "set-ups that differ in more than start poses and obstacles"
     return ""
@@ -205,7 +206,7 @@ def run_scenes(
     k1: int,
     dt: float,
     cfg: np.ndarray,
-    leaders: tuple[Array, Array, Array, Array, Array, NDArray[np.intp]],
+    leaders: tuple[Array, Array, Array, Array, Array, NDArray[np.intp], NDArray[np.bool_]],
     offsets: Array,
     group: NDArray[np.intp],
     state: tuple[Array, Array, Array, Array],
@@ -228,7 +229,7 @@ def run_scenes(
 ) -> None:
     """Ticks k0 .. k1 - 1 of B scenes (the loop of ``Simulation.step``): the slots at t = k
     dt (:func:`~formation_control.formation.leader.slot_arrays` of the leader tables
-    ``leaders`` = (p0, h0, kappa, s0, prof, count)), :func:`control_scenes`,
+    ``leaders`` = (p0, h0, kappa, s0, prof, count, follow)), :func:`control_scenes`,
     :func:`record_scenes`, :func:`advance_scenes`, then :func:`sample_scenes` at k + 1
     (and at 0 first when k0 is 0). state = (xy, theta, v, omega) (B, N, ...) and
     measured = (xy, theta) are updated in place; memory holds two buffer sets
@@ -236,7 +237,7 @@ def run_scenes(
     switches = (slot exchange, estimator); noise = (position, heading, wheel sigma);
     robot = (accel_max, wheel_speed_max, wheel_base, axle_offset); rec = (xy, theta, v,
     omega, left, right, slot_xy, measured xy, measured theta) (B, T+1, N, ...)."""
-    p0, h0, kappa, s0, prof, count = leaders
+    p0, h0, kappa, s0, prof, count, follow = leaders
     xy, theta, v, omega = state
     xy_m, th_m = measured
     m1, m2, i8, fl, asg = memory
@@ -246,7 +247,7 @@ def run_scenes(
     n = offsets.shape[0]
     sl_xy, sl_vel, sl_acc = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
     sl_head, sl_rate = np.empty(n), np.empty(n)
-    args_slots = (p0, h0, kappa, s0, prof, count, group, offsets)
+    args_slots = (p0, h0, kappa, s0, prof, count, group, offsets, follow)
     if k0 == 0:
         slot_arrays(0.0, *args_slots, sl_xy, sl_vel, sl_acc, sl_head, sl_rate)
         sample_scenes(
@@ -337,7 +338,7 @@ def simulate_batch(
         )
         roads.append(ctrl.road_tables(obs))
     ls = a.leader_set
-    leaders = (ls._p0, ls._h0, ls._kappa, ls._s0, ls._prof, ls._count)
+    leaders = (ls._p0, ls._h0, ls._kappa, ls._s0, ls._prof, ls._count, a.follow_mask)
     rec = tuple(np.empty((nb, steps + 1, n)) for _ in range(6))
     rec2 = tuple(np.empty((nb, steps + 1, n, 2)) for _ in range(3))
     r_th, r_v, r_w, r_left, r_right, r_mth = rec

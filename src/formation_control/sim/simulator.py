@@ -169,6 +169,9 @@ class Simulation:
         self._sonar = np.zeros((steps + 1, n, ring.count)) if ring is not None else None
         self._rec = rec
         self._slot_index: Index | None = None  # the slot each robot tracks (reassignment)
+        # robot leaders: what the recorded slots (true poses) and the controller
+        # (measured poses) remember of each leader's heading and path
+        self._track_true, self._track_seen = setup.new_track(), setup.new_track()
         self._k = 0
         self._sample()
         return self.state
@@ -176,7 +179,7 @@ class Simulation:
     def _sample(self) -> None:
         """Record sample k: the true state, the slots and what the sensors see."""
         rec, k, state = self._require(), self._k, self.state
-        self._nominal = slots = self.setup.slots(k * self.dt, state)
+        self._nominal = slots = self.setup.slots(k * self.dt, state, self._track_true)
         rec["xy"][k] = state.xy
         rec["theta"][k] = state.theta
         rec["v"][k] = state.v
@@ -206,7 +209,7 @@ class Simulation:
         k, dt = self._k, self.dt
         slots = self._nominal
         if self.setup.leader_robots:  # the controller only knows the measured leader pose
-            slots = self.setup.slots(k * dt, self.measured)
+            slots = self.setup.slots(k * dt, self.measured, self._track_seen)
         cmd, self.memory, diag = self.controller.step(
             self.measured, slots, self._seen, self.memory, self._rng_ctrl
         )
