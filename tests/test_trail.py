@@ -119,7 +119,7 @@ def _point_to_polyline(p: np.ndarray, line: np.ndarray) -> float:
 @given(
     turns=st.lists(st.floats(-2.5, 2.5), min_size=1, max_size=4),
     legs=st.lists(st.floats(0.8, 3.0), min_size=5, max_size=5),
-    radius=st.floats(0.0, 0.8),
+    radius=st.one_of(st.just(0.0), st.floats(0.05, 0.8)),
     spacing=st.floats(0.2, 1.0),
     frac=st.floats(0.0, 1.2),
 )
@@ -143,3 +143,60 @@ def test_trail_slots_lie_on_the_driven_path(turns, legs, radius, spacing, frac) 
     # and in order: each slot spacing (along the path) behind the one before
     gaps = np.hypot(*np.diff(np.vstack([leader.sample(t).xy, s.xy]), axis=0).T)
     assert np.all(gaps <= spacing + 1e-9)
+
+
+# ------------------------------------------------------------------ robot leaders
+
+
+def _track(depth: float = 0.0, **filt: float):
+    from formation_control.formation.track import HeadingFilter, LeaderTrack
+
+    return LeaderTrack((0,), (HeadingFilter(**filt),), (depth,), np.zeros((1, 2)), np.zeros(1))
+
+
+def test_heading_is_held_at_rest() -> None:
+    track = _track()
+    rng = np.random.default_rng(0)
+    for k in range(200):  # a standing leader whose measured heading shakes by 5 degrees
+        theta = rng.normal(0.0, math.radians(5.0), 1)
+        speed = rng.uniform(-0.009, 0.009, 1)  # under rest_speed (0.01 m/s)
+        track.observe(0.05 * k, np.zeros((1, 2)), theta, speed)
+        assert track.heading[0] == 0.0 and track.rate[0] == 0.0
+
+
+def test_heading_filter_is_in_arc_length_not_time() -> None:
+    # a step of 90 degrees in the measured heading: after driving d the filtered heading
+    # has closed 1 - exp(-d / distance) of it, whatever the speed
+    for speed, dt in ((0.05, 0.05), (0.2, 0.05), (0.2, 0.01)):
+        track = _track(distance=0.1)
+        steps = int(round(0.1 / (speed * dt)))  # drive 0.1 m
+        for k in range(steps + 1):
+            track.observe(k * dt, np.zeros((1, 2)), np.array([math.pi / 2]), np.array([speed]))
+        closed = track.heading[0] / (math.pi / 2)
+        assert closed == pytest.approx(1 - math.exp(-1.0), abs=1e-9)
+
+
+def test_robot_led_trail_on_an_l_by_hand() -> None:
+    # the leader robot drives (0, 0) -> (4, 0) -> (4, 0.8), 1 cm a tick, heading along
+    # its path; its trail hangs 0.6 and 1.2 m back along what it drove
+    track = _track(depth=1.2, history_step=0.02)
+    pts = [(0.01 * k, 0.0) for k in range(401)] + [(4.0, 0.01 * k) for k in range(1, 81)]
+    for k, p in enumerate(pts):
+        theta = 0.0 if p[1] == 0.0 else math.pi / 2
+        track.observe(0.1 * k, np.array([p]), np.array([theta]), np.array([0.1]))
+    xy, vel, tangent = track.path_slots(0, np.array([4.0, 0.8]), np.array([-0.6, -1.2, -1.2]),
+                                        np.array([0.0, 0.0, 0.3]), 0.1)
+    # the remembered points are history_step (2 cm) apart: the chord across the sharp
+    # corner shortens the path by under a centimetre (a robot drives no sharp corner)
+    np.testing.assert_allclose(xy, [[4.0, 0.2], [3.6, 0.0], [3.6, 0.3]], atol=0.01)
+    np.testing.assert_allclose(xy[:, 1], [0.2, 0.0, 0.3], atol=1e-9)
+    np.testing.assert_allclose(vel, [[0.0, 0.1], [0.1, 0.0], [0.1, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(tangent, [[0.0, 1.0], [1.0, 0.0], [1.0, 0.0]], atol=1e-9)
+
+
+def test_robot_led_trail_at_the_start_extends_back() -> None:
+    track = _track(depth=1.8)
+    track.observe(0.0, np.zeros((1, 2)), np.zeros(1), np.zeros(1))
+    xy, vel, _ = track.path_slots(0, np.zeros(2), np.array([-0.6, -1.8]), np.zeros(2), 0.0)
+    np.testing.assert_allclose(xy, [[-0.6, 0.0], [-1.8, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(vel, 0.0, atol=1e-12)

@@ -1,9 +1,9 @@
 # Trap family `slalom` (formation_control.scenario.trap_families): a trail round four posts, a U-turn at each.
 # The leader weaves up and down legs 1.2 m apart; each U-turn is a half circle of
 # radius 0.6 m round a post of radius 0.2 m at its centre (0.25 m of clearance from a
-# robot on the path); the last leg is long enough for the whole trail to end on it. A trail follows the path the
-# leader drove; a formation rigid in the leader's frame would swing its rear robots
-# across the posts.
+# robot on the path); the last leg is long enough for the whole trail to end on it. A
+# trail follows the path the leader drove; the slots of a column rigid in the leader's
+# frame would swing 1.2 m outside the path in each U-turn.
 name: slalom_4
 description: 4 robots in a trail 0.6 m apart, round four posts with a U-turn at each
 
