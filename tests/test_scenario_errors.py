@@ -88,7 +88,7 @@ def test_validate_reports_every_problem(capsys) -> None:
         ["robots.footprint.radius", "expected a value >= 0.001 m, got -0.1"],
         [
             "formation.type",
-            "expected one of triangle, quadrilateral, line, column, wedge, circle, custom, "
+            "expected one of triangle, quadrilateral, line, column, wedge, circle, trail, custom, "
             "got 'triangel'; did you mean 'triangle'?",
         ],
         ["leader.waypoints",
@@ -133,7 +133,7 @@ BASE = "leader: {type: waypoints, waypoints: [[0, 0], [5, 0]], speed: 0.1}\n"
          'line 1: expected a mapping of keys (robots, formation, leader, ...), got ["a"]'),
         ("robots: {count: 3}\nformation: {side: 0.4}\n" + BASE,
          "line 2: formation.type: missing required key (one of: triangle, quadrilateral, line, "
-         "column, wedge, circle, custom)"),
+         "column, wedge, circle, trail, custom)"),
         ("robots: {count: 3}\nformation: {type: triangle}\n",
          "line 1: leader: missing required key (the path the formation follows)"),
         ("robots: {count: 3}\nformation: {type: triangle}\nleader: {type: robot, robot: 3, "

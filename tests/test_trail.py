@@ -184,8 +184,9 @@ def test_robot_led_trail_on_an_l_by_hand() -> None:
     for k, p in enumerate(pts):
         theta = 0.0 if p[1] == 0.0 else math.pi / 2
         track.observe(0.1 * k, np.array([p]), np.array([theta]), np.array([0.1]))
-    xy, vel, tangent = track.path_slots(0, np.array([4.0, 0.8]), np.array([-0.6, -1.2, -1.2]),
-                                        np.array([0.0, 0.0, 0.3]), 0.1)
+    xy, vel, tangent = track.path_slots(
+        0, np.array([4.0, 0.8]), np.array([-0.6, -1.2, -1.2]), np.array([0.0, 0.0, 0.3]), 0.1
+    )
     # the remembered points are history_step (2 cm) apart: the chord across the sharp
     # corner shortens the path by under a centimetre (a robot drives no sharp corner)
     np.testing.assert_allclose(xy, [[4.0, 0.2], [3.6, 0.0], [3.6, 0.3]], atol=0.01)
@@ -200,3 +201,10 @@ def test_robot_led_trail_at_the_start_extends_back() -> None:
     xy, vel, _ = track.path_slots(0, np.zeros(2), np.array([-0.6, -1.8]), np.zeros(2), 0.0)
     np.testing.assert_allclose(xy, [[-0.6, 0.0], [-1.8, 0.0]], atol=1e-12)
     np.testing.assert_allclose(vel, 0.0, atol=1e-12)
+
+
+def test_backing_up_does_not_turn_the_frame_round() -> None:
+    track = _track(distance=0.1)
+    for k in range(100):  # reversing at 0.05 m/s with the body at 0.2 rad
+        track.observe(0.05 * k, np.zeros((1, 2)), np.array([0.2]), np.array([-0.05]))
+    assert track.heading[0] == pytest.approx(0.2 * (1 - math.exp(-99 * 0.05 * 0.05 / 0.1)))

@@ -4,9 +4,10 @@ heading (the formation's frame) and the path it drove (for slots along the path)
 A robot leader's measured heading shakes: at rest by noise and by the small turns its
 own controller makes, moving by noise. The formation frame of a robot-led formation is
 therefore the leader's *path heading*, low-pass filtered over the distance driven
-(:class:`HeadingFilter`): ``psi += (1 - exp(-|v| dt / distance)) wrap(travel - psi)``
-with ``travel`` the measured heading (plus pi when reversing) and v the leader's speed,
-and held (no update) while ``|v| < rest_speed``. Driving the same path more slowly or
+(:class:`HeadingFilter`): ``psi += (1 - exp(-|v| dt / distance)) wrap(theta - psi)``
+with theta the leader's measured heading and v its speed, and held (no update) while
+``|v| < rest_speed``. The leader's body axis is the frame, whichever way it drives: a
+leader that backs up a little to correct itself does not turn its formation round. Driving the same path more slowly or
 stopping on the way changes nothing: it is a filter in arc length, not in time.
 
 The driven path is a history of the leader's positions, one point each time the leader
@@ -165,8 +166,7 @@ class LeaderTrack:
             if lead < 0:
                 continue
             f, speed = self.filters[g], float(v[lead])
-            travel = float(theta[lead]) + (math.pi if speed < 0 else 0.0)
-            gap = float(wrap(travel - self.heading[g]))
+            gap = float(wrap(float(theta[lead]) - self.heading[g]))
             moving = abs(speed) >= f.rest_speed and abs(speed) > 0
             self.rate[g] = abs(speed) / f.distance * gap if moving else 0.0
             if moving and dt > 0:
