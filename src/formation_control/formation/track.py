@@ -7,8 +7,9 @@ therefore the leader's *path heading*, low-pass filtered over the distance drive
 (:class:`HeadingFilter`): ``psi += (1 - exp(-|v| dt / distance)) wrap(theta - psi)``
 with theta the leader's measured heading and v its speed, and held (no update) while
 ``|v| < rest_speed``. The leader's body axis is the frame, whichever way it drives: a
-leader that backs up a little to correct itself does not turn its formation round. Driving the same path more slowly or
-stopping on the way changes nothing: it is a filter in arc length, not in time.
+leader that backs up a little to correct itself does not turn its formation round.
+Driving the same path more slowly or stopping on the way changes nothing: it is a
+filter in arc length, not in time.
 
 The driven path is a history of the leader's positions, one point each time the leader
 has moved ``history_step`` from the last one, kept as far back as the formation's
