@@ -336,7 +336,8 @@ def test_slot_arrays_hand_values_and_errors() -> None:
     group = np.zeros(2, dtype=np.intp)
     offsets = np.array([[0.0, 0.0], [0.0, 1.0]])  # the leader itself; 1 m to its left
     out = [np.empty((2, 2)), np.empty((2, 2)), np.empty((2, 2)), np.empty(2), np.empty(2)]
-    slot_arrays(2.0, *tables, group, offsets, *out)
+    rigid = np.zeros(2, dtype=np.bool_)
+    slot_arrays(2.0, *tables, group, offsets, rigid, *out)
     # robot 1 sits on the arc's centre (1, 1): still
     px, py = 1 + math.sin(0.5), 1 - math.cos(0.5)
     assert_allclose(out[0], [[px, py], [1.0, 1.0]], atol=1e-15)
@@ -344,9 +345,11 @@ def test_slot_arrays_hand_values_and_errors() -> None:
     assert_allclose(out[2][1], [0.0, 0.0], atol=1e-15)
     assert_allclose(np.stack([out[3], out[4]]), [[0.5, 0.5], [1.0, 1.0]], atol=1e-15)
     with pytest.raises(IndexError, match="group index"):
-        slot_arrays(2.0, *tables, np.array([0, 1], dtype=np.intp), offsets, *out)
+        slot_arrays(2.0, *tables, np.array([0, 1], dtype=np.intp), offsets, rigid, *out)
     with pytest.raises(ValueError, match="differ in N"):
-        slot_arrays(2.0, *tables, group, offsets[:1], *out)
+        slot_arrays(2.0, *tables, group, offsets[:1], rigid, *out)
+    with pytest.raises(ValueError, match="differ in N"):
+        slot_arrays(2.0, *tables, group, offsets, rigid[:1], *out)
 
 
 def test_leaders_and_slots_equal_numpy() -> None:

@@ -129,3 +129,20 @@ def test_schema_documents_the_keys() -> None:
     assert "offset x measured along the path the leader drove" in text
     assert "HeadingFilterSpec" in text
     assert "rest_speed" in text
+
+
+def test_goal_slot_warning_follows_the_path() -> None:
+    from formation_control.scenario import review
+
+    # the leader ends 0.5 m up a short last leg: the trail's goal slots hang back round
+    # the corner, robot 2's at (6 - 1.3, 0) = (4.70, 0.00), on a post
+    text = (
+        "robots: {count: 3}\nformation: {type: trail, spacing: 0.6}\n"
+        "leader: {type: waypoints, waypoints: [[0, 0], [6, 0], [6, 0.5]], speed: 0.1, "
+        "turn_radius: 0}\nobstacles: [{type: circle, center: [4.7, 0.0], radius: 0.1}]\n"
+    )
+    found, warned = review(text)
+    assert found == []
+    lines = [w.format() for w in warned]
+    assert any("goal slot of robot 2 at (4.70, 0.00)" in w for w in lines), lines
+    assert not any("goal slot of robot 1" in w for w in lines)

@@ -58,17 +58,12 @@ def leader_path(leader: PolylineLeader) -> Array:
 
 
 def goal_slots(setup: Setup) -> Array:
-    """(N, 2) every robot's slot when its leader is at the end of its path, m."""
+    """(N, 2) every robot's slot when its leader is at the end of its path, m (along
+    the path for the robots that follow it)."""
     xy = np.zeros((setup.n, 2))
     for g, leader in enumerate(setup.leaders):
-        end = leader.sample(leader.duration)
-        h = float(end.heading[0])
-        c, s = np.cos(h), np.sin(h)
         members = np.flatnonzero(setup.group == g)
-        off = setup.offsets[members]
-        xy[members] = end.xy[0] + np.stack(
-            [c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]], 1
-        )
+        xy[members] = setup.slots(leader.duration).xy[members]
     return xy
 
 
