@@ -208,3 +208,23 @@ def test_backing_up_does_not_turn_the_frame_round() -> None:
     for k in range(100):  # reversing at 0.05 m/s with the body at 0.2 rad
         track.observe(0.05 * k, np.zeros((1, 2)), np.array([0.2]), np.array([-0.05]))
     assert track.heading[0] == pytest.approx(0.2 * (1 - math.exp(-99 * 0.05 * 0.05 / 0.1)))
+
+
+def test_batched_slalom_equals_the_python_loop() -> None:
+    # the compiled batch computes trail slots in its own loop: bit for bit the same runs
+    from formation_control.api import load
+    from formation_control.sim.batch import batchable, simulate_batch
+    from formation_control.sim.simulator import simulate_loop
+
+    setups = [load("slalom_4", trial=k, duration=25.0)[1] for k in (0, 1)]
+    params = load("slalom_4", duration=25.0)[2]
+    assert batchable(setups) == ""
+    runs = simulate_batch(setups, params, [0, 1])
+    for setup, seed, run in zip(setups, (0, 1), runs, strict=True):
+        alone = simulate_loop(setup, params, seed)
+        for name, arr in run.arrays().items():
+            assert np.array_equal(arr, alone.arrays()[name]), name
+    # at 25 s the leader (2.93 m along) is in the first U-turn (1.8 to 3.69 m): robot 0's
+    # slot (2.33 m) with it on the arc, robot 3's (0.53 m) still on the first leg x = 0
+    assert runs[0].slot_xy[-1, 0, 0] > 0.05
+    assert runs[0].slot_xy[-1, 3].tolist() == pytest.approx([0.0, 0.53], abs=0.01)
