@@ -54,10 +54,11 @@ class HeadingFilter:
         le=10.0,
     )
     history_step: float = param(
-        0.02,
+        0.10,
         "m",
         "spacing of the remembered points of the robot leader's driven path (slots that "
-        "follow the path)",
+        "follow the path); well above the position noise, whose zigzag would otherwise "
+        "lengthen the path",
         gt=0.0,
         le=10.0,
     )
