@@ -224,7 +224,7 @@ def test_batched_slalom_equals_the_python_loop() -> None:
         alone = simulate_loop(setup, params, seed)
         for name, arr in run.arrays().items():
             assert np.array_equal(arr, alone.arrays()[name]), name
-    # at 25 s the leader (2.93 m along) is in the first U-turn (1.8 to 3.69 m): robot 0's
+    # at 25 s the leader (2.93 m along) is in the first U-turn (1.2 to 3.09 m): robot 0's
     # slot (2.33 m) with it on the arc, robot 3's (0.53 m) still on the first leg x = 0
     assert runs[0].slot_xy[-1, 0, 0] > 0.05
     assert runs[0].slot_xy[-1, 3].tolist() == pytest.approx([0.0, 0.53], abs=0.01)

@@ -58,12 +58,13 @@ def _turn(a: np.ndarray, b: np.ndarray) -> float:
 # ------------------------------------------------------------------------------ the files
 
 
-def test_families_cover_the_seven_traps_with_3_and_5_robots() -> None:
+def test_families_cover_the_traps_with_3_and_5_robots() -> None:
     assert list(FAMILIES) == [
-        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter"
+        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter", "slalom"
     ]  # fmt: skip
+    special = {"antipodal": ("8", "16", "32"), "slalom": ("4",)}
     for family, names in FAMILIES.items():
-        sizes = ("8", "16", "32") if family == "antipodal" else ("3", "5")
+        sizes = special.get(family, ("3", "5"))
         assert names == tuple(f"{family}_{n}" for n in sizes)
     assert sorted(TRAPS) == sorted(trap_names())
     listed = describe_builtins()
