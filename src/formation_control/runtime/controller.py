@@ -234,18 +234,28 @@ class ControllerNode:
         self.compute_s.append(time.perf_counter() - t0)
 
     def warm_up(self) -> None:
-        """Load the compiled step and the serialisers before the run (a throwaway
-        controller and stream: the run's own are left untouched)."""
+        """Load the compiled step and the serialisers before the run (throwaway
+        controllers and streams: the run's own are left untouched), the paths of a
+        robot lost to the fleet included (its footprint as an obstacle, a detour
+        roadmap around it, the step on the robots left), so that the first robot late
+        in a run costs a tick no compilation."""
         setup = self.setup
-        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
         state = setup.initial
-        ctrl.step(
-            state,
-            setup.slots(0.0, state),
-            setup.obstacles,
-            ctrl.initial_memory(state),
-            np.random.default_rng(0),
-        )
+        rng = np.random.default_rng(0)
+        slots = setup.slots(0.0, state)
+        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
+        ctrl.step(state, slots, setup.obstacles, ctrl.initial_memory(state), rng)
+        if setup.n > 1:
+            rest = np.arange(1, setup.n)
+            lost = footprint(setup, state.xy[0], float(state.theta[0]))
+            world = geometry.concat(setup.obstacles, lost)
+            mine = FleetState(state.xy[rest], state.theta[rest], state.v[rest], state.omega[rest])
+            part = FleetController(self.params, setup.robot, setup.offsets[rest], setup.group[rest])
+            part.step(mine, take(slots, rest), world, part.initial_memory(mine), rng)
+        if self.ring is not None:
+            ranges = np.full((1, self.ring.count), 0.5 * self.ring.max_range)
+            pts = sonar_points(state.xy[:1], state.theta[:1], ranges, self.ring)
+            points_to_shapes(pts.vertices[:, 0, :])
         pose = wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0)
         wire.decode_odometry(
             wire.encode_odometry(pose, "a", "b", distro=self.bus.distro), self.bus.distro

@@ -218,12 +218,17 @@ class ZenohBus:
 
     def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher:
         """A publisher that drops samples when the link is congested (fresh data matters
-        more than old), or with ``block`` waits (for samples that must all arrive)."""
+        more than old), or with ``block`` waits (for samples that must all arrive).
+
+        Samples are batched (not ``express``): the samples a node puts in one burst (a
+        robot's state, the controller's commands) leave in one write per link, at a
+        fraction of the CPU of a write each, and with a shorter tail of latency when
+        many processes share few cores (``docs/benchmarks/runtime.md``)."""
         import zenoh
 
         key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
         cc = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
-        pub = self.session.declare_publisher(key, express=True, congestion_control=cc)
+        pub = self.session.declare_publisher(key, express=False, congestion_control=cc)
         self._keep.append(pub)
         self._entity("MP", topic, msgtype)
 
@@ -233,6 +238,8 @@ class ZenohBus:
         return Publisher(put, self.clock)
 
     def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+        import zenoh
+
         key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
 
         def on_sample(sample: Any) -> None:
@@ -241,7 +248,11 @@ class ZenohBus:
                 bytes(sample.payload.to_bytes()), None if att is None else bytes(att.to_bytes())
             )
 
-        self._keep.append(self.session.declare_subscriber(key, on_sample))
+        # run on Zenoh's receiving thread (callbacks here are short: decode, store or
+        # queue), not on a Python thread of its own per subscription: that costs a
+        # thread per topic and a thread switch per sample
+        handler = zenoh.handlers.Callback(on_sample, indirect=False)
+        self._keep.append(self.session.declare_subscriber(key, handler))
         self._entity("MS", topic, msgtype)
 
     def close(self) -> None:
