@@ -3,7 +3,8 @@ loopback, wall-clock 20 Hz) against ``formation run``, under message loss, a dea
 a dead controller, a restarted robot, and 50 robot processes.
 
 Prints a Markdown report (``make bench-runtime`` writes docs/benchmarks/runtime.md).
-Takes about 15 minutes: every run is in real time. ``--only NAME`` runs one part.
+Takes about 15 minutes: every run is in real time. ``--only NAME`` runs one part;
+``--robots 50`` the many-robot part at those fleet sizes only (default 10, 25, 50).
 """
 
 from __future__ import annotations
@@ -173,6 +174,7 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]  # fmt: skip
     sc, _, _, _ = load_builtin("entity")
+    realtime: list[bool] = []
     for n in counts:
         data = yaml.safe_load(dump_scenario(sc))
         data["robots"]["count"] = n
@@ -201,7 +203,13 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
             f"{load0:.1f} / {load1:.1f} |"
         )
         print(lines[-1], file=sys.stderr, flush=True)
+        realtime.append(bool(done.controller.get("realtime")))
+    policy = {True: "real-time (round-robin)", False: "ordinary"}
     lines += [
+        "",
+        "Controller process scheduling: "
+        + ", ".join(f"{n} robots {policy[rt]}" for n, rt in zip(counts, realtime, strict=True))
+        + "; robot processes at niceness 10.",
         "",
         "Latency: the controller's stamp (attachment) to the robot's receipt, over every",
         "command; a tick counts as missed when it ran more than one period late. Load: the",
@@ -217,7 +225,11 @@ def many(folder: Path, counts: tuple[int, ...] = (10, 25, 50)) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--only", choices=PARTS, action="append")
+    parser.add_argument(
+        "--robots", type=int, action="append", help="fleet sizes of the many part (repeatable)"
+    )
     args = parser.parse_args()
+    counts = tuple(args.robots or (10, 25, 50))
     parts = args.only or list(PARTS)
     print("# Runtime benchmarks\n")
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
@@ -228,7 +240,7 @@ def main() -> int:
         folder = Path(tmp)
         for name, fn in (("agreement", agreement), ("loss", None), ("dead_robot", dead_robot),
                          ("dead_controller", dead_controller), ("restart", restart),
-                         ("many", many)):  # fmt: skip
+                         ("many", lambda f: many(f, counts))):  # fmt: skip
             if fn is None or name not in parts:
                 continue
             t0 = time.time()

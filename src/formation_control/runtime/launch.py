@@ -43,6 +43,24 @@ ROBOT_NICE = 10
 few), the scheduler shares it by weight, and one controller at the default priority
 among N robots at it would get 1 / (N + 1) of the machine for N times a robot's work;
 at niceness 10 a robot weighs about a tenth of the controller (and of the recorder)."""
+CONTROLLER_RT_PRIORITY = 10
+"""Round-robin real-time priority of the controller process where the system allows it
+(root, CAP_SYS_NICE or an RLIMIT_RTPRIO of at least this): the controller's threads
+(its tick and Zenoh's receiving threads) then run as soon as they are runnable, ahead of
+every ordinary process, the robots and other work on the machine included, so a tick
+starts on time however loaded the cores are. It sleeps between ticks and needs a small
+part of one core; Linux keeps 5 % of every core for ordinary processes in any case
+(sched_rt_runtime_us). Elsewhere the controller keeps the default priority."""
+
+
+def realtime(pid: int, priority: int = CONTROLLER_RT_PRIORITY) -> bool:
+    """Make process ``pid`` (its threads started from now on too) round-robin real-time
+    at ``priority``; False where the system does not allow it."""
+    try:
+        os.sched_setscheduler(pid, os.SCHED_RR, os.sched_param(priority))
+    except (AttributeError, OSError):  # no real-time scheduling here, or not allowed
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -86,11 +104,16 @@ def write_credentials(folder: Path) -> Path:
 class _Child:
     """One node process: its stdin for the start line, a thread reading its stdout."""
 
-    def __init__(self, name: str, argv: list[str], log: IO[str], nice: int = 0) -> None:
+    def __init__(
+        self, name: str, argv: list[str], log: IO[str], nice: int = 0, rt: bool = False
+    ) -> None:
         self.name = name
         self.proc = subprocess.Popen(
             argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True
         )
+        # right after the start, before the child opens its session: Zenoh's threads,
+        # started later, inherit the policy
+        self.realtime = rt and realtime(self.proc.pid)
         if nice:
             try:  # from here, not in the child before exec: this process has threads
                 os.setpriority(
@@ -223,6 +246,7 @@ def launch(
                     str(workdir / "diagnostics.npz"),
                 ],
                 log,
+                rt=True,
             )
             _wait_ready(children, ready_timeout)
             # robots in small batches: 50 processes loading compiled code at once would

@@ -107,6 +107,14 @@ class _CpuMeter:
         }
 
 
+def _realtime() -> bool:
+    """Whether this process runs under a real-time scheduling policy."""
+    try:
+        return os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR)
+    except (AttributeError, OSError):
+        return False
+
+
 def _write_json(path: Path | None, data: dict[str, Any]) -> None:
     if path is not None:
         path.write_text(json.dumps(data))
@@ -235,6 +243,7 @@ def serve_controller(
                 **node.stats(),
                 "missed_ticks": missed,
                 "first_tick": first,
+                "realtime": _realtime(),
                 **cpu.read(steps - first),
             },
         )

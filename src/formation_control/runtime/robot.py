@@ -237,12 +237,16 @@ class RobotNode:
                 )
 
     def warm_up(self) -> None:
-        """Load the compiled plant and the serialisers before the run (throwaway
-        streams: the run's own are left untouched)."""
+        """Load the compiled plant, sensing and serialisers before the run (a throwaway
+        sensing state and streams: the run's own are left untouched), every function
+        a tick calls included, so that the first ticks cost no compilation."""
         rng = np.random.default_rng(0)
         z = np.zeros(1)
-        self.plant.step(self.state, z, z, z, z, self.dt, rng)
-        self.plant.measure(self.state, rng)
+        left, right = wheel_speeds(z, z, self.setup.robot.wheel_base)
+        state, _, _ = self.plant.step(self.state, left, right, z, z, self.dt, rng)
+        sensing = Sensing(self.own, self.plant, self.dt)
+        sensing.after_step(state, rng)
+        sensing.observe(0, state, rng)
         wire.encode_odometry(wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0), "a", "b", distro=self.distro)
         wire.decode_twist(wire.encode_twist(0.0, 0.0, self.distro), self.distro)
         wire.encode_tf(0, "a", "b", 0.0, 0.0, 0.0, self.distro)
