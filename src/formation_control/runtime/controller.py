@@ -8,6 +8,8 @@ same :class:`~formation_control.control.fleet.FleetController` as the simulator,
 publishes each robot's command on ``/robot_i/cmd_vel`` and its slot on
 ``/robot_i/slot``.
 
+The states (and sonar ranges) wait on the bus and are taken in bulk at the start of a
+tick (``Bus.poll``), in the tick's thread, a state's time of receipt being that tick's.
 A robot whose state is older than ``state_timeout`` leaves the fleet the controller
 steers: it is told to stop, the others see it as an obstacle at its last reported
 footprint, and the controller runs on the robots left (the memory of the rules starts
@@ -108,9 +110,10 @@ class ControllerNode:
             if self.loss > 0:
                 cb = Lossy(cb, self.loss, rng_loss)
                 self.lossy.append(cb)
-            self.bus.subscribe(names.odom(i), wire.ODOMETRY, cb)
+            self.bus.subscribe(names.odom(i), wire.ODOMETRY, cb, polled=True)
             for k in range(self.ranges.shape[1]):
-                self.bus.subscribe(names.sonar(i, k), wire.RANGE, self._on_range(i, k))
+                on_range = self._on_range(i, k)
+                self.bus.subscribe(names.sonar(i, k), wire.RANGE, on_range, polled=True)
         self.diag = {name: np.zeros((self.ticks, n, 2)) for name in DIAGNOSTICS}
         self.diag.update({name: np.zeros((self.ticks, n), dtype=bool) for name in FLAGS})
         self.steered = np.zeros((self.ticks, n), dtype=bool)
@@ -185,6 +188,7 @@ class ControllerNode:
 
         t0 = time.perf_counter()
         setup = self.setup
+        self.bus.poll()  # the states and ranges received since the last tick, in bulk
         now = self.clock.now()
         with self._lock:
             state = FleetState(self.xy.copy(), self.theta.copy(), self.v.copy(), self.omega.copy())

@@ -164,7 +164,10 @@ class Ros2Bus:
 
         return Publisher(put, self.clock)
 
-    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+    def subscribe(
+        self, topic: str, msgtype: str, callback: Callback, *, polled: bool = False
+    ) -> None:
+        """Callbacks run on the executor's thread as messages arrive, ``polled`` or not."""
         cls = self._cls(topic, msgtype)
         if cls is None:
             return
@@ -175,6 +178,9 @@ class Ros2Bus:
             callback(bytes(payload), sample_attachment(info, self.clock.now(), order, gid))
 
         self.node.create_subscription(cls, topic, on_message, self._qos, raw=True)
+
+    def poll(self) -> None:
+        """Nothing waits to be delivered here (the executor delivers)."""
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=2.0)

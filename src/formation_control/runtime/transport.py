@@ -32,6 +32,7 @@ Callback = Callable[[bytes, bytes | None], None]
 DEFAULT_PORT = 7447
 DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
 TRANSPORTS = ("zenoh", "ros2")
+POLL_DEPTH = 16  # samples a polled subscription holds per topic (20 Hz: 0.8 s of states)
 
 
 @dataclass(frozen=True)
@@ -117,11 +118,19 @@ class Publisher:
 
 
 class Bus(Protocol):
+    """A node's bus. ``subscribe(..., polled=True)``: the callback may run at the node's
+    next ``poll()``, in the thread that polls, rather than when the sample arrives (the
+    controller takes the fleet's states at its tick: it drains them all at once)."""
+
     distro: str
 
     def publisher(self, topic: str, msgtype: str, *, block: bool = False) -> Publisher: ...
 
-    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None: ...
+    def subscribe(
+        self, topic: str, msgtype: str, callback: Callback, *, polled: bool = False
+    ) -> None: ...
+
+    def poll(self) -> None: ...
 
     def close(self) -> None: ...
 
@@ -164,8 +173,14 @@ class LocalBus:
 
         return Publisher(put, self.clock)
 
-    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+    def subscribe(
+        self, topic: str, msgtype: str, callback: Callback, *, polled: bool = False
+    ) -> None:
+        """Delivery is immediate, ``polled`` or not."""
         self._subs[self._key(topic, msgtype)].append(callback)
+
+    def poll(self) -> None:
+        """Nothing waits to be delivered here."""
 
     def close(self) -> None:
         self._subs.clear()
@@ -201,6 +216,7 @@ class ZenohBus:
             raise ValueError(f"cannot open the Zenoh session: {exc}") from None
         self._zid = str(self.session.zid())
         self._keep: list[Any] = []
+        self._polled: list[tuple[Any, Callable[[Any], None]]] = []
         self._ident = 0
         self._token(wire.node_token(cfg.domain, self._zid, node))
 
@@ -237,7 +253,14 @@ class ZenohBus:
 
         return Publisher(put, self.clock)
 
-    def subscribe(self, topic: str, msgtype: str, callback: Callback) -> None:
+    def subscribe(
+        self, topic: str, msgtype: str, callback: Callback, *, polled: bool = False
+    ) -> None:
+        """Callbacks run on Zenoh's receiving thread (they are short here: decode and
+        store, or queue the bytes), not on a Python thread of its own per subscription,
+        which would cost a thread per topic and a thread switch per sample. ``polled``:
+        samples wait in a ring of :data:`POLL_DEPTH` (the oldest dropped) for
+        :meth:`poll`, which runs the callbacks in its own thread."""
         import zenoh
 
         key = wire.topic_key(self.cfg.domain, topic, msgtype, self.cfg.distro)
@@ -248,12 +271,22 @@ class ZenohBus:
                 bytes(sample.payload.to_bytes()), None if att is None else bytes(att.to_bytes())
             )
 
-        # run on Zenoh's receiving thread (callbacks here are short: decode, store or
-        # queue), not on a Python thread of its own per subscription: that costs a
-        # thread per topic and a thread switch per sample
-        handler = zenoh.handlers.Callback(on_sample, indirect=False)
-        self._keep.append(self.session.declare_subscriber(key, handler))
+        sub: Any
+        if polled:
+            sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(POLL_DEPTH))
+            self._polled.append((sub, on_sample))
+        else:
+            handler = zenoh.handlers.Callback(on_sample, indirect=False)
+            sub = self.session.declare_subscriber(key, handler)
+        self._keep.append(sub)
         self._entity("MS", topic, msgtype)
+
+    def poll(self) -> None:
+        """Run the callbacks of every sample the polled subscriptions hold, oldest first
+        per topic."""
+        for sub, on_sample in self._polled:
+            while (sample := sub.try_recv()) is not None:
+                on_sample(sample)
 
     def close(self) -> None:
         for entity in reversed(self._keep):
@@ -262,6 +295,7 @@ class ZenohBus:
             except Exception:  # noqa: BLE001 - a session being torn down
                 pass
         self._keep.clear()
+        self._polled.clear()
         self.session.close()
 
 
