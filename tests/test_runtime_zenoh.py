@@ -71,6 +71,49 @@ def test_a_peer_without_credentials_delivers_no_command_and_reads_no_state(tmp_p
             bus.close()
 
 
+def test_a_polled_subscription_delivers_at_poll_in_order_and_in_the_polling_thread():
+    import threading
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    clock = WallClock()
+    ctl = ZenohBus(TransportConfig(listen=(endpoint,)), clock, "controller")
+    robot = ZenohBus(TransportConfig(connect=(endpoint,)), clock, "robot_0")
+    try:
+        polled: list[tuple[bytes, int, str]] = []
+        direct: list[tuple[bytes, str]] = []
+
+        def on_state(payload, attachment):
+            seq = wire.Attachment.decode(attachment).sequence
+            polled.append((payload, seq, threading.current_thread().name))
+
+        ctl.subscribe(names.odom(0), wire.ODOMETRY, on_state, polled=True)
+        ctl.subscribe(
+            names.cmd_vel(0),
+            wire.TWIST,
+            lambda p, a: direct.append((p, threading.current_thread().name)),
+        )
+        state = robot.publisher(names.odom(0), wire.ODOMETRY)
+        other = robot.publisher(names.cmd_vel(0), wire.TWIST)
+        assert _wait(lambda: (other.put(b"C"), len(direct) > 0)[1]), "no link"
+        for k in range(5):
+            state.put(bytes([k]))
+        other.put(b"D")
+        assert _wait(lambda: direct[-1][0] == b"D")  # the states have arrived too by now
+        time.sleep(0.2)
+        assert polled == []  # nothing runs before the poll
+        ctl.poll()
+        me = threading.current_thread().name
+        assert [p for p, _, _ in polled] == [bytes([k]) for k in range(5)]
+        assert [s for _, s, _ in polled] == [1, 2, 3, 4, 5]
+        assert {t for _, _, t in polled} == {me}
+        assert all(t != me for _, t in direct)  # the others on Zenoh's own thread
+        ctl.poll()
+        assert len(polled) == 5  # each sample once
+    finally:
+        robot.close()
+        ctl.close()
+
+
 def test_nodes_declare_ros2_liveliness_tokens(tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     clock = WallClock()
@@ -173,3 +216,23 @@ def test_transport_ros2_without_rclpy_says_what_to_install(tmp_path, capsys, arg
     assert "pip install 'formation-control[ros2]'" in err[0]
     assert "ros-kilted-rclpy[fastrtps]" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_the_controllers_real_time_priority_is_set_where_allowed_and_reported_otherwise():
+    import os
+    import subprocess
+    import sys
+
+    from formation_control.runtime.launch import CONTROLLER_RT_PRIORITY, realtime
+
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(10)"])
+    try:
+        made = realtime(child.pid)
+        policy = os.sched_getscheduler(child.pid)
+        assert made == (policy == os.SCHED_RR)  # True exactly when it took effect
+        if made:
+            assert os.sched_getparam(child.pid).sched_priority == CONTROLLER_RT_PRIORITY
+    finally:
+        child.kill()
+        child.wait()
+    assert realtime(child.pid) is False  # no such process any more: refused, no raise
