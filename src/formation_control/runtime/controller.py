@@ -8,6 +8,8 @@ same :class:`~formation_control.control.fleet.FleetController` as the simulator,
 publishes each robot's command on ``/robot_i/cmd_vel`` and its slot on
 ``/robot_i/slot``.
 
+The states (and sonar ranges) wait on the bus and are taken in bulk at the start of a
+tick (``Bus.poll``), in the tick's thread, a state's time of receipt being that tick's.
 A robot whose state is older than ``state_timeout`` leaves the fleet the controller
 steers: it is told to stop, the others see it as an obstacle at its last reported
 footprint, and the controller runs on the robots left (the memory of the rules starts
@@ -109,9 +111,10 @@ class ControllerNode:
             if self.loss > 0:
                 cb = Lossy(cb, self.loss, rng_loss)
                 self.lossy.append(cb)
-            self.bus.subscribe(names.odom(i), wire.ODOMETRY, cb)
+            self.bus.subscribe(names.odom(i), wire.ODOMETRY, cb, polled=True)
             for k in range(self.ranges.shape[1]):
-                self.bus.subscribe(names.sonar(i, k), wire.RANGE, self._on_range(i, k))
+                on_range = self._on_range(i, k)
+                self.bus.subscribe(names.sonar(i, k), wire.RANGE, on_range, polled=True)
         self.diag = {name: np.zeros((self.ticks, n, 2)) for name in DIAGNOSTICS}
         self.diag.update({name: np.zeros((self.ticks, n), dtype=bool) for name in FLAGS})
         self.steered = np.zeros((self.ticks, n), dtype=bool)
@@ -186,6 +189,7 @@ class ControllerNode:
 
         t0 = time.perf_counter()
         setup = self.setup
+        self.bus.poll()  # the states and ranges received since the last tick, in bulk
         now = self.clock.now()
         with self._lock:
             state = FleetState(self.xy.copy(), self.theta.copy(), self.v.copy(), self.omega.copy())
@@ -235,18 +239,28 @@ class ControllerNode:
         self.compute_s.append(time.perf_counter() - t0)
 
     def warm_up(self) -> None:
-        """Load the compiled step and the serialisers before the run (a throwaway
-        controller and stream: the run's own are left untouched)."""
+        """Load the compiled step and the serialisers before the run (throwaway
+        controllers and streams: the run's own are left untouched), the paths of a
+        robot lost to the fleet included (its footprint as an obstacle, a detour
+        roadmap around it, the step on the robots left), so that the first robot late
+        in a run costs a tick no compilation."""
         setup = self.setup
-        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
         state = setup.initial
-        ctrl.step(
-            state,
-            setup.slots(0.0, state),
-            setup.obstacles,
-            ctrl.initial_memory(state),
-            np.random.default_rng(0),
-        )
+        rng = np.random.default_rng(0)
+        slots = setup.slots(0.0, state)
+        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
+        ctrl.step(state, slots, setup.obstacles, ctrl.initial_memory(state), rng)
+        if setup.n > 1:
+            rest = np.arange(1, setup.n)
+            lost = footprint(setup, state.xy[0], float(state.theta[0]))
+            world = geometry.concat(setup.obstacles, lost)
+            mine = FleetState(state.xy[rest], state.theta[rest], state.v[rest], state.omega[rest])
+            part = FleetController(self.params, setup.robot, setup.offsets[rest], setup.group[rest])
+            part.step(mine, take(slots, rest), world, part.initial_memory(mine), rng)
+        if self.ring is not None:
+            ranges = np.full((1, self.ring.count), 0.5 * self.ring.max_range)
+            pts = sonar_points(state.xy[:1], state.theta[:1], ranges, self.ring)
+            points_to_shapes(pts.vertices[:, 0, :])
         pose = wire.Pose2D(0, 0.0, 0.0, 0.0, 0.0, 0.0)
         wire.decode_odometry(
             wire.encode_odometry(pose, "a", "b", distro=self.bus.distro), self.bus.distro
