@@ -16,7 +16,7 @@ from typing import NamedTuple, get_type_hints
 import numpy as np
 
 from formation_control.model import ControllerParams, RobotParams
-from formation_control.rules import roadmap
+from formation_control.rules import openings, roadmap
 from formation_control.rules.estimator import RESET
 from formation_control.rules.relaxation import STILL_SPEED
 
@@ -107,6 +107,8 @@ class StepSettings(NamedTuple):
     cell: float
     detour_tol: float
     detour_capture: float
+    openings: int
+    opening_ratio: float
 
 
 def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
@@ -116,7 +118,8 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
     the parameter groups (the record keeps the former flat names, ``governor`` is
     ``safety.enabled``; see ``params.MOVED``), the rules' reaches and counts included
     (``safety.body_reach`` ... ``reciprocal.turn_max``). Only the estimator's reset
-    distance, the relaxation's still speed and the detour grid are module constants."""
+    distance, the relaxation's still speed, the detour grid and the openings' ratio are
+    module constants."""
     p, rb = params, robot
     att, nb, obs, dyn, con = p.attraction, p.neighbours, p.obstacles, p.dynamics, p.conflict
     knot, safety, crowd, orca = p.knot, p.safety, p.crowd, p.reciprocal
@@ -199,6 +202,8 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         cell=roadmap.CELL,
         detour_tol=roadmap.TOL,
         detour_capture=detours.capture,
+        openings=openings.CODES[detours.openings],
+        opening_ratio=openings.RATIO,
     )
 
 

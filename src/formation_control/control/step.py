@@ -3,10 +3,10 @@
 One tick for N robots, in the order of the rules' dependencies:
 
 1. :func:`plan` — the pose estimate, footprints and neighbour pairs; slot exchange,
-   slot relaxation and detours (the targets); eq. 2 with formation rest lengths, the
-   contact barrier, eq. 3 with the barrier, eq. 1, the tangential escape, keep-right,
-   eq. 10 and eq. 4 (the force before eq. 9), then eq. 9's detection: who is stuck and
-   who draws a fresh disturbance.
+   slot relaxation and detours with the openings' choice (the targets); eq. 2 with
+   formation rest lengths, the contact barrier, eq. 3 with the barrier, eq. 1, the
+   tangential escape, keep-right, eq. 10 and eq. 4 (the force before eq. 9), then eq. 9's
+   detection: who is stuck and who draws a fresh disturbance.
 2. Eq. 9's fresh disturbances, from one angle per robot drawn from the caller's
    ``numpy.random.Generator`` when anyone draws (as
    ``numpy_ref.conflict.random_disturbance``), so a seed gives the same run whatever
@@ -46,6 +46,12 @@ from formation_control.rules.escape import escape
 from formation_control.rules.estimator import blend_pose
 from formation_control.rules.exchange import reassign
 from formation_control.rules.knot import backoff
+from formation_control.rules.openings import (
+    DETOUR,
+    relax_openings,
+    squeeze_rest,
+    toward_sides,
+)
 from formation_control.rules.orca import reciprocal
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
@@ -156,22 +162,54 @@ def plan(
         slot_xy, slot_vel = slot_xy[assign], slot_vel[assign]
         slot_acc, slot_heading = slot_acc[assign], slot_heading[assign]
     k_obs = verts.shape[0]
-    slot_xy, slot_vel, relax_side, relax_offset = relax(
-        slot_xy,
-        slot_vel,
-        slot_heading,
-        verts,
-        radius,
-        centroid,
-        s.half_width + s.relax_margin,
-        s.relax_lookahead,
-        relax_side_prev,
-        2.0 * s.half_diagonal + s.relax_spacing,
-        relax_offset_prev,
-        s.relax_rate,
-        s.dt,
-        s.relax_slots and k_obs > 0,
-    )
+    inflate = s.half_width + s.relax_margin
+    spacing = 2.0 * s.half_diagonal + s.relax_spacing
+    if s.openings == DETOUR or not (s.relax_slots and s.navigate and k_obs > 0):
+        slot_xy, slot_vel, relax_side, relax_offset = relax(
+            slot_xy,
+            slot_vel,
+            slot_heading,
+            verts,
+            radius,
+            centroid,
+            inflate,
+            s.relax_lookahead,
+            relax_side_prev,
+            spacing,
+            relax_offset_prev,
+            s.relax_rate,
+            s.dt,
+            s.relax_slots and k_obs > 0,
+        )
+    else:
+        slot_xy, slot_vel, relax_side, relax_offset = relax_openings(
+            s.openings,
+            xy,
+            slot_xy,
+            slot_vel,
+            slot_heading,
+            verts,
+            radius,
+            centroid,
+            inflate,
+            s.relax_lookahead,
+            relax_side_prev,
+            spacing,
+            relax_offset_prev,
+            s.relax_rate,
+            s.dt,
+            toward_sides(offsets[assign]),
+            rm_origin,
+            rm_index,
+            rm_tiles,
+            rm_nodes,
+            rm_dist,
+            rm_clearance,
+            s.cell,
+            s.detour_tol,
+            s.opening_ratio,
+        )
+    slot_relaxed = slot_xy
     slot_xy, slot_vel, slot_acc = detour_targets(
         xy,
         slot_xy,
@@ -190,6 +228,11 @@ def plan(
     )
     # --- eq. 2 and the bodies --------------------------------------------------------
     rest = rest_lengths(i, j, group, offsets[assign], slot_xy, s.L, s.formation_rest_lengths)
+    if s.openings != DETOUR and np.any(np.abs(relax_side) == 2):
+        rest_relaxed = rest_lengths(
+            i, j, group, offsets[assign], slot_relaxed, s.L, s.formation_rest_lengths
+        )
+        rest = squeeze_rest(rest, rest_relaxed, i, j, relax_side)
     f_nb, f_nb_rep = neighbour_forces(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only)
     bi, bj, bclear, bnormal, bpi, bpj = body_pairs(
         xy, body, i, j, s.radius, s.half_diagonal, s.body_reach, s.contact_gain > 0 or s.governor

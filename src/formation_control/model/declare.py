@@ -19,9 +19,13 @@ def param(
     gt: float | None = None,
     le: float | None = None,
     lt: float | None = None,
+    choices: tuple[str, ...] | None = None,
 ) -> Any:
-    """Declare a parameter once: default, unit, description and bounds."""
+    """Declare a parameter once: default, unit, description and bounds (or, for a
+    string, its ``choices``)."""
     meta = {"unit": unit, "description": description, "ge": ge, "gt": gt, "le": le, "lt": lt}
+    if choices is not None:
+        meta["choices"] = choices
     return field(default=default, metadata=meta)
 
 
@@ -34,6 +38,11 @@ def check_bounds(obj: Any, name: str | None = None) -> None:
         meta = f.metadata
         if not meta or "unit" not in meta:
             continue
+        choices = meta.get("choices")
+        if choices is not None and value not in choices:
+            raise ValueError(
+                f"{name}.{f.name}: expected one of {', '.join(choices)}, got {value!r}"
+            )
         if type(f.default) is int and type(value) is not int:
             raise ValueError(f"{name}.{f.name}: expected an integer, got {value!r}")
         if isinstance(value, bool) or not isinstance(value, int | float):

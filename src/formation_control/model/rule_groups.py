@@ -5,7 +5,7 @@ group by name."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from formation_control.model.declare import MAX_ROWS, Group, param
 from formation_control.model.paper_groups import (
@@ -263,6 +263,16 @@ class Detours(Group):
         "a robot this close to the first node of its detour heads for the next node (near"
         " its node the way to it turns with every centimetre of motion)",
         ge=0,
+    )
+    # rules/openings.py: the choice, its codes and the ratio of the auto rule
+    openings: Literal["auto", "squeeze", "detour"] = param(
+        "auto",
+        "",
+        "where the formation meets an opening narrower than itself: squeeze (file through"
+        " the opening, slots relaxed towards the leader's line), detour (round the"
+        " obstacles' ends) or auto (squeeze when the detour is more than twice as long as"
+        " the way through the opening, per robot)",
+        choices=("auto", "squeeze", "detour"),
     )
 
 

@@ -30,6 +30,7 @@ Index = NDArray[np.int32]
 __all__ = [
     "detour",
     "detour_targets",
+    "line_need",
     "next_node",
     "lookup",
     "lookup_point",
@@ -72,6 +73,13 @@ def sample_count(longest: float, cell: float) -> int:
     """Samples per segment for a batch whose longest segment is ``longest`` m (>= 0):
     one every half cell, ends included, at least 2 (Roadmap.segment_free)."""
     return max(2, int(math.ceil(longest / (0.5 * cell))) + 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def line_need(clearance: float, c_a: float, c_b: float) -> float:
+    """Clearance (m) a straight line between two points must keep: the roadmap's
+    ``clearance``, or less where an end point (clearances c_a, c_b m) starts closer."""
+    return min(clearance, min(c_a, c_b))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -172,7 +180,7 @@ def detour(
     idx = np.empty(n, dtype=np.intp)
     nb = 0
     for r in range(n):
-        need = min(clearance, min(c_x[r], c_g[r]))
+        need = line_need(clearance, c_x[r], c_g[r])
         free = segment_clear(
             xy[r, 0],
             xy[r, 1],
