@@ -25,6 +25,11 @@ Families (:data:`FAMILIES`), 0.30 x 0.30 m robots, leaders at 0.12 m/s, platform
 ``door``
     a wall across the path with a 0.60 m door; the formation is 1.0 m wide (slot to
     slot), so it must pass in file and re-form.
+``narrow_door``
+    a short wall across the path with a 0.60 m door, its ends 0.30-0.35 m beyond the
+    outer slots of a formation 1.6 or 1.8 m wide (a line of 3 or 5): driving round a wall
+    end is possible (``controller.detours.openings`` chooses, see
+    :mod:`formation_control.rules.openings`).
 ``head_on``
     two formations, each with its own leader, swap places head-on along one line.
 ``antipodal``
@@ -91,6 +96,7 @@ FAMILIES: dict[str, tuple[str, ...]] = {
     "head_on": ("head_on_3", "head_on_5"),
     "antipodal": ("antipodal_8", "antipodal_16", "antipodal_32"),
     "clutter": ("clutter_3", "clutter_5"),
+    "narrow_door": ("narrow_door_3", "narrow_door_5"),
 }
 """Family -> names of its scenarios (loadable by :func:`trial_setup` and the scenario
 library), fewest robots first."""
