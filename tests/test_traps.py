@@ -58,9 +58,10 @@ def _turn(a: np.ndarray, b: np.ndarray) -> float:
 # ------------------------------------------------------------------------------ the files
 
 
-def test_families_cover_the_seven_traps_with_3_and_5_robots() -> None:
+def test_families_cover_the_eight_traps_with_3_and_5_robots() -> None:
     assert list(FAMILIES) == [
-        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter"
+        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter",
+        "narrow_door",
     ]  # fmt: skip
     for family, names in FAMILIES.items():
         sizes = ("8", "16", "32") if family == "antipodal" else ("3", "5")

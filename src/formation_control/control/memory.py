@@ -29,7 +29,9 @@ class ControllerMemory:
     disturbance : (N, 2) active eq. 9 force; hold : (N,) its remaining time, s.
     side : (N,) int8 circulation side around the nearest obstacle (0 = none).
     stuck : (N,) bool deadlock flag of the previous tick (to count new events).
-    relax_side, relax_offset : (N,) kept side and (N, 2) current shift of relaxed slots.
+    relax_side, relax_offset : (N,) kept side (+-1; +-2 while squeezing through an
+        opening, :mod:`formation_control.rules.openings`) and (N, 2) current shift of
+        relaxed slots.
     est_xy, est_theta : the pose estimate (None while the estimator is off or unstarted).
     roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
     assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
