@@ -218,8 +218,7 @@ def test_openings_parameter_is_checked() -> None:
         DEFAULT.replace(detours={"openings": "sideways"})
     msg = str(err.value)
     assert msg == (
-        "ControllerParams.detours.openings: expected one of auto, squeeze, detour, "
-        "got 'sideways'"
+        "ControllerParams.detours.openings: expected one of auto, squeeze, detour, got 'sideways'"
     )
     assert "\n" not in msg
 
