@@ -23,7 +23,8 @@ def param(
 ) -> Any:
     """Declare a parameter once: default, unit, description and bounds (or, for a
     string, its ``choices``)."""
-    meta = {"unit": unit, "description": description, "ge": ge, "gt": gt, "le": le, "lt": lt}
+    meta: dict[str, Any] = {"unit": unit, "description": description}
+    meta.update(ge=ge, gt=gt, le=le, lt=lt)
     if choices is not None:
         meta["choices"] = choices
     return field(default=default, metadata=meta)
