@@ -219,7 +219,7 @@ def test_moved_covers_every_parameter_once() -> None:
     assert set(paths) - set(moved) - former == {"dt"} | ADDED
 
 
-ADDED = {"detours.capture"}
+ADDED = {"detours.capture", "detours.openings"}
 """Parameters that came after the flat names were grouped (neither moved nor former
 constants)."""
 
@@ -347,7 +347,9 @@ def test_describe_rows_have_unit_and_description(cls) -> None:
         assert row["default"] == f.default
         assert isinstance(row["unit"], str)
         assert isinstance(row["description"], str) and len(row["description"]) > 5
-        if not isinstance(f.default, bool):
+        if "choices" in row:  # a string choice: no unit, its default one of the choices
+            assert f.default in row["choices"] and not row["unit"], f.name
+        elif not isinstance(f.default, bool):
             assert row["unit"], f"{f.name} has no unit"
         for key in ("ge", "gt", "le", "lt"):
             assert key in row

@@ -46,12 +46,7 @@ from formation_control.rules.escape import escape
 from formation_control.rules.estimator import blend_pose
 from formation_control.rules.exchange import reassign
 from formation_control.rules.knot import backoff
-from formation_control.rules.openings import (
-    DETOUR,
-    relax_openings,
-    squeeze_rest,
-    toward_sides,
-)
+from formation_control.rules.openings import DETOUR, relax_openings, squeeze_rest, toward_sides
 from formation_control.rules.orca import reciprocal
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
@@ -166,49 +161,18 @@ def plan(
     spacing = 2.0 * s.half_diagonal + s.relax_spacing
     if s.openings == DETOUR or not (s.relax_slots and s.navigate and k_obs > 0):
         slot_xy, slot_vel, relax_side, relax_offset = relax(
-            slot_xy,
-            slot_vel,
-            slot_heading,
-            verts,
-            radius,
-            centroid,
-            inflate,
-            s.relax_lookahead,
-            relax_side_prev,
-            spacing,
-            relax_offset_prev,
-            s.relax_rate,
-            s.dt,
-            s.relax_slots and k_obs > 0,
-        )
-    else:
+            slot_xy, slot_vel, slot_heading, verts, radius, centroid, inflate,
+            s.relax_lookahead, relax_side_prev, spacing, relax_offset_prev, s.relax_rate,
+            s.dt, s.relax_slots and k_obs > 0,
+        )  # fmt: skip
+    else:  # the openings' choice (rules/openings.py)
         slot_xy, slot_vel, relax_side, relax_offset = relax_openings(
-            s.openings,
-            xy,
-            slot_xy,
-            slot_vel,
-            slot_heading,
-            verts,
-            radius,
-            centroid,
-            inflate,
-            s.relax_lookahead,
-            relax_side_prev,
-            spacing,
-            relax_offset_prev,
-            s.relax_rate,
-            s.dt,
-            toward_sides(offsets[assign]),
-            rm_origin,
-            rm_index,
-            rm_tiles,
-            rm_nodes,
-            rm_dist,
-            rm_clearance,
-            s.cell,
-            s.detour_tol,
+            s.openings, xy, slot_xy, slot_vel, slot_heading, verts, radius, centroid,
+            inflate, s.relax_lookahead, relax_side_prev, spacing, relax_offset_prev,
+            s.relax_rate, s.dt, toward_sides(offsets[assign]), rm_origin, rm_index,
+            rm_tiles, rm_nodes, rm_dist, rm_clearance, s.cell, s.detour_tol,
             s.opening_ratio,
-        )
+        )  # fmt: skip
     slot_relaxed = slot_xy
     slot_xy, slot_vel, slot_acc = detour_targets(
         xy,
