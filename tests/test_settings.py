@@ -14,6 +14,7 @@ import pytest
 
 from formation_control.control.settings import StepSettings, as_record, settings
 from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams, describe
+from formation_control.rules import openings
 
 FIELDS: dict[str, set[str]] = {
     "dt": {"dt", "window_steps"},
@@ -81,12 +82,15 @@ FIELDS: dict[str, set[str]] = {
     "detours.clearance": set(),
     "detours.node_clearance": set(),
     "detours.capture": {"detour_capture"},
+    "detours.openings": {"openings"},
     "estimator.gain": {"estimate_gain"},
 }
 """Parameter path -> the StepSettings fields it sets (starting from DEFAULT)."""
 
 
 def _changed(value: Any) -> Any:
+    if isinstance(value, str):  # a choice (detours.openings)
+        return "squeeze" if value != "squeeze" else "auto"
     if isinstance(value, bool):
         return not value
     if isinstance(value, int):
@@ -117,6 +121,8 @@ def test_the_record_holds_the_declared_values(params: ControllerParams) -> None:
     rec = as_record(settings(params, RobotParams()))[0]
     for path, names in FIELDS.items():
         value = params.get(path)
+        if path == "detours.openings":  # the compiled step reads the choice's code
+            value = openings.CODES[value]
         if len(names) == 1 and value is not None and path != "conflict.window":
             (name,) = names
             assert rec[name] == value, path

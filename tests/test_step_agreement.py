@@ -1,7 +1,8 @@
 """One compiled fleet step against one numpy reference step, from states of recorded runs.
 
 Each scenario (the entity and simulation experiments on the DEFAULT preset, trial 0 of
-the smallest scenario of every trap family, and head_on_5 up to its knot back-off) is
+the smallest scenario of every trap family, and head_on_5 up to its knot back-off; all
+with ``detours.openings: detour``, the rules the reference implements) is
 run once with the compiled :class:`formation_control.control.fleet.FleetController`
 driving the robots. The controller's input is kept at every SAMPLE_EVERY-th tick, at
 every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance is
@@ -61,6 +62,9 @@ def scenario(name: str) -> tuple[Setup, ControllerParams]:
         setup, params = getattr(experiments, name)(), DEFAULT
     else:
         setup, params = traps.trial_setup(name, 0)
+    # the numpy reference has the rules without the openings' choice (its squeeze is
+    # tested in test_openings.py); detours.openings: detour is the rules unchanged
+    params = params.replace(detours={"openings": "detour"})
     if name in DURATION:
         setup = replace(setup, duration=min(setup.duration, DURATION[name]))
     return setup, params
