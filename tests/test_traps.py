@@ -60,7 +60,8 @@ def _turn(a: np.ndarray, b: np.ndarray) -> float:
 
 def test_families_cover_the_traps_with_3_and_5_robots() -> None:
     assert list(FAMILIES) == [
-        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter", "slalom"
+        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter", "slalom",
+        "narrow_door",
     ]  # fmt: skip
     special = {"antipodal": ("8", "16", "32"), "slalom": ("4",)}
     for family, names in FAMILIES.items():

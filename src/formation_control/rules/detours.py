@@ -32,6 +32,7 @@ __all__ = [
     "best_path",
     "detour_targets",
     "line_clear",
+    "line_need",
     "next_node",
     "lookup",
     "lookup_point",
@@ -74,6 +75,13 @@ def sample_count(longest: float, cell: float) -> int:
     """Samples per segment for a batch whose longest segment is ``longest`` m (>= 0):
     one every half cell, ends included, at least 2 (Roadmap.segment_free)."""
     return max(2, int(math.ceil(longest / (0.5 * cell))) + 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def line_need(clearance: float, c_a: float, c_b: float) -> float:
+    """Clearance (m) a straight line between two points must keep: the roadmap's
+    ``clearance``, or less where an end point (clearances c_a, c_b m) starts closer."""
+    return min(clearance, min(c_a, c_b))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -232,7 +240,7 @@ def detour(
         xr, yr, gxr, gyr = xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1]
         c_x = lookup_point(xr, yr, origin, index, tiles, cell)
         c_g = lookup_point(gxr, gyr, origin, index, tiles, cell)
-        need = min(clearance, min(c_x, c_g))
+        need = line_need(clearance, c_x, c_g)
         if line_clear(xr, yr, gxr, gyr, need - tol, origin, index, tiles, cell):
             continue
         need_x = min(clearance, c_x) - tol
