@@ -63,9 +63,9 @@ def control_scenes(
 
     Measured state xy_m (B, N, 2) m, theta_m, v_m, omega_m (B, N); the slots (N, 2) m,
     m/s, m/s^2 and headings (N,) rad, offsets (N, 2) and group (N,) shared by the scenes;
-    the memory mem1 (B, 7, N), mem2 (B, >= 4, N, 2), mem_i8 (B, 2, N), mem_b (B, >= 1, N),
+    the memory mem1 (B, 8, N), mem2 (B, >= 4, N, 2), mem_i8 (B, 2, N), mem_b (B, >= 1, N),
     assign (B, N) and history (B, W, N, 2) m (``filled``, ``head`` and ``est_started``
-    shared: the scenes tick together). Writes out1 (B, 7, N), out2 (B, 9, N, 2), out_i8
+    shared: the scenes tick together). Writes out1 (B, 8, N), out2 (B, 9, N, 2), out_i8
     (B, 2, N), out_b (B, 4, N), out_assign (B, N) and history[b, head] (the pose
     estimates).
     """

@@ -163,7 +163,7 @@ class FleetController:
         )  # fmt: skip
         m1, m2, mi8, mb, assign_prev = packed(memory)
         hist = memory.history
-        out1, out2 = np.empty((7, n)), np.empty((9, n, 2))
+        out1, out2 = np.empty((8, n)), np.empty((9, n, 2))
         out_i8, out_b = np.empty((2, n), np.int8), np.empty((4, n), np.bool_)
         out_assign = np.empty(n, np.intp)
         args = (
@@ -201,6 +201,7 @@ class FleetController:
             roadmap_of=obstacles if rm is not None else None,
             assign=out_assign if p.exchange.enabled else None,
             backoff=out1[5] if p.knot.speed != 0.0 else None,
+            escape=out1[7] if p.pin.speed != 0.0 else None,
             packed=(out1, out2, out_i8, out_b, out_assign),
         )
         diag = Diagnostics(

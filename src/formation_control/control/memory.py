@@ -34,6 +34,7 @@ class ControllerMemory:
     roadmap, roadmap_of : the detour roadmap and the obstacle set it was built for.
     assign : (N,) the slot each robot tracks (None: its own; :mod:`assign`).
     backoff : (N,) seconds each robot has left backing out of a knot (None: off).
+    escape : (N,) seconds each robot has left of its wall-pin escape (None: off).
     packed : the arrays of :mod:`formation_control.control.tick` that the fields above
         are rows of, as the tick wrote them (None: :func:`packed` builds them).
     """
@@ -58,11 +59,12 @@ class ControllerMemory:
     roadmap_of: object = None
     assign: Index | None = None
     backoff: Array | None = None
+    escape: Array | None = None
     packed: Packed | None = field(default=None, repr=False, compare=False)
 
 
 Packed = tuple[Array, Array, NDArray[np.int8], NDArray[np.bool_], Index]
-"""The packed memory of :func:`formation_control.control.tick.control_tick`: (7, N)
+"""The packed memory of :func:`formation_control.control.tick.control_tick`: (8, N)
 floats, (>= 4, N, 2) floats, (2, N) int8, (>= 1, N) bool and (N,) slot indices."""
 
 
@@ -81,6 +83,7 @@ def packed(memory: ControllerMemory) -> Packed:
             and memory.relax_side.base is i8
             and memory.stuck.base is b
             and (memory.backoff is None or memory.backoff.base is f1)
+            and (memory.escape is None or memory.escape.base is f1)
             and (memory.est_xy is None or memory.est_xy.base is f2)
             and (memory.est_theta is None or memory.est_theta.base is f1)
             and (memory.assign is None or memory.assign is assign)
@@ -88,12 +91,13 @@ def packed(memory: ControllerMemory) -> Packed:
             return pk
     n = memory.v.shape[0]
     zeros = np.zeros(n)
-    f1 = np.empty((7, n))
+    f1 = np.empty((8, n))
     cols1 = (memory.v, memory.omega, memory.left, memory.right, memory.hold)
     for row, col in enumerate(cols1):
         f1[row] = col
     f1[5] = zeros if memory.backoff is None else memory.backoff
     f1[6] = zeros if memory.est_theta is None else memory.est_theta
+    f1[7] = zeros if memory.escape is None else memory.escape
     f2 = np.zeros((4, n, 2))
     f2[0], f2[1], f2[2] = memory.rep_prev, memory.disturbance, memory.relax_offset
     if memory.est_xy is not None:

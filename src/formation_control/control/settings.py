@@ -65,6 +65,13 @@ class StepSettings(NamedTuple):
     reassign_slots: bool
     backoff_speed: float
     backoff_hold: float
+    pin_speed: float
+    pin_back: float
+    pin_turn: float
+    pin_turn_rate: float
+    pin_reach: float
+    pin_angle: float
+    pin_floor: float
     reciprocal_horizon: float
     governor: bool
     governor_margin: float
@@ -159,6 +166,13 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         reassign_slots=p.exchange.enabled,
         backoff_speed=knot.speed,
         backoff_hold=knot.hold,
+        pin_speed=p.pin.speed,
+        pin_back=p.pin.back,
+        pin_turn=p.pin.turn,
+        pin_turn_rate=p.pin.turn_rate,
+        pin_reach=p.pin.reach,
+        pin_angle=p.pin.angle,
+        pin_floor=p.pin.floor,
         reciprocal_horizon=orca.horizon,
         governor=safety.enabled,
         governor_margin=safety.robot_reserve,

@@ -12,8 +12,8 @@ One tick for N robots, in the order of the rules' dependencies:
    ``numpy_ref.conflict.random_disturbance``), so a seed gives the same run whatever
    the fleet's size (:func:`formation_control.control.tick.control_tick` composes the
    three).
-3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, eqs. 7-8
-   with the wheel limits, then the safety filter (contact and corner rows, crowd and
+3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, the
+   wall-pin escape, eqs. 7-8 with the wheel limits, then the safety filter (contact and corner rows, crowd and
    turning caps, ORCA rows between formations, the wheel box, the exact QP / LP).
 
 Each stage calls the pure functions of :mod:`formation_control.laws` and
@@ -51,6 +51,7 @@ from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
 from formation_control.rules.safety_filter import filter_command
 from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
+from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
 
 Array = NDArray[np.float64]
 
@@ -310,10 +311,12 @@ def command(
     mem_left: Array,
     mem_right: Array,
     backoff_prev: Array,
+    escape_prev: Array,
 ):
     """Stage 3 of a tick: eq. 4 with eq. 9's disturbance (N, 2) N, eqs. 5-8, the knot
-    back-off and the safety filter. Returns (total (N, 2), left, right, v, omega (N,)
-    the wheel command, governed (N,) bool, backoff (N,) s left)."""
+    back-off, the wall-pin escape and the safety filter. Returns (total (N, 2), left,
+    right, v, omega (N,) the wheel command, governed (N,) bool, backoff (N,) s left,
+    escape (N,) s left)."""
     s = cfg[0]
     n = xy.shape[0]
     parts = np.empty((2, n, 2))
@@ -353,6 +356,38 @@ def command(
             if left_b[r] > 0.0:
                 v_new[r] = -s.backoff_speed
                 w_new[r] = 0.0
+    left_e = np.zeros(n)
+    if s.pin_speed != 0.0:
+        left_e = escape_time(
+            stuck,
+            draw,
+            mem_v,
+            mem_omega,
+            left_b,
+            escape_prev,
+            oc,
+            s.dt,
+            s.governor_margin_obstacle,
+            s.pin_reach,
+            s.pin_back,
+            s.pin_turn,
+            s.pinned_speed,
+            s.pinned_turn,
+        )
+        for r in range(n):
+            if left_e[r] > 0.0 and left_b[r] <= 0.0:
+                k = np.argmin(oc[r])
+                v_new[r], w_new[r] = escape_command(
+                    left_e[r],
+                    s.pin_turn,
+                    heading[r, 0],
+                    heading[r, 1],
+                    on[r, k, 0],
+                    on[r, k, 1],
+                    s.pin_speed,
+                    s.pin_turn_rate,
+                    s.pin_angle,
+                )
     limits = (s.speed_max, s.wheel_speed_max, s.accel_max, s.wheel_base, s.dt)
     left, right, v, omega = wheel_command(v_new, w_new, mem_left, mem_right, *limits)
     governed = np.zeros(n, np.bool_)
@@ -360,6 +395,11 @@ def command(
         ni, nj, nclear, nnormal, npi, npj, ewho, eclear, enormal, epoint = corner_contacts(
             body, bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, s.radius, s.corner_reach
         )
+        oc_f = oc
+        if s.pin_speed != 0.0:
+            oc_f, eclear = filter_clearance(
+                oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
+            )
         who, rows, bounds = constraints(
             xy,
             heading,
@@ -371,7 +411,7 @@ def command(
             nnormal,
             npi,
             npj,
-            oc,
+            oc_f,
             on,
             opa,
             0.5 * s.accel_max,
@@ -439,4 +479,4 @@ def command(
         )
         if governed.any():
             left, right, v, omega = wheel_command(v_safe, w_safe, mem_left, mem_right, *limits)
-    return total, left, right, v, omega, governed, left_b
+    return total, left, right, v, omega, governed, left_b, left_e

@@ -24,9 +24,9 @@ from formation_control.control.step import command, plan
 
 Array = NDArray[np.float64]
 
-F1_ROWS = ("v", "omega", "left", "right", "hold", "backoff", "est_theta")
-"""Rows of the packed (7, N) float memory: commands (m/s, rad/s), eq. 9 hold (s), the
-knot back-off left (s) and the heading estimate (rad)."""
+F1_ROWS = ("v", "omega", "left", "right", "hold", "backoff", "est_theta", "escape")
+"""Rows of the packed (8, N) float memory: commands (m/s, rad/s), eq. 9 hold (s), the
+knot back-off left (s), the heading estimate (rad) and the wall-pin escape left (s)."""
 F2_MEMORY = ("rep_prev", "disturbance", "relax_offset", "est_xy")
 """The first rows of the packed (9, N, 2) array: memory (N, m, m), then :data:`F2_DIAG`."""
 F2_DIAG = ("attraction", "neighbour", "obstacle", "feedback", "total")
@@ -91,9 +91,9 @@ def control_tick(
     slots (N, 2) m, m/s, m/s^2 and headings (N,) rad; obstacles verts (K, V, 2) m,
     radius (K,) m, centroid (K, 2) m; the roadmap tables (see
     :func:`~formation_control.rules.detours.detour_targets`); offsets (N, 2) m; group
-    (N,). Memory in the packed layout (mem1 (7, N), mem2 (>= 4, N, 2), mem_i8 (2, N),
+    (N,). Memory in the packed layout (mem1 (8, N), mem2 (>= 4, N, 2), mem_i8 (2, N),
     mem_b (>= 1, N), assign_prev (N,), history (W, N, 2) m with ``filled`` rows and
-    ``head`` the next to write). Writes out1 (7, N), out2 (9, N, 2), out_i8 (2, N),
+    ``head`` the next to write). Writes out1 (8, N), out2 (9, N, 2), out_i8 (2, N),
     out_b (4, N) and out_assign (N,); the caller writes the pose estimate out2[3] into
     history row ``head``. Returns True (and writes nothing) when a robot draws and
     ``ang`` is empty.
@@ -118,14 +118,15 @@ def control_tick(
         for r in range(n):
             if draw[r]:
                 hold[r] = s.disturbance_hold
-    total, left, right, v, omega, governed, left_b = command(
+    total, left, right, v, omega, governed, left_b, left_e = command(
         cfg, xy, theta, heading, vel, omega_m, body, i, j, slot_t, group,
         bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, on, opa, base, disturbance,
-        stuck, draw, mem1[0], mem1[1], mem1[2], mem1[3], mem1[5],
+        stuck, draw, mem1[0], mem1[1], mem1[2], mem1[3], mem1[5], mem1[7],
     )  # fmt: skip
     for r in range(n):
         out1[0, r], out1[1, r], out1[2, r], out1[3, r] = v[r], omega[r], left[r], right[r]
         out1[4, r], out1[5, r], out1[6, r] = hold[r], left_b[r], theta[r]
+        out1[7, r] = left_e[r]
         out_i8[0, r], out_i8[1, r] = side[r], relax_side[r]
         out_b[0, r], out_b[1, r] = stuck[r], stuck[r] and not mem_b[0, r]
         out_b[2, r], out_b[3, r] = fb_active[r], governed[r]

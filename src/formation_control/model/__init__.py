@@ -23,6 +23,8 @@ and stays at the top level (``params.dt``).
 ``passing``     keep-right rule: gain, distance
 ``exchange``    slot exchange within a formation: enabled, min_gain
 ``knot``        knot back-off: speed, hold, touch, pinned_speed, pinned_turn
+``pin``         wall-pin escape: speed, back, turn, turn_rate, angle, floor, reach,
+                slack
 ``safety``      velocity safety filter: enabled, robot_reserve, obstacle_reserve,
                 body_reach, corner_reach, max_rows
 ``crowd``       the safety filter's crowd caps: speed, reach, count, turn
@@ -44,8 +46,8 @@ or a whole group instance. Every change is validated.
 
 The safety filter's obstacle reserve (``safety.obstacle_reserve``, 0.06 m) is
 declared once. The ``default`` preset's detour clearance (``detours.clearance``) and
-slot-relaxation margin (``relaxation.margin``) are ``None``, "the obstacle reserve",
-and read through :attr:`ControllerParams.detour_clearance` and
+slot-relaxation margin (``relaxation.margin``) are ``None``, "the obstacle reserve"
+(for relaxation, the reserve plus ``pin.slack``), and read through :attr:`ControllerParams.detour_clearance` and
 :attr:`ControllerParams.relaxation_margin`, so changing the reserve moves all three.
 
 Two named presets exist for the controller:

@@ -30,6 +30,7 @@ from formation_control.model.rule_groups import (
     Reciprocal,
     Relaxation,
     Safety,
+    WallPin,
 )
 
 
@@ -58,6 +59,7 @@ class ControllerParams:
     passing: Passing = _group(Passing)
     exchange: Exchange = _group(Exchange)
     knot: Knot = _group(Knot)
+    pin: WallPin = _group(WallPin)
     safety: Safety = _group(Safety)
     crowd: Crowd = _group(Crowd)
     reciprocal: Reciprocal = _group(Reciprocal)
@@ -101,9 +103,10 @@ class ControllerParams:
     @property
     def relaxation_margin(self) -> float:
         """Clearance added to half the robot width by slot relaxation, m:
-        ``relaxation.margin``, or ``safety.obstacle_reserve`` where that is None."""
+        ``relaxation.margin``, or ``safety.obstacle_reserve`` plus ``pin.slack`` where
+        that is None."""
         m = self.relaxation.margin
-        return self.safety.obstacle_reserve if m is None else m
+        return self.safety.obstacle_reserve + self.pin.slack if m is None else m
 
     # ------------------------------------------------------------------------ by path
     def get(self, path: str) -> Any:

@@ -21,6 +21,7 @@ DEFAULT = PAPER.replace(
     passing={"gain": 1.0, "distance": 2.5},
     exchange={"enabled": True},
     knot={"speed": 0.05},
+    pin={"speed": 0.05},
     safety={"enabled": True, "robot_reserve": 0.03},
     crowd={"speed": 0.08},
     reciprocal={"horizon": 2.0},
@@ -48,8 +49,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     "attraction.limit": "eq. 1 grows without bound with the distance; saturating it at 0.03 N"
     " lets the obstacle and contact terms always win near a body",
     "relaxation.margin": "the safety filter's obstacle reserve (safety.obstacle_reserve,"
-    " 0.06 m) beside the obstacle: a slot whose robot keeps that body clearance is left in"
-    " place, so a goal next to an obstacle stays reachable; the safety filter guards the last"
+    " 0.06 m) plus pin.slack (0.01 m, room for a heading error of 4 degrees) beside the"
+    " obstacle: a slot whose robot keeps that body clearance is left in place, so a goal next to an obstacle stays reachable; the safety filter guards the last"
     " centimetres",
     "relaxation.lookahead": "5 s (0.5 m at 0.1 m/s): the robot starts moving aside early"
     " enough to steer round before it reaches the obstacle's face",
@@ -81,6 +82,11 @@ DEFAULT_CHANGES: dict[str, str] = {
     " pinned: corners within the filter's reserve on both sides block turning, a neighbour"
     " blocks the way ahead, and they wait for 20 s or more; the lowest-numbered of each"
     " touching group backs straight off at 0.05 m/s for 2 s and opens it",
+    "pin.speed": "a robot stopped beside a wall inside the filter's obstacle reserve, turned"
+    " a few degrees towards it, may neither drive on (its nose closes on the wall) nor turn"
+    " (a rear corner swings in), and waits for ever; it backs off at 0.05 m/s for 1 s,"
+    " turns its nose 0.1 rad away from the wall (the filter keeping 0.02 m for it) and"
+    " drives on",
     "estimator.gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "safety.enabled": "a velocity safety filter over footprint constraints (translation and"

@@ -1,5 +1,5 @@
 """Parameter groups of the default's rules: contact, escape, passing, exchange, knot,
-safety, crowd, reciprocal, relaxation, detours, estimator; and :data:`GROUPS`, every
+pin, safety, crowd, reciprocal, relaxation, detours, estimator; and :data:`GROUPS`, every
 group by name."""
 
 from __future__ import annotations
@@ -97,6 +97,58 @@ class Knot(Group):
         0.05,
         "rad/s",
         "a stuck robot last commanded to turn slower than this (and knot.pinned_speed) is pinned",
+        ge=0,
+    )
+
+
+@dataclass(frozen=True)
+class WallPin(Group):
+    """Wall-pin escape: a robot pinned by an obstacle backs off the free way, turns and
+    tries again (default)."""
+
+    GROUP: ClassVar[str] = "pin"
+
+    speed: float = param(
+        0.0,
+        "m/s",
+        "a robot pinned by an obstacle within the filter's reserve (plus pin.reach) backs"
+        " off along the free direction of its heading at this speed for pin.back (0 = off)",
+        ge=0,
+    )
+    back: float = param(1.0, "s", "how long the back-off of one wall-pin escape lasts", gt=0)
+    turn: float = param(
+        1.5,
+        "s",
+        "how long a wall-pin escape then turns in place, nose away from the obstacle",
+        ge=0,
+    )
+    turn_rate: float = param(0.3, "rad/s", "turn rate of a wall-pin escape's turn", ge=0)
+    angle: float = param(
+        0.1,
+        "rad",
+        "a wall-pin escape's turn stops once the heading points this far away from the"
+        " obstacle's face",
+        ge=0,
+        le=1.5,
+    )
+    floor: float = param(
+        0.02,
+        "m",
+        "while a robot escapes a wall pin, the safety filter keeps this much clearance in"
+        " reserve from obstacles for it instead of safety.obstacle_reserve",
+        ge=0,
+    )
+    reach: float = param(
+        0.01,
+        "m",
+        "a robot is pinned by an obstacle closer than safety.obstacle_reserve plus this",
+        ge=0,
+    )
+    slack: float = param(
+        0.01,
+        "m",
+        "relaxed slots keep safety.obstacle_reserve plus this from obstacles when"
+        " relaxation.margin is null (room for a heading error)",
         ge=0,
     )
 
@@ -294,6 +346,7 @@ GROUPS: dict[str, type[Group]] = {
         Passing,
         Exchange,
         Knot,
+        WallPin,
         Safety,
         Crowd,
         Reciprocal,

@@ -33,6 +33,10 @@ Families (:data:`FAMILIES`), 0.30 x 0.30 m robots, leaders at 0.12 m/s, platform
 ``clutter``
     a random field of discs and rectangles covering 8 % of a 10 x 4 m strip
     (:func:`clutter_obstacles`, seed 0), start and goal areas kept clear.
+``corridor``
+    a line of 5 and a wedge of 5 (1.6 and 1.1 m wide) through a corridor 1.2 m wide
+    and 6 m long whose mouth is flanked by walls across the path: the formation files
+    in, runs along the corridor's walls and re-forms past its end.
 
 Scoring (:func:`evaluate`; distances in m, times in s):
 
@@ -91,6 +95,7 @@ FAMILIES: dict[str, tuple[str, ...]] = {
     "head_on": ("head_on_3", "head_on_5"),
     "antipodal": ("antipodal_8", "antipodal_16", "antipodal_32"),
     "clutter": ("clutter_3", "clutter_5"),
+    "corridor": ("corridor_line_5", "corridor_wedge_5"),
 }
 """Family -> names of its scenarios (loadable by :func:`trial_setup` and the scenario
 library), fewest robots first."""

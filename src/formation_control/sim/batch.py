@@ -293,7 +293,7 @@ def _rngs(seeds: Sequence[int]) -> tuple[List, List, List]:
 def _memory(nb: int, n: int, v: Array, omega: Array, wheel_base: float) -> tuple:
     """Two sets of packed controller memory of B scenes (leading axis 2; see
     :mod:`formation_control.control.batch`), set 0 as ``initial_memory`` makes it."""
-    m1, m2 = np.zeros((2, nb, 7, n)), np.zeros((2, nb, 9, n, 2))
+    m1, m2 = np.zeros((2, nb, 8, n)), np.zeros((2, nb, 9, n, 2))
     i8, flags = np.zeros((2, nb, 2, n), np.int8), np.zeros((2, nb, 4, n), np.bool_)
     assign = np.tile(np.arange(n, dtype=np.intp), (2, nb, 1))
     m1[0, :, 0], m1[0, :, 1] = v, omega
