@@ -184,11 +184,23 @@ class ReferenceController:
         if backoff is not None:  # out of a knot: straight back
             v_new = np.where(backoff > 0.0, -p.knot.speed, v_new)
             w_new = np.where(backoff > 0.0, 0.0, w_new)
+        escape = self._wall_pin(stuck, draw, oc, memory, backoff)
+        if escape is not None:  # pinned by an obstacle: back off, turn, try again
+            ev, ew = self._wall_pin_command(escape, heading, oc, on)
+            run = (escape > 0.0) & ~(backoff > 0.0 if backoff is not None else False)
+            v_new, w_new = np.where(run, ev, v_new), np.where(run, ew, w_new)
         # --- eqs. 7-8 and limits; the safety filter over what the wheels can reach ----
         cmd = dynamics.wheel_command(v_new, w_new, memory.left, memory.right, rb, p.dt)
         governed = np.zeros(n, dtype=np.bool_)
         if p.safety.enabled:
             near, obs_corners = self._corner_contacts(body, bodies, obstacles, oc)
+            oc_filter = oc
+            if escape is not None:  # the escaping robots' filter keeps pin.floor
+                shift = max(p.safety.obstacle_reserve - p.pin.floor, 0.0)
+                oc_filter = oc + np.where(escape > 0.0, shift, 0.0)[:, None]
+                ew_who, ew_clear = obs_corners[0], obs_corners[1]
+                ew_clear = ew_clear + np.where(escape[ew_who] > 0.0, shift, 0.0)
+                obs_corners = (ew_who, ew_clear, obs_corners[2], obs_corners[3])
             who, c_rows, c_bounds = safety.constraints(
                 state.xy,
                 heading,
@@ -200,7 +212,7 @@ class ReferenceController:
                 near.normal,
                 near.point_i,
                 near.point_j,
-                oc,
+                oc_filter,
                 on,
                 opa,
                 0.5 * rb.accel_max,
@@ -265,6 +277,7 @@ class ReferenceController:
             roadmap_of=obstacles if roadmap is not None else None,
             assign=assign if p.exchange.enabled else None,
             backoff=backoff,
+            escape=escape,
         )
         diag = Diagnostics(
             attraction=f_att,
@@ -536,6 +549,53 @@ class ReferenceController:
             pinned, bodies.i[other], bodies.j[other], bodies.clear[other], k.touch
         )
         return np.where(draw & pinned & knot, k.hold, left)
+
+    def _wall_pin(
+        self,
+        stuck: NDArray[np.bool_],
+        draw: NDArray[np.bool_],
+        oc: Array,
+        memory: ControllerMemory,
+        backoff: Array | None,
+    ) -> Array | None:
+        """Seconds each robot has left of its wall-pin escape (default; None when off).
+
+        A robot pinned as in the knot rule (stuck, last command still, neither a knot
+        back-off nor an escape running) with an obstacle closer than
+        ``safety.obstacle_reserve + pin.reach`` that draws an eq. 9 disturbance escapes
+        for ``pin.back + pin.turn`` seconds."""
+        p, k, pin = self.params, self.params.knot, self.params.pin
+        if pin.speed == 0.0:
+            return None
+        n = stuck.shape[0]
+        left = np.zeros(n) if memory.escape is None else np.maximum(memory.escape - p.dt, 0.0)
+        knot_left = np.zeros(n) if backoff is None else backoff
+        still = (np.abs(memory.v) < k.pinned_speed) & (np.abs(memory.omega) < k.pinned_turn)
+        pinned = stuck & still & (np.maximum(left, knot_left) <= 0.0)
+        if oc.shape[1] == 0:
+            return left
+        near = oc.min(axis=1) < p.safety.obstacle_reserve + pin.reach
+        return np.where(draw & pinned & near, pin.back + pin.turn, left)
+
+    def _wall_pin_command(
+        self, escape: Array, heading: Array, oc: Array, on: Array
+    ) -> tuple[Array, Array]:
+        """(v, omega) of the wall-pin escape: straight along the heading away from the
+        nearest obstacle at ``pin.speed`` while more than ``pin.turn`` s are left, then a
+        turn in place at ``pin.turn_rate``, nose away, until the heading points
+        ``pin.angle`` away from the obstacle's face."""
+        pin = self.params.pin
+        n = heading.shape[0]
+        if oc.shape[1] == 0:
+            return np.zeros(n), np.zeros(n)
+        normal = on[np.arange(n), np.argmin(oc, axis=1)]
+        away = np.sum(heading * normal, axis=1)
+        jh = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
+        side = np.where(np.sum(jh * normal, axis=1) >= 0.0, 1.0, -1.0)
+        backing = escape > pin.turn
+        v = np.where(backing, np.where(away >= 0.0, pin.speed, -pin.speed), 0.0)
+        turning = ~backing & (away < np.sin(pin.angle))
+        return v, np.where(turning, side * pin.turn_rate, 0.0)
 
     def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
         """Keep-right force between robots of different formations (default)."""

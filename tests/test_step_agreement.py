@@ -5,7 +5,7 @@ the smallest scenario of every trap family, and head_on_5 up to its knot back-of
 run once with the compiled :class:`formation_control.control.fleet.FleetController`
 driving the robots. The controller's input is kept at every SAMPLE_EVERY-th tick, at
 every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance is
-drawn, and wherever a knot back-off starts. From each kept input (measured state, slots,
+drawn, and wherever a knot back-off or a wall-pin escape starts. From each kept input (measured state, slots,
 obstacles, memory and the state of the controller's Generator) one compiled step and one
 reference step (``reference_controller.ReferenceController``, numpy, with the exact
 least-violation safety filter of ``reference_safety``) must agree: commands, forces and
@@ -96,6 +96,7 @@ class Recorder:
     def __init__(self, ctrl: FleetController, params: ControllerParams) -> None:
         self.ctrl = ctrl
         self.hold, self.backoff_hold = params.conflict.hold, params.knot.hold
+        self.escape_hold = params.pin.back + params.pin.turn
         self.kept: list[Tick] = []
         self.k = 0
         self.busy = 0  # ticks so far where the filter governed or a disturbance was drawn
@@ -118,6 +119,8 @@ class Recorder:
         busy = bool(out[2].governed.any() or np.any(out[1].hold == self.hold))
         backoff = out[1].backoff
         started = backoff is not None and bool(np.any(backoff == self.backoff_hold))
+        escape = out[1].escape
+        started = started or (escape is not None and bool(np.any(escape == self.escape_hold)))
         if busy:
             self.busy += 1
         if self.k % SAMPLE_EVERY == 0 or started or (busy and self.busy % GOVERNED_EVERY == 1):
@@ -235,6 +238,7 @@ def compare(name: str) -> Agreement:
                 diag.slot_index is not None and np.any(diag.slot_index != np.arange(n))
             )
             seen["backing off"] += bool(mem.backoff is not None and np.any(mem.backoff > 0))
+            seen["escaping a wall pin"] += bool(mem.escape is not None and np.any(mem.escape > 0))
     finally:
         reference_safety.min_max_violation = original
     return Agreement(len(rec.kept), mismatches, worst, seen)

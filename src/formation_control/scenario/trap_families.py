@@ -34,7 +34,7 @@ Families (:data:`FAMILIES`), 0.30 x 0.30 m robots, leaders at 0.12 m/s, platform
     a random field of discs and rectangles covering 8 % of a 10 x 4 m strip
     (:func:`clutter_obstacles`, seed 0), start and goal areas kept clear.
 ``corridor``
-    a line of 5 and a wedge of 5 (1.6 and 1.1 m wide) through a corridor 1.2 m wide
+    a line of 5 and a wedge of 5 (1.6 and 1.4 m wide, slot to slot) through a corridor 1.2 m wide
     and 6 m long whose mouth is flanked by walls across the path: the formation files
     in, runs along the corridor's walls and re-forms past its end.
 

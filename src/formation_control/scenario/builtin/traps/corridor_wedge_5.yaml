@@ -3,13 +3,13 @@
 # path flank its mouth, so the outer robots cannot drive round: the formation files
 # into the corridor, runs along its walls and re-forms 2.5 m past its end.
 name: corridor_wedge_5
-description: 5 robots, a 45-degree wedge 1.1 m wide through a 1.2 m wide, 6 m long corridor behind a wall across the path
+description: 5 robots, a 45-degree wedge 1.4 m wide through a 1.2 m wide, 6 m long corridor behind a wall across the path
 
 robots:
   count: 5
   footprint: {type: rectangle, length: 0.30, width: 0.30}
 
-formation: {type: wedge, spacing: 0.40}      # tip at the leader, arms 1.13 m apart
+formation: {type: wedge, spacing: 0.50}      # tip at the leader, arms 1.41 m apart
 
 leader:
   type: waypoints
