@@ -79,6 +79,7 @@ def test_paper_preset_switches_every_extra_off() -> None:
         assert p.get(path) is False, path
     assert p.contact.gain == p.escape.gain == p.dynamics.damping == p.attraction.limit == 0.0
     assert p.reciprocal.horizon == p.knot.speed == p.crowd.speed == p.passing.gain == 0.0
+    assert p.pin.speed == 0.0
 
 
 # ==================================================================== derived quantities
@@ -287,11 +288,14 @@ def test_every_former_constant_is_a_declared_parameter(constant: str, path: str)
 def test_the_obstacle_reserve_is_declared_once() -> None:
     d = params.DEFAULT
     assert d.safety.obstacle_reserve == 0.06
-    # the default's detour clearance and relaxation margin follow it
+    # the default's detour clearance and relaxation margin follow it (relaxed slots
+    # keep pin.slack beyond it)
     assert d.detours.clearance is None and d.relaxation.margin is None
-    assert d.detour_clearance == d.relaxation_margin == 0.06
+    assert d.detour_clearance == 0.06 and d.pin.slack == 0.01
+    assert d.relaxation_margin == pytest.approx(0.07, abs=1e-15)
     moved = d.replace(**{"safety.obstacle_reserve": 0.08})
-    assert moved.detour_clearance == moved.relaxation_margin == 0.08
+    assert moved.detour_clearance == 0.08
+    assert moved.relaxation_margin == pytest.approx(0.09, abs=1e-15)
     # a value of their own wins
     own = moved.replace(detours={"clearance": 0.03}, relaxation={"margin": 0.1})
     assert (own.detour_clearance, own.relaxation_margin) == (0.03, 0.1)

@@ -58,12 +58,16 @@ def _turn(a: np.ndarray, b: np.ndarray) -> float:
 # ------------------------------------------------------------------------------ the files
 
 
-def test_families_cover_the_seven_traps_with_3_and_5_robots() -> None:
+SIZES = {"antipodal": ("8", "16", "32"), "corridor": ("line_5", "wedge_5")}
+"""The scenarios of the families not sized 3 and 5 robots."""
+
+
+def test_families_cover_the_trap_families_with_3_and_5_robots() -> None:
     assert list(FAMILIES) == [
-        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter"
+        "collinear", "u_trap", "gnron", "door", "head_on", "antipodal", "clutter", "corridor"
     ]  # fmt: skip
     for family, names in FAMILIES.items():
-        sizes = ("8", "16", "32") if family == "antipodal" else ("3", "5")
+        sizes = SIZES.get(family, ("3", "5"))
         assert names == tuple(f"{family}_{n}" for n in sizes)
     assert sorted(TRAPS) == sorted(trap_names())
     listed = describe_builtins()
