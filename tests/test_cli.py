@@ -95,7 +95,7 @@ def test_params_prints_every_parameter_grouped_with_units(capsys):
     assert main(["params"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert lines[0] == f"controller preset 'default' (64 parameters in {len(GROUPS)} groups)"
+    assert lines[0] == f"controller preset 'default' (72 parameters in {len(GROUPS)} groups)"
     assert lines[2].split() == ["name", "value", "unit", "description"]
     # one section per group, in order, headed by its name and what it is
     heads = [i for i, line in enumerate(lines) if " -- " in line and not line.startswith(" ")]
