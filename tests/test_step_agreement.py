@@ -4,15 +4,16 @@ Each scenario (the entity and simulation experiments on the DEFAULT preset, tria
 the smallest scenario of every trap family, and head_on_5 up to its knot back-off) is
 run once with the compiled :class:`formation_control.control.fleet.FleetController`
 driving the robots. The controller's input is kept at every SAMPLE_EVERY-th tick, at
-every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance is
-drawn, and wherever a knot back-off or a wall-pin escape starts. From each kept input (measured state, slots,
-obstacles, memory and the state of the controller's Generator) one compiled step and one
-reference step (``reference_controller.ReferenceController``, numpy, with the exact
-least-violation safety filter of ``reference_safety``) must agree: commands, forces and
-memory to ATOL, flags and slot indices exactly. :func:`test_situations_covered` checks
-that the kept ticks include governed robots, deadlocks, fresh disturbances, soft rows
-that cannot all be met (t* by linprog), hard rows that cannot (the last resort), slot
-exchanges and a back-off, so the comparison cannot pass on idle ticks alone.
+every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance
+is drawn, and wherever a knot back-off or a wall-pin escape starts. From each kept input
+(measured state, slots, obstacles, memory and the state of the controller's Generator)
+one compiled step and one reference step (``reference_controller.ReferenceController``,
+numpy, with the exact least-violation safety filter of ``reference_safety``) must agree:
+commands, forces and memory to ATOL, flags and slot indices exactly.
+:func:`test_situations_covered` checks that the kept ticks include governed robots,
+deadlocks, fresh disturbances, soft rows that cannot all be met (t* by linprog), hard
+rows that cannot (the last resort), slot exchanges, a back-off and a wall-pin escape, so
+the comparison cannot pass on idle ticks alone.
 :func:`test_filter_agrees_on_random_rows` compares the two safety filters alone.
 """
 
@@ -256,7 +257,7 @@ def test_situations_covered() -> None:
     seen: Counter[str] = sum((compare(name).seen for name in SCENARIOS), Counter())
     for what in ("governed", "deadlocked", "disturbance drawn", "soft rows infeasible"):
         assert seen[what] >= 10, (what, dict(seen))
-    for what in ("hard rows infeasible", "slots exchanged", "backing off"):
+    for what in ("hard rows infeasible", "slots exchanged", "backing off", "escaping a wall pin"):
         assert seen[what] >= 1, (what, dict(seen))
 
 

@@ -13,8 +13,9 @@ One tick for N robots, in the order of the rules' dependencies:
    the fleet's size (:func:`formation_control.control.tick.control_tick` composes the
    three).
 3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, the
-   wall-pin escape, eqs. 7-8 with the wheel limits, then the safety filter (contact and corner rows, crowd and
-   turning caps, ORCA rows between formations, the wheel box, the exact QP / LP).
+   wall-pin escape, eqs. 7-8 with the wheel limits, then the safety filter (contact and
+   corner rows, crowd and turning caps, ORCA rows between formations, the wheel box, the
+   exact QP / LP).
 
 Each stage calls the pure functions of :mod:`formation_control.laws` and
 :mod:`formation_control.rules`; no formula is written here. Settings travel as one

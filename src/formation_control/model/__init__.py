@@ -47,8 +47,9 @@ or a whole group instance. Every change is validated.
 The safety filter's obstacle reserve (``safety.obstacle_reserve``, 0.06 m) is
 declared once. The ``default`` preset's detour clearance (``detours.clearance``) and
 slot-relaxation margin (``relaxation.margin``) are ``None``, "the obstacle reserve"
-(for relaxation, the reserve plus ``pin.slack``), and read through :attr:`ControllerParams.detour_clearance` and
-:attr:`ControllerParams.relaxation_margin`, so changing the reserve moves all three.
+(for relaxation, the reserve plus ``pin.slack``), and read through
+:attr:`ControllerParams.detour_clearance` and :attr:`ControllerParams.relaxation_margin`,
+so changing the reserve moves all three.
 
 Two named presets exist for the controller:
 

@@ -50,8 +50,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     " lets the obstacle and contact terms always win near a body",
     "relaxation.margin": "the safety filter's obstacle reserve (safety.obstacle_reserve,"
     " 0.06 m) plus pin.slack (0.01 m, room for a heading error of 4 degrees) beside the"
-    " obstacle: a slot whose robot keeps that body clearance is left in place, so a goal next to an obstacle stays reachable; the safety filter guards the last"
-    " centimetres",
+    " obstacle: a slot whose robot keeps that body clearance is left in place, so a goal"
+    " next to an obstacle stays reachable; the safety filter guards the last centimetres",
     "relaxation.lookahead": "5 s (0.5 m at 0.1 m/s): the robot starts moving aside early"
     " enough to steer round before it reaches the obstacle's face",
     "safety.robot_reserve": "3 cm reserve between robots: 3 sigma of the estimated relative"
