@@ -41,6 +41,10 @@ Families (:data:`FAMILIES`), 0.30 x 0.30 m robots, leaders at 0.12 m/s, platform
 ``slalom``
     a trail of 4 (0.6 m apart along the path) weaving round four posts of radius 0.2 m,
     a U-turn of radius 0.6 m round each.
+``corridor``
+    a line of 5 and a wedge of 5 (1.6 and 1.4 m wide, slot to slot) through a corridor 1.2 m wide
+    and 6 m long whose mouth is flanked by walls across the path: the formation files
+    in, runs along the corridor's walls and re-forms past its end.
 
 Scoring (:func:`evaluate`; distances in m, times in s):
 
@@ -101,6 +105,7 @@ FAMILIES: dict[str, tuple[str, ...]] = {
     "clutter": ("clutter_3", "clutter_5"),
     "slalom": ("slalom_4",),
     "narrow_door": ("narrow_door_3", "narrow_door_5"),
+    "corridor": ("corridor_line_5", "corridor_wedge_5"),
 }
 """Family -> names of its scenarios (loadable by :func:`trial_setup` and the scenario
 library), fewest robots first."""
