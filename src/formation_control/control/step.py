@@ -331,35 +331,15 @@ def command(
     parts[0], parts[1] = base, disturbance
     total = resultant(parts)
     v_new, w_new = force_to_velocity(
-        total,
-        theta,
-        mem_v,
-        mem_omega,
-        s.mass,
-        s.inertia,
-        s.lever_arm,
-        s.dt,
-        s.exact_linearisation,
-        s.damping,
-    )
+        total, theta, mem_v, mem_omega, s.mass, s.inertia, s.lever_arm, s.dt,
+        s.exact_linearisation, s.damping,
+    )  # fmt: skip
     left_b = np.zeros(n)
     if s.backoff_speed != 0.0:
         left_b = backoff(
-            stuck,
-            draw,
-            mem_v,
-            mem_omega,
-            backoff_prev,
-            bi,
-            bj,
-            bclear,
-            group,
-            s.dt,
-            s.backoff_hold,
-            s.pinned_speed,
-            s.pinned_turn,
-            s.knot_touch,
-        )
+            stuck, draw, mem_v, mem_omega, backoff_prev, bi, bj, bclear, group, s.dt,
+            s.backoff_hold, s.pinned_speed, s.pinned_turn, s.knot_touch,
+        )  # fmt: skip
         for r in range(n):
             if left_b[r] > 0.0:
                 v_new[r] = -s.backoff_speed
@@ -367,35 +347,17 @@ def command(
     left_e = np.zeros(n)
     if s.pin_speed != 0.0:
         left_e = escape_time(
-            stuck,
-            draw,
-            mem_v,
-            mem_omega,
-            left_b,
-            escape_prev,
-            oc,
-            s.dt,
-            s.governor_margin_obstacle,
-            s.pin_reach,
-            s.pin_back,
-            s.pin_turn,
-            s.pinned_speed,
+            stuck, draw, mem_v, mem_omega, left_b, escape_prev, oc, s.dt,
+            s.governor_margin_obstacle, s.pin_reach, s.pin_back, s.pin_turn, s.pinned_speed,
             s.pinned_turn,
-        )
+        )  # fmt: skip
         for r in range(n):
             if left_e[r] > 0.0 and left_b[r] <= 0.0:
                 k = np.argmin(oc[r])
                 v_new[r], w_new[r] = escape_command(
-                    left_e[r],
-                    s.pin_turn,
-                    heading[r, 0],
-                    heading[r, 1],
-                    on[r, k, 0],
-                    on[r, k, 1],
-                    s.pin_speed,
-                    s.pin_turn_rate,
-                    s.pin_angle,
-                )
+                    left_e[r], s.pin_turn, heading[r, 0], heading[r, 1], on[r, k, 0], on[r, k,
+                    1], s.pin_speed, s.pin_turn_rate, s.pin_angle,
+                )  # fmt: skip
     limits = (s.speed_max, s.wheel_speed_max, s.accel_max, s.wheel_base, s.dt)
     left, right, v, omega = wheel_command(v_new, w_new, mem_left, mem_right, *limits)
     governed = np.zeros(n, np.bool_)
@@ -409,82 +371,24 @@ def command(
                 oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
             )
         who, rows, bounds = constraints(
-            xy,
-            heading,
-            vel,
-            omega_m,
-            ni,
-            nj,
-            nclear,
-            nnormal,
-            npi,
-            npj,
-            oc_f,
-            on,
-            opa,
-            0.5 * s.accel_max,
-            s.governor_margin,
-            s.governor_margin_obstacle,
-            s.dt,
-            s.lever_arm,
-            0.5,
-            0.5,
-            ewho,
-            eclear,
-            enormal,
-            epoint,
-        )
+            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
+            0.5 * s.accel_max, s.governor_margin, s.governor_margin_obstacle, s.dt,
+            s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
+        )  # fmt: skip
         if s.crowd_speed > 0:
             who, rows, bounds = crowd_rows(
-                bi,
-                bj,
-                bclear,
-                group,
-                n,
-                who,
-                rows,
-                bounds,
-                s.crowd_reach,
-                s.crowd_count,
-                s.crowd_turn,
-                s.crowd_speed,
-                s.half_diagonal,
-                s.lever_arm,
-            )
+                bi, bj, bclear, group, n, who, rows, bounds, s.crowd_reach, s.crowd_count,
+                s.crowd_turn, s.crowd_speed, s.half_diagonal, s.lever_arm,
+            )  # fmt: skip
         soft_who, soft_a, soft_b = reciprocal(
-            xy,
-            vel,
-            heading,
-            i,
-            j,
-            slot_xy,
-            group,
-            s.reciprocal_horizon,
-            s.lever_arm,
-            s.half_diagonal,
-            s.reciprocal_astray,
-            s.reciprocal_neighbours,
-            s.reciprocal_margin,
-        )
+            xy, vel, heading, i, j, slot_xy, group, s.reciprocal_horizon, s.lever_arm,
+            s.half_diagonal, s.reciprocal_astray, s.reciprocal_neighbours, s.reciprocal_margin,
+        )  # fmt: skip
         box_a, box_b = wheel_box(mem_left, mem_right, *limits)
         v_safe, w_safe, governed = filter_command(
-            v_new,
-            w_new,
-            v,
-            omega,
-            who,
-            rows,
-            bounds,
-            box_a,
-            box_b,
-            s.half_diagonal,
-            soft_who,
-            soft_a,
-            soft_b,
-            s.max_rows,
-            s.max_soft,
-            s.soft_turn_max,
-        )
+            v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,
+            soft_a, soft_b, s.max_rows, s.max_soft, s.soft_turn_max,
+        )  # fmt: skip
         if governed.any():
             left, right, v, omega = wheel_command(v_safe, w_safe, mem_left, mem_right, *limits)
     return total, left, right, v, omega, governed, left_b, left_e
