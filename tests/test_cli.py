@@ -104,7 +104,7 @@ def test_params_prints_every_parameter_grouped_with_units(capsys):
         assert lines[i] == f"{group} -- {summary(GROUPS[group])}"
     # every parameter on its own line under its group: name, value, unit, description
     rows = describe(ControllerParams)
-    assert len(rows) == 65
+    assert len(rows) == 73
     for row in rows:
         group, name = row["group"], row["name"].removeprefix(row["group"] + ".")
         start = heads[list(GROUPS).index(group)] if group else 0

@@ -220,7 +220,9 @@ def test_moved_covers_every_parameter_once() -> None:
     assert set(paths) - set(moved) - former == {"dt"} | ADDED
 
 
-ADDED = {"detours.capture", "detours.openings"}
+ADDED = {"detours.capture", "detours.openings"} | {
+    f"pin.{k}" for k in ("speed", "back", "turn", "turn_rate", "angle", "floor", "reach", "slack")
+}
 """Parameters that came after the flat names were grouped (neither moved nor former
 constants)."""
 
@@ -289,13 +291,14 @@ def test_the_obstacle_reserve_is_declared_once() -> None:
     d = params.DEFAULT
     assert d.safety.obstacle_reserve == 0.06
     # the default's detour clearance and relaxation margin follow it (relaxed slots
-    # keep pin.slack beyond it)
+    # keep pin.slack beyond it: 0 unless the wall-pin escape is switched on)
     assert d.detours.clearance is None and d.relaxation.margin is None
-    assert d.detour_clearance == 0.06 and d.pin.slack == 0.01
-    assert d.relaxation_margin == pytest.approx(0.07, abs=1e-15)
+    assert d.detour_clearance == 0.06 and d.pin.slack == 0.0
+    assert d.replace(**{"pin.slack": 0.01}).relaxation_margin == 0.06 + 0.01
+    assert d.relaxation_margin == 0.06
     moved = d.replace(**{"safety.obstacle_reserve": 0.08})
     assert moved.detour_clearance == 0.08
-    assert moved.relaxation_margin == pytest.approx(0.09, abs=1e-15)
+    assert moved.relaxation_margin == 0.08
     # a value of their own wins
     own = moved.replace(detours={"clearance": 0.03}, relaxation={"margin": 0.1})
     assert (own.detour_clearance, own.relaxation_margin) == (0.03, 0.1)

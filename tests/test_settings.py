@@ -72,6 +72,14 @@ FIELDS: dict[str, set[str]] = {
     "reciprocal.margin": {"reciprocal_margin"},
     "reciprocal.max_rows": {"max_soft"},
     "reciprocal.turn_max": {"soft_turn_max"},
+    "pin.speed": {"pin_speed"},
+    "pin.back": {"pin_back"},
+    "pin.turn": {"pin_turn"},
+    "pin.turn_rate": {"pin_turn_rate"},
+    "pin.angle": {"pin_angle"},
+    "pin.floor": {"pin_floor"},
+    "pin.reach": {"pin_reach"},
+    "pin.slack": {"relax_margin"},  # relaxation.margin is None in DEFAULT: reserve + slack
     "relaxation.enabled": {"relax_slots"},
     "relaxation.margin": {"relax_margin"},
     "relaxation.spacing": {"relax_spacing"},
@@ -123,7 +131,8 @@ def test_the_record_holds_the_declared_values(params: ControllerParams) -> None:
         value = params.get(path)
         if path == "detours.openings":  # the compiled step reads the choice's code
             value = openings.CODES[value]
-        if len(names) == 1 and value is not None and path != "conflict.window":
+        derived = ("conflict.window", "pin.slack")  # window_steps, relax_margin: below
+        if len(names) == 1 and value is not None and path not in derived:
             (name,) = names
             assert rec[name] == value, path
     assert rec["window_steps"] == params.window_steps == 40

@@ -12,7 +12,8 @@ import pytest
 from formation_control import geometry
 from formation_control.control.fleet import FleetController
 from formation_control.formation.leader import PolylineLeader
-from formation_control.model import DEFAULT, RobotParams
+from formation_control.model import DEFAULT as PRESET
+from formation_control.model import RobotParams
 from formation_control.model.state import FleetState
 from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
 from formation_control.sim import metrics
@@ -21,8 +22,10 @@ from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
 from reference_controller import ReferenceController
 
-PIN = DEFAULT.pin
-RESERVE = DEFAULT.safety.obstacle_reserve
+ON = PRESET.replace(**{"pin.speed": 0.05, "pin.slack": 0.01})
+"""The default preset with the wall-pin escape switched on (no preset switches it on)."""
+PIN = ON.pin
+RESERVE = ON.safety.obstacle_reserve
 
 
 def _unit(deg: float) -> tuple[float, float]:
@@ -110,7 +113,7 @@ def _pinned(gap: float = 0.04, tilt_deg: float = 2.0, duration: float = 8.0) -> 
     rb = RobotParams()
     th = -math.radians(tilt_deg)
     corner_y = math.sin(th) * rb.length / 2 - math.cos(th) * rb.half_width
-    slot_y = rb.half_width + DEFAULT.relaxation_margin
+    slot_y = rb.half_width + ON.relaxation_margin
     leader = PolylineLeader([[1.5, slot_y], [1.6, slot_y]], speed=0.1)
     return Setup(
         name="pinned",
@@ -133,10 +136,10 @@ def test_a_robot_pinned_into_a_wall_gets_free(gap: float, tilt: float) -> None:
     setup = _pinned(gap, tilt)
     rb = setup.robot
     clear0 = metrics.robot_obstacle_clearance(
-        simulate(dataclasses.replace(setup, duration=0.05), DEFAULT), setup
+        simulate(dataclasses.replace(setup, duration=0.05), ON), setup
     )[0, 0]
     assert clear0 == pytest.approx(gap, abs=1e-9)
-    result = simulate(setup, DEFAULT, seed=0)
+    result = simulate(setup, ON, seed=0)
     clear = metrics.robot_obstacle_clearance(result, setup)[:, 0]
     assert np.all(clear > 0.015)  # never a collision, never below the escape's floor
     assert clear[-1] > RESERVE  # out of the reserve
@@ -145,22 +148,22 @@ def test_a_robot_pinned_into_a_wall_gets_free(gap: float, tilt: float) -> None:
     wheels = np.concatenate([result.left, result.right], axis=1)
     assert np.max(np.abs(wheels)) <= rb.wheel_speed_max + 1e-9
     step = np.abs(np.diff(wheels, axis=0))
-    assert np.max(step) <= rb.accel_max * DEFAULT.dt + 1e-9
+    assert np.max(step) <= rb.accel_max * ON.dt + 1e-9
     # without the rule the same robot never moves
-    still = simulate(setup, DEFAULT.replace(**{"pin.speed": 0.0}), seed=0)
+    still = simulate(setup, ON.replace(**{"pin.speed": 0.0}), seed=0)
     assert np.max(np.abs(still.xy[:, 0] - still.xy[0, 0])) < 1e-3
 
 
 def test_compiled_escape_agrees_with_the_reference_step_by_step() -> None:
     setup = _pinned(0.04, 2.0)
-    ctrl = FleetController(DEFAULT, setup.robot, setup.offsets, setup.group)
-    ref = ReferenceController(DEFAULT, setup.robot, setup.offsets, setup.group)
+    ctrl = FleetController(ON, setup.robot, setup.offsets, setup.group)
+    ref = ReferenceController(ON, setup.robot, setup.offsets, setup.group)
     state = setup.initial
     mem = ctrl.initial_memory(state)
     mem = dataclasses.replace(mem, filled=mem.history.shape[0])  # stuck for a full window
     seen = set()
     for k in range(80):
-        slots = setup.slots(k * DEFAULT.dt)
+        slots = setup.slots(k * ON.dt)
         a_cmd, a_mem, _ = ref.step(state, slots, setup.obstacles, mem, np.random.default_rng(k))
         b_cmd, b_mem, _ = ctrl.step(state, slots, setup.obstacles, mem, np.random.default_rng(k))
         np.testing.assert_allclose(b_cmd.v, a_cmd.v, atol=1e-9)
@@ -169,11 +172,8 @@ def test_compiled_escape_agrees_with_the_reference_step_by_step() -> None:
         left = float(b_mem.escape[0])
         seen.add("back" if left > PIN.turn else "turn" if left > 0 else "off")
         # the plant: the commanded unicycle motion of the axle, exactly
-        th = state.theta + b_cmd.omega * DEFAULT.dt
-        xy = (
-            state.xy
-            + (b_cmd.v * np.stack([np.cos(state.theta), np.sin(state.theta)], 1)) * DEFAULT.dt
-        )
+        th = state.theta + b_cmd.omega * ON.dt
+        xy = state.xy + (b_cmd.v * np.stack([np.cos(state.theta), np.sin(state.theta)], 1)) * ON.dt
         state = FleetState(xy, th, b_cmd.v, b_cmd.omega)
         mem = b_mem
     assert {"back", "turn"} <= seen
