@@ -80,20 +80,20 @@ def detour(
         return aim, length, blocked
     c_x, c_g = lookup(rm, xy), lookup(rm, goal)
     need = np.minimum(rm.clearance, np.minimum(c_x, c_g))
-    direct = line_free(rm, xy, goal, need)
+    direct = segment_free(rm, xy, goal, need)
     idx = np.flatnonzero(~direct)
     if len(idx) == 0:
         return aim, length, blocked
     x, g = xy[idx], goal[idx]
     v = len(rm.nodes)
     nodes = np.broadcast_to(rm.nodes, (len(idx), v, 2))
-    from_x = line_free(
+    from_x = segment_free(
         rm,
         np.broadcast_to(x[:, None], nodes.shape),
         nodes,
         np.minimum(rm.clearance, c_x[idx])[:, None],
     )
-    to_g = line_free(
+    to_g = segment_free(
         rm,
         nodes,
         np.broadcast_to(g[:, None], nodes.shape),

@@ -9,8 +9,10 @@ tile ``index[r // T, c // T]``), nodes (V, 2) m, dist (V, V) m (inf: no path), t
 required clearance m, and the constants CELL and TOL (m) of :mod:`.roadmap`.
 
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
-batch's longest segment needs (the roadmap's build checks its node pairs so); the
-per-tick rule samples each segment as its own length needs (:func:`line_clear`).
+batch's longest segment needs (numpy samples the whole batch at once); the detour rule
+samples its batches the same way (the lines to the goals; the blocked robots' lines to
+and from the nodes), and :func:`line_clear` samples one segment as its own length needs
+(the openings' rule).
 """
 
 from __future__ import annotations
@@ -212,7 +214,8 @@ def detour(
 
     xy, goal (N, 2) robot centres and their slots, m; the roadmap as in the module
     docstring. A robot whose straight line to its goal is not free (clearance
-    min(clearance, c(x), c(goal)), :func:`line_clear`) takes the node pair (a, b) with
+    min(clearance, c(x), c(goal)); the lines sampled as :func:`segment_free` samples a
+    batch) takes the node pair (a, b) with
     the smallest |x - a| + dist(a, b) + |b - goal| (first minimum in row-major order)
     over the free segments x -> a and b -> goal, and heads for a. Only the segments of
     the pairs that could still be the shortest are checked (:func:`best_path`). Returns
@@ -232,19 +235,44 @@ def detour(
     blocked = np.zeros(n, dtype=np.bool_)
     if v == 0 or n == 0:
         return aim, length, blocked
+    # every segment of a batch is sampled at the count its longest needs (the numpy
+    # reference samples the batch at once): the lines to the goals, then the lines of
+    # the blocked robots to and from every node
+    c_x = lookup(xy, origin, index, tiles, cell)
+    c_g = lookup(goal, origin, index, tiles, cell)
+    steps = sample_count(np.max(length), cell)
+    idx = np.empty(n, dtype=np.intp)
+    nb = 0
+    for r in range(n):
+        need = line_need(clearance, c_x[r], c_g[r])
+        if not segment_clear(xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1], steps, need - tol,
+                             origin, index, tiles, cell):  # fmt: skip
+            idx[nb] = r
+            nb += 1
+    if nb == 0:
+        return aim, length, blocked
+    far_x = 0.0
+    far_g = 0.0
+    for b in range(nb):
+        r = idx[b]
+        for a in range(v):
+            far_x = max(
+                far_x, math.sqrt((nodes[a, 0] - xy[r, 0]) ** 2 + (nodes[a, 1] - xy[r, 1]) ** 2)
+            )
+            far_g = max(
+                far_g, math.sqrt((goal[r, 0] - nodes[a, 0]) ** 2 + (goal[r, 1] - nodes[a, 1]) ** 2)
+            )
+    steps_x = sample_count(far_x, cell)
+    steps_g = sample_count(far_g, cell)
     d_x = np.empty(v)
     d_g = np.empty(v)
     free_x = np.empty(v, np.int8)
     free_g = np.empty(v, np.int8)
-    for r in range(n):
+    for b in range(nb):
+        r = idx[b]
         xr, yr, gxr, gyr = xy[r, 0], xy[r, 1], goal[r, 0], goal[r, 1]
-        c_x = lookup_point(xr, yr, origin, index, tiles, cell)
-        c_g = lookup_point(gxr, gyr, origin, index, tiles, cell)
-        need = line_need(clearance, c_x, c_g)
-        if line_clear(xr, yr, gxr, gyr, need - tol, origin, index, tiles, cell):
-            continue
-        need_x = min(clearance, c_x) - tol
-        need_g = min(clearance, c_g) - tol
+        need_x = min(clearance, c_x[r]) - tol
+        need_g = min(clearance, c_g[r]) - tol
         for a in range(v):
             d_x[a] = math.sqrt((nodes[a, 0] - xr) ** 2 + (nodes[a, 1] - yr) ** 2)
             d_g[a] = math.sqrt((gxr - nodes[a, 0]) ** 2 + (gyr - nodes[a, 1]) ** 2)
@@ -255,12 +283,12 @@ def detour(
             if not np.isfinite(best):
                 break
             if free_x[first] < 0:
-                ok = line_clear(xr, yr, nodes[first, 0], nodes[first, 1], need_x, origin,
-                                index, tiles, cell)  # fmt: skip
+                ok = segment_clear(xr, yr, nodes[first, 0], nodes[first, 1], steps_x, need_x,
+                                   origin, index, tiles, cell)  # fmt: skip
                 free_x[first] = 1 if ok else 0
             if free_g[last] < 0:
-                ok = line_clear(nodes[last, 0], nodes[last, 1], gxr, gyr, need_g, origin,
-                                index, tiles, cell)  # fmt: skip
+                ok = segment_clear(nodes[last, 0], nodes[last, 1], gxr, gyr, steps_g, need_g,
+                                   origin, index, tiles, cell)  # fmt: skip
                 free_g[last] = 1 if ok else 0
             if free_x[first] == 1 and free_g[last] == 1:
                 break

@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.detours import detour, line_clear, line_need, lookup_point
+from formation_control.rules.detours import detour, line_need, lookup, segment_free
 from formation_control.rules.relaxation import approach_offset, relax_slots
 
 Array = NDArray[np.float64]
@@ -151,18 +151,15 @@ def blocked_lines(
 ) -> Bool:
     """Whether each straight line a -> b ((M, 2) each, m) is blocked: the roadmap's
     field falls below the detour's need (:func:`~formation_control.rules.detours.line_need`,
-    to within ``tol``) somewhere on it, each line sampled as its own length needs
-    (:func:`~formation_control.rules.detours.line_clear`), as the detour's test of a
-    robot's line to its slot. Returns (M,) bool."""
+    to within ``tol``) somewhere on it, as the detour's test of a robot's line to its
+    slot. Returns (M,) bool."""
     m = a.shape[0]
-    out = np.empty(m, np.bool_)
+    c_a = lookup(a, origin, index, tiles, cell)
+    c_b = lookup(b, origin, index, tiles, cell)
+    need = np.empty(m)
     for r in range(m):
-        c_a = lookup_point(a[r, 0], a[r, 1], origin, index, tiles, cell)
-        c_b = lookup_point(b[r, 0], b[r, 1], origin, index, tiles, cell)
-        need = line_need(clearance, c_a, c_b) - tol
-        out[r] = not line_clear(a[r, 0], a[r, 1], b[r, 0], b[r, 1], need, origin, index,
-                                tiles, cell)  # fmt: skip
-    return out
+        need[r] = line_need(clearance, c_a[r], c_b[r])
+    return ~segment_free(a, b, need, origin, index, tiles, cell, tol)
 
 
 @njit(cache=True, error_model="numpy")
