@@ -310,22 +310,6 @@ def test_segment_free_samples_as_the_batch_longest_needs() -> None:
     assert detours.sample_count(0.0, cell) == 2 and detours.sample_count(0.4, cell) == 21
 
 
-def test_line_clear_samples_each_segment_as_its_own_length_needs() -> None:
-    # the field of the test above: the short segment alone is sampled at its ends only
-    # (free) whatever segment is checked beside it; a 0.06 m segment through the cell
-    # gets 4 samples (s = 0, 1/3, 2/3, 1) and the one at s = 1/3 falls in it
-    field = np.ones((3, 3))
-    field[1, 1] = -1.0
-    origin = np.zeros(2)
-    rm = navigate.Roadmap.from_dense(origin, field, np.zeros((0, 2)), np.zeros((0, 0)), 0.0)
-    args = (origin, rm.index, rm.tiles, navigate.CELL)
-    assert detours.line_clear(0.036, 0.072, 0.048, 0.084, -navigate.TOL, *args)
-    assert not detours.line_clear(0.03, 0.06, 0.09, 0.06, -navigate.TOL, *args)
-    a = np.array([[0.036, 0.072], [0.0, 0.11], [0.03, 0.06]])
-    b = np.array([[0.048, 0.084], [0.4, 0.11], [0.09, 0.06]])
-    assert_array_equal(ref_detour.line_free(rm, a, b, np.zeros(3)), [True, True, False])
-
-
 def test_best_path_skips_blocked_segments_and_breaks_ties_row_major() -> None:
     # three nodes; straight distances robot -> node d_x and node -> goal d_g, node-to-node
     # dist. Pairs (a, c): (0, 0) = 1 + 0 + 5 = 6, (1, 1) = 2 + 0 + 2 = 4, (0, 1) = 1 + 1 +

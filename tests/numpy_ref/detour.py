@@ -34,20 +34,6 @@ def segment_free(rm: Roadmap, a: Array, b: Array, need: Array) -> NDArray[np.boo
     return np.asarray(np.min(lookup(rm, pts), axis=-1) >= need - TOL)
 
 
-def line_free(rm: Roadmap, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:
-    """Whether segments a -> b ((..., 2) each) keep the clearance ``need`` (...) m, each
-    sampled as its own length needs (one sample every half cell, ends included: the
-    fractions q / (steps - 1), the last exactly 1; padded with the end point)."""
-    length = np.linalg.norm(b - a, axis=-1)
-    steps = np.maximum(2, np.ceil(length / (0.5 * CELL)).astype(np.intp) + 1)
-    most = int(np.max(steps, initial=2))
-    q = np.arange(most)
-    last = (steps - 1)[..., None]
-    frac = np.where(q < last, np.minimum(q, last) * (1.0 / last), 1.0)  # (..., most)
-    pts = a[..., None, :] + frac[..., None] * (b - a)[..., None, :]
-    return np.asarray(np.min(lookup(rm, pts), axis=-1) >= need - TOL)
-
-
 def next_node(rm: Roadmap, a: int, c: int) -> int:
     """Of the shortest path a -> c, the farthest node reached from a on a straight line."""
     d, nodes = rm.dist, rm.nodes

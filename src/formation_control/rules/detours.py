@@ -11,8 +11,8 @@ required clearance m, and the constants CELL and TOL (m) of :mod:`.roadmap`.
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
 batch's longest segment needs (numpy samples the whole batch at once); the detour rule
 samples its batches the same way (the lines to the goals; the blocked robots' lines to
-and from the nodes), and :func:`line_clear` samples one segment as its own length needs
-(the openings' rule).
+and from the nodes). Sampling each line as its own length needs instead lets a line
+graze a door post between samples (the door family fell from 95 to 88 %).
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ __all__ = [
     "detour",
     "best_path",
     "detour_targets",
-    "line_clear",
     "line_need",
     "next_node",
     "lookup",
@@ -139,25 +138,6 @@ def segment_free(
             a[r, 0], a[r, 1], b[r, 0], b[r, 1], steps, need[r] - tol, origin, index, tiles, cell
         )
     return out
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def line_clear(
-    ax: float,
-    ay: float,
-    bx: float,
-    by: float,
-    threshold: float,
-    origin: Array,
-    index: Index,
-    tiles: Array,
-    cell: float,
-) -> bool:
-    """Whether the field stays >= ``threshold`` (m) along the segment (ax, ay) -> (bx, by)
-    m, sampled as its own length needs (:func:`sample_count`: one sample every half
-    cell, ends included)."""
-    steps = sample_count(math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), cell)
-    return segment_clear(ax, ay, bx, by, steps, threshold, origin, index, tiles, cell)
 
 
 @njit(cache=True, error_model="numpy")
