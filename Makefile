@@ -45,12 +45,12 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy src/formation_control
 
-# The suite in PYTEST_WORKERS processes (pytest-xdist), then the tests whose processes run
-# on the wall clock (marker realtime) on their own.
+# The suite in PYTEST_WORKERS processes (pytest-xdist), then the tests marked serial
+# (wall-clock processes, dask clusters on a fixed port) on their own.
 PYTEST_WORKERS ?= 2
 test: lint docs
-	$(BIN)/pytest -n $(PYTEST_WORKERS) -m "not realtime"
-	$(BIN)/pytest -m realtime
+	$(BIN)/pytest -n $(PYTEST_WORKERS) -m "not serial"
+	$(BIN)/pytest -m serial
 
 # The documentation site (MkDocs, strict: a warning fails the build) into build/site/.
 docs: $(TEST_STAMP)

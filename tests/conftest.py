@@ -19,15 +19,21 @@ from formation_control.sim.noise import IDEAL  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult  # noqa: E402
 
-REALTIME_MODULES = {"test_runtime_zenoh", "test_runtime_restart", "test_runtime_ros2_bridge"}
-"""Test modules whose processes keep 20 Hz on the wall clock: marked ``realtime``, so that
-``make test`` runs them on their own after the parallel run of the rest."""
+SERIAL_MODULES = {
+    # controller and robot processes that keep 20 Hz on the wall clock
+    "test_runtime_zenoh", "test_runtime_restart", "test_runtime_ros2_bridge",
+    # local dask clusters on the dashboard's fixed port (two at once race for it, and
+    # dask's fallback then leaves a socket open)
+    "test_sweep", "test_sweep_engine", "test_bench",
+}  # fmt: skip
+"""Test modules marked ``serial``: ``make test`` runs them on their own after the
+parallel run of the rest."""
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
-        if item.path.stem in REALTIME_MODULES:
-            item.add_marker(pytest.mark.realtime)
+        if item.path.stem in SERIAL_MODULES:
+            item.add_marker(pytest.mark.serial)
 
 
 def tiny_setup(
