@@ -123,6 +123,7 @@ from formation_control.model.rule_groups import (
     Reciprocal,
     Relaxation,
     Safety,
+    WallPin,
 )
 from formation_control.model.state import FleetState, SlotTargets, WheelCommand
 
@@ -160,6 +161,7 @@ __all__ = [
     "Relaxation",
     "RobotParams",
     "Safety",
+    "WallPin",
     "SlotTargets",
     "WheelCommand",
     "check_bounds",
