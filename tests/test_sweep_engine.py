@@ -228,3 +228,17 @@ def test_a_busy_dashboard_port_is_seen_before_the_cluster_starts():
         assert not _port_free(f":{port}")
     assert _port_free(f":{port}")
     assert _port_free(":0")
+
+
+def test_local_workers_keep_glibcs_own_malloc_trimming(monkeypatch):
+    # dask's nannies set MALLOC_TRIM_THRESHOLD_=65536 (trials ran 15-22 % slower under
+    # it); the embedded cluster's workers start without it
+    from formation_control.sweep.engine import engine
+
+    for name in ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS"):
+        monkeypatch.delenv(name, raising=False)
+    names = ["MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS"]
+    with engine(workers=1, dashboard_address=None) as eng:
+        got = {name: (value, error) for name, value, error in eng.run(os.getenv, names)}
+    # the other settings of dask's nannies stay (OMP_NUM_THREADS=1)
+    assert got == {"MALLOC_TRIM_THRESHOLD_": (None, None), "OMP_NUM_THREADS": ("1", None)}

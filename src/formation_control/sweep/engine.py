@@ -35,6 +35,17 @@ __all__ = ["Engine", "default_workers", "engine"]
 T = TypeVar("T")
 
 
+LOCAL_WORKER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
+"""Dask settings of the embedded LocalCluster's workers.  Dask's nannies start every
+worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes glibc hand freed memory back
+to the system at once (and fixes its mmap threshold); the compiled step allocates and
+frees small arrays every tick, and under that setting the same trials ran 15-22 %
+slower in a worker than in one process (1,000 entity trials, the two runs side by side
+on this 2-core machine).  Unset, they run as fast as in one process."""
+
+
 def default_workers() -> int:
     """One worker per core this process may run on."""
     try:
@@ -136,6 +147,7 @@ def engine(
     if scheduler is None and workers == 0:
         yield Engine()
         return
+    import dask
     from distributed import Client, LocalCluster
 
     from formation_control.sweep.worker_logs import LogToFiles, file_handler
@@ -157,6 +169,7 @@ def engine(
                 warnings.filterwarnings("ignore", message="Port .* is already in use")
                 if dashboard_address is not None and not _port_free(dashboard_address):
                     dashboard_address = ":0"
+                stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))
                 cluster = stack.enter_context(
                     LocalCluster(
                         n_workers=n,
