@@ -184,7 +184,7 @@ class ReferenceController:
         if backoff is not None:  # out of a knot: straight back
             v_new = np.where(backoff > 0.0, -p.knot.speed, v_new)
             w_new = np.where(backoff > 0.0, 0.0, w_new)
-        escape = self._wall_pin(stuck, draw, oc, memory, backoff)
+        escape = self._wall_pin(stuck, draw, oc, on, heading, memory, backoff)
         if escape is not None:  # pinned by an obstacle: back off, turn, try again
             ev, ew = self._wall_pin_command(escape, heading, oc, on)
             run = (escape > 0.0) & ~(backoff > 0.0 if backoff is not None else False)
@@ -555,6 +555,8 @@ class ReferenceController:
         stuck: NDArray[np.bool_],
         draw: NDArray[np.bool_],
         oc: Array,
+        on: Array,
+        heading: Array,
         memory: ControllerMemory,
         backoff: Array | None,
     ) -> Array | None:
@@ -562,8 +564,9 @@ class ReferenceController:
 
         A robot pinned as in the knot rule (stuck, last command still, neither a knot
         back-off nor an escape running) with an obstacle closer than
-        ``safety.obstacle_reserve + pin.reach`` that draws an eq. 9 disturbance escapes
-        for ``pin.back + pin.turn`` seconds."""
+        ``safety.obstacle_reserve + pin.reach``, its nose turned into that nearest
+        obstacle's face by at most ``pin.heading``, that draws an eq. 9 disturbance
+        escapes for ``pin.back + pin.turn`` seconds."""
         p, k, pin = self.params, self.params.knot, self.params.pin
         if pin.speed == 0.0:
             return None
@@ -574,8 +577,11 @@ class ReferenceController:
         pinned = stuck & still & (np.maximum(left, knot_left) <= 0.0)
         if oc.shape[1] == 0:
             return left
-        near = oc.min(axis=1) < p.safety.obstacle_reserve + pin.reach
-        return np.where(draw & pinned & near, pin.back + pin.turn, left)
+        nearest = np.argmin(oc, axis=1)
+        near = oc[np.arange(n), nearest] < p.safety.obstacle_reserve + pin.reach
+        face = np.sum(heading * on[np.arange(n), nearest], axis=1)
+        into = (face <= 0.0) & (face >= -np.sin(pin.heading))
+        return np.where(draw & pinned & near & into, pin.back + pin.turn, left)
 
     def _wall_pin_command(
         self, escape: Array, heading: Array, oc: Array, on: Array

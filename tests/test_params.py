@@ -221,7 +221,8 @@ def test_moved_covers_every_parameter_once() -> None:
 
 
 ADDED = {"detours.capture", "detours.openings"} | {
-    f"pin.{k}" for k in ("speed", "back", "turn", "turn_rate", "angle", "floor", "reach", "slack")
+    f"pin.{k}"
+    for k in ("speed", "back", "turn", "turn_rate", "angle", "floor", "reach", "heading", "slack")
 }
 """Parameters that came after the flat names were grouped (neither moved nor former
 constants)."""

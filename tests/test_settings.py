@@ -79,6 +79,7 @@ FIELDS: dict[str, set[str]] = {
     "pin.angle": {"pin_angle"},
     "pin.floor": {"pin_floor"},
     "pin.reach": {"pin_reach"},
+    "pin.heading": {"pin_heading"},
     "pin.slack": {"relax_margin"},  # relaxation.margin is None in DEFAULT: reserve + slack
     "relaxation.enabled": {"relax_slots"},
     "relaxation.margin": {"relax_margin"},

@@ -55,8 +55,8 @@ SCENARIOS = (
 )
 DURATION = {"entity": 45.0, "antipodal_8": 40.0, "head_on_5": 31.0}
 """s: runs cut short (the rest of the run adds time, not situations)."""
-PIN_ON = {"door_3", "corridor_line_5"}
-"""Scenarios run with the wall-pin escape switched on."""
+PIN_SLACK = {"door_3", "corridor_line_5"}
+"""Scenarios run with relaxed slots 0.01 m further out (``pin.slack``)."""
 
 
 def scenario(name: str) -> tuple[Setup, ControllerParams]:
@@ -68,8 +68,8 @@ def scenario(name: str) -> tuple[Setup, ControllerParams]:
     # the numpy reference has the rules without the openings' choice (its squeeze is
     # tested in test_openings.py); detours.openings: detour is the rules unchanged
     params = params.replace(detours={"openings": "detour"})
-    if name in PIN_ON:  # the wall-pin escape, off in every preset
-        params = params.replace(pin={"speed": 0.05, "slack": 0.01})
+    if name in PIN_SLACK:  # slack pins more robots at walls: escapes to compare
+        params = params.replace(pin={"slack": 0.01})
     if name in DURATION:
         setup = replace(setup, duration=min(setup.duration, DURATION[name]))
     return setup, params

@@ -54,6 +54,7 @@ def test_escape_command_backs_away_then_turns_the_nose_away() -> None:
 
 
 def test_escape_time_starts_only_for_robots_pinned_by_an_obstacle() -> None:
+    # every robot heads 2 degrees into the face of its nearest obstacle (normal +y)
     # 0: pinned at 0.04 m and draws -> back + turn; 1: the same without a draw, its
     # previous timer 0.3 s runs down by dt; 2: pinned but 0.2 m from the obstacle;
     # 3: last command not still (0.05 m/s); 4: backing out of a knot; 5: its escape
@@ -68,25 +69,43 @@ def test_escape_time_starts_only_for_robots_pinned_by_an_obstacle() -> None:
     clear = np.array(
         [[0.5, 0.04], [0.04, 0.9], [0.2, 0.3], [0.04, 1], [0.04, 1], [0.04, 1], [0.04, 1]]
     )
-    got = escape_time(
-        stuck, draw, v, omega, knot_left, prev, clear, 0.05, 0.06, 0.01, 1.0, 1.5, 0.01, 0.05
-    )
+    heading = np.tile(_unit(-2.0), (n, 1))
+    normal = np.tile([0.0, 1.0], (n, 2, 1))
+    consts = (0.05, 0.06, 0.01, 1.0, 1.5, 0.01, 0.05, 0.35)
+    got = escape_time(stuck, draw, v, omega, knot_left, prev, clear, heading, normal, *consts)
     np.testing.assert_allclose(got, [2.5, 0.25, 0.0, 0.0, 0.0, 0.95, 0.0], atol=1e-15)
     # 0.069 m < 0.06 + 0.01 is still pinned by the obstacle, 0.071 m is not
     near = np.array([[0.069], [0.071]])
     two = np.ones(2, bool)
-    got = escape_time(
-        two, two, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), near,
-        0.05, 0.06, 0.01, 1.0, 1.5, 0.01, 0.05,
-    )  # fmt: skip
+    z = np.zeros(2)
+    h2, n2 = heading[:2], normal[:2, :1]
+    got = escape_time(two, two, z, z, z, z, near, h2, n2, *consts)
     assert got.tolist() == [2.5, 0.0]
     # no obstacles: nobody escapes
     none = np.zeros((2, 0))
-    got = escape_time(
-        two, two, np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), none,
-        0.05, 0.06, 0.01, 1.0, 1.5, 0.01, 0.05,
-    )  # fmt: skip
+    got = escape_time(two, two, z, z, z, z, none, h2, np.zeros((2, 0, 2)), *consts)
     assert got.tolist() == [0.0, 0.0]
+
+
+def test_escape_time_needs_the_nose_turned_a_little_into_the_nearest_face() -> None:
+    # pin.heading 0.35 rad (20.05 deg): h . n = sin(angle of the heading to the face)
+    # 0: 2 deg into the face; 1: 20 deg; 2: 21 deg; 3: almost facing it (89 deg); 4: parallel
+    # (0 deg: h . n = 0, pinned); 5: nose 2 deg away from it (the filter lets it drive);
+    # 6: 2 deg into its far obstacle (k = 1) but nose away from the nearest (k = 0)
+    angles = [-2.0, -20.0, -21.0, -89.0, 0.0, 2.0, 2.0]
+    n = len(angles)
+    heading = np.array([_unit(a) for a in angles])
+    normal = np.tile([0.0, 1.0], (n, 2, 1))
+    normal[6, 1] = [0.0, -1.0]
+    clear = np.tile([0.04, 0.05], (n, 1))
+    one, z = np.ones(n, bool), np.zeros(n)
+    consts = (0.05, 0.06, 0.01, 1.0, 1.5, 0.01, 0.05, 0.35)
+    got = escape_time(one, one, z, z, z, z, clear, heading, normal, *consts)
+    assert got.tolist() == [2.5, 2.5, 0.0, 0.0, 2.5, 0.0, 0.0]
+    # pin.heading at its bound (1.5708 rad, about pi / 2): facing the wall counts too
+    wide = consts[:-1] + (1.5708,)
+    got = escape_time(one, one, z, z, z, z, clear, heading, normal, *wide)
+    assert got.tolist() == [2.5, 2.5, 2.5, 2.5, 2.5, 0.0, 0.0]
 
 
 def test_filter_clearance_raises_only_the_escaping_robots_rows() -> None:

@@ -71,6 +71,7 @@ class StepSettings(NamedTuple):
     pin_turn_rate: float
     pin_reach: float
     pin_angle: float
+    pin_heading: float
     pin_floor: float
     reciprocal_horizon: float
     governor: bool
@@ -175,6 +176,7 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         pin_turn_rate=p.pin.turn_rate,
         pin_reach=p.pin.reach,
         pin_angle=p.pin.angle,
+        pin_heading=p.pin.heading,
         pin_floor=p.pin.floor,
         reciprocal_horizon=orca.horizon,
         governor=safety.enabled,

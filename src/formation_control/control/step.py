@@ -347,9 +347,9 @@ def command(
     left_e = np.zeros(n)
     if s.pin_speed != 0.0:
         left_e = escape_time(
-            stuck, draw, mem_v, mem_omega, left_b, escape_prev, oc, s.dt,
+            stuck, draw, mem_v, mem_omega, left_b, escape_prev, oc, heading, on, s.dt,
             s.governor_margin_obstacle, s.pin_reach, s.pin_back, s.pin_turn, s.pinned_speed,
-            s.pinned_turn,
+            s.pinned_turn, s.pin_heading,
         )  # fmt: skip
         for r in range(n):
             if left_e[r] > 0.0 and left_b[r] <= 0.0:

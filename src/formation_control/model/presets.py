@@ -21,6 +21,7 @@ DEFAULT = PAPER.replace(
     passing={"gain": 1.0, "distance": 2.5},
     exchange={"enabled": True},
     knot={"speed": 0.05},
+    pin={"speed": 0.05},
     safety={"enabled": True, "robot_reserve": 0.03},
     crowd={"speed": 0.08},
     reciprocal={"horizon": 2.0},
@@ -48,7 +49,7 @@ DEFAULT_CHANGES: dict[str, str] = {
     "attraction.limit": "eq. 1 grows without bound with the distance; saturating it at 0.03 N"
     " lets the obstacle and contact terms always win near a body",
     "relaxation.margin": "the safety filter's obstacle reserve (safety.obstacle_reserve,"
-    " 0.06 m) plus pin.slack (0 m unless the wall-pin escape asks for room) beside the"
+    " 0.06 m) plus pin.slack (0 m; 0.01 m cost door trials) beside the"
     " obstacle: a slot whose robot keeps that body clearance is left in place, so a goal"
     " next to an obstacle stays reachable; the safety filter guards the last centimetres",
     "relaxation.lookahead": "5 s (0.5 m at 0.1 m/s): the robot starts moving aside early"
@@ -81,6 +82,10 @@ DEFAULT_CHANGES: dict[str, str] = {
     " pinned: corners within the filter's reserve on both sides block turning, a neighbour"
     " blocks the way ahead, and they wait for 20 s or more; the lowest-numbered of each"
     " touching group backs straight off at 0.05 m/s for 2 s and opens it",
+    "pin.speed": "a robot stopped beside a wall inside the filter's obstacle reserve, its"
+    " nose turned a few degrees into it, may neither drive on nor turn (a line of 5"
+    " entering a corridor narrower than itself); backing off 1 s at 0.05 m/s and turning"
+    " the nose away frees it",
     "estimator.gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
     " margins at 3 sigma; blending odometry with the measurement (gain 0.1) leaves 23 % of it",
     "safety.enabled": "a velocity safety filter over footprint constraints (translation and"

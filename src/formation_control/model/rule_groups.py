@@ -104,7 +104,7 @@ class Knot(Group):
 @dataclass(frozen=True)
 class WallPin(Group):
     """Wall-pin escape: a robot pinned by an obstacle backs off the free way, turns and
-    tries again (off in every preset: ``speed: 0.05, slack: 0.01`` switches it on)."""
+    tries again (on in the ``default`` preset, ``speed: 0.05``; off in ``paper``)."""
 
     GROUP: ClassVar[str] = "pin"
 
@@ -144,12 +144,20 @@ class WallPin(Group):
         "a robot is pinned by an obstacle closer than safety.obstacle_reserve plus this",
         ge=0,
     )
+    heading: float = param(
+        0.6,
+        "rad",
+        "a robot is pinned by an obstacle only when its nose points into the obstacle's"
+        " face by at most this angle (a robot facing a wall is the detours' task)",
+        ge=0,
+        le=1.5708,
+    )
     slack: float = param(
         0.0,
         "m",
         "relaxed slots keep safety.obstacle_reserve plus this from obstacles when"
-        " relaxation.margin is null (room for a heading error; 0.01 m pairs with the"
-        " escape)",
+        " relaxation.margin is null (room for a heading error; 0.01 m took the door"
+        " family from 94 to 89 % on trials 0-49)",
         ge=0,
     )
 

@@ -74,6 +74,8 @@ def escape_time(
     knot_left: Array,
     escape_prev: Array,
     clearance: Array,
+    heading: Array,
+    normal: Array,
     dt: float,
     reserve: float,
     reach: float,
@@ -81,20 +83,25 @@ def escape_time(
     turn: float,
     pinned_speed: float,
     pinned_turn: float,
+    into: float,
 ) -> Array:
     """Seconds each robot has left of its wall-pin escape (default), (N,) s.
 
     stuck, draw (N,) bool: eq. 9 deadlock and fresh disturbance draw of this tick;
     v_prev (N,) m/s, omega_prev (N,) rad/s the last commands; knot_left (N,) s the knot
     back-off of this tick; escape_prev (N,) s the previous timers; clearance (N, K) m the
-    body clearances to the K obstacles; dt s; reserve m (``safety.obstacle_reserve``),
-    reach m (``pin.reach``); back, turn s (``pin.back``, ``pin.turn``); pinned_speed
-    m/s, pinned_turn rad/s (``knot.pinned_speed``, ``knot.pinned_turn``).
+    body clearances to the K obstacles; heading (N, 2) unit headings; normal (N, K, 2)
+    unit normals from each obstacle towards the robot; dt s; reserve m
+    (``safety.obstacle_reserve``), reach m (``pin.reach``); back, turn s (``pin.back``,
+    ``pin.turn``); pinned_speed m/s, pinned_turn rad/s (``knot.pinned_speed``,
+    ``knot.pinned_turn``); into rad (``pin.heading``).
 
     left = :func:`~formation_control.rules.knot.time_left` of the previous timer; a robot
     that draws, is pinned (:func:`~formation_control.rules.knot.is_pinned`, with the
-    larger of its knot and escape time left: neither may run) and has an obstacle
-    closer than reserve + reach gets back + turn; every other robot ``left``.
+    larger of its knot and escape time left: neither may run), has an obstacle closer
+    than reserve + reach and its nose turned into that nearest obstacle's face by at
+    most ``into`` (-sin(into) <= h . n <= 0) gets back + turn; every other robot
+    ``left``.
     """
     n = stuck.shape[0]
     out = np.empty(n)
@@ -106,7 +113,11 @@ def escape_time(
         running = max(left, knot_left[r])
         if not is_pinned(stuck[r], v_prev[r], omega_prev[r], running, pinned_speed, pinned_turn):
             continue
-        if clearance[r].min() < reserve + reach:
+        k = np.argmin(clearance[r])
+        if not clearance[r, k] < reserve + reach:
+            continue
+        face = heading[r, 0] * normal[r, k, 0] + heading[r, 1] * normal[r, k, 1]
+        if -math.sin(into) <= face <= 0.0:
             out[r] = back + turn
     return out
 
