@@ -51,6 +51,7 @@ PYTEST_WORKERS ?= 2
 test: lint docs
 	$(BIN)/pytest -n $(PYTEST_WORKERS) -m "not serial"
 	$(BIN)/pytest -m serial
+	$(MAKE) wheel-check
 
 # The documentation site (MkDocs, strict: a warning fails the build) into build/site/.
 docs: $(TEST_STAMP)
