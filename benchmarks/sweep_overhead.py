@@ -66,6 +66,9 @@ def main() -> None:
             same = "yes" if _same(table, ref) else "NO"
             over = (max(workers, 1) * wall / base - 1.0) * 100.0
             rows.append((workers, wall, trial_s, over, same))
+    print("# The sweep engine's overhead\n")
+    print(f"Command: `make bench-sweep-overhead` (`python benchmarks/sweep_overhead.py "
+          f"--trials {args.trials} --batch {args.batch}`).\n")  # fmt: skip
     print(f"Machine: {describe_machine()} (shared with other work while measured).\n")
     print(f"{args.trials} entity trials (80 s simulated each), tasks of {args.batch} trials.\n")
     print(
