@@ -49,7 +49,7 @@ DEFAULT_CHANGES: dict[str, str] = {
     "attraction.limit": "eq. 1 grows without bound with the distance; saturating it at 0.03 N"
     " lets the obstacle and contact terms always win near a body",
     "relaxation.margin": "the safety filter's obstacle reserve (safety.obstacle_reserve,"
-    " 0.06 m) plus pin.slack (0 m; 0.01 m cost door trials) beside the"
+    " 0.06 m) plus pin.slack (0 m; 0.005 m cost door trials) beside the"
     " obstacle: a slot whose robot keeps that body clearance is left in place, so a goal"
     " next to an obstacle stays reachable; the safety filter guards the last centimetres",
     "relaxation.lookahead": "5 s (0.5 m at 0.1 m/s): the robot starts moving aside early"

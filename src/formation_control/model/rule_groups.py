@@ -156,8 +156,8 @@ class WallPin(Group):
         0.0,
         "m",
         "relaxed slots keep safety.obstacle_reserve plus this from obstacles when"
-        " relaxation.margin is null (room for a heading error; 0.01 m took the door"
-        " family from 94 to 89 % on trials 0-49)",
+        " relaxation.margin is null (room for a heading error; 0.005 m took the door"
+        " family from 95 to 90 % on trials 0-49)",
         ge=0,
     )
 

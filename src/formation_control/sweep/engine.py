@@ -43,7 +43,7 @@ worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes glibc hand freed memor
 to the system at once (and fixes its mmap threshold); the compiled step allocates and
 frees small arrays every tick, and under that setting the same trials ran 15-22 %
 slower in a worker than in one process (1,000 entity trials, the two runs side by side
-on this 2-core machine).  Unset, they run as fast as in one process."""
+on 2 cores).  Unset, the same pairs differed by -4 to +5 %."""
 
 
 def default_workers() -> int:
