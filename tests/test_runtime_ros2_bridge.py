@@ -89,6 +89,64 @@ def test_ros2_bus_drops_malformed_commands_and_stamps_them_on_arrival():
         ctl_bus.close()
 
 
+def _open_and_close(cfg: TransportConfig, clock: WallClock, name: str) -> dict:
+    """A bus that hears cmd_vel 0, closed once a message has arrived: what close did."""
+    got: list[bytes] = []
+    bus = Ros2Bus(cfg, clock, name)
+    bus.subscribe(names.cmd_vel(0), wire.TWIST, lambda p, a: got.append(p))
+    arrived = _wait(lambda: len(got) > 0, timeout=20.0)
+    shutdown, spinning = bus.executor.shutdown, []
+
+    def spy(*args, **kwargs):
+        spinning.append(bus._thread.is_alive())
+        return shutdown(*args, **kwargs)
+
+    bus.executor.shutdown = spy
+    t0 = time.monotonic()
+    bus.close()
+    took = time.monotonic() - t0
+    return {
+        "arrived": arrived,
+        "took": took,
+        "alive": bus._thread.is_alive(),
+        "spinning at shutdown": spinning,
+        "context ok": bus.context.ok(),
+    }
+
+
+def test_ros2_bus_close_stops_its_spin_thread_while_messages_arrive():
+    """close leaves no thread spinning and never waits out its timeout, with messages
+    arriving throughout; the executor is shut down only once its spin thread has left
+    (rclpy's shutdown destroys the guard condition a concurrent spin waits on, which
+    once hung a robot process at exit)."""
+    from formation_control.runtime import ros2_bus
+
+    clock = WallClock()
+    cfg = TransportConfig(kind="ros2", domain=DOMAIN)
+    sender = Ros2Bus(cfg, clock, "sender")
+    pub = sender.publisher(names.cmd_vel(0), wire.TWIST)
+    stop = threading.Event()
+
+    def flood() -> None:
+        while not stop.is_set():
+            pub.put(wire.encode_twist(0.1, 0.0))
+            time.sleep(0.002)
+
+    flooder = threading.Thread(target=flood, daemon=True)
+    flooder.start()
+    try:
+        for k in range(20):
+            got = _open_and_close(cfg, clock, f"listener_{k}")
+            assert got["arrived"], f"round {k}: nothing arrived"
+            assert got["took"] < ros2_bus.CLOSE_TIMEOUT, f"round {k}: {got}"
+            want = {"alive": False, "spinning at shutdown": [False], "context ok": False}
+            assert {key: got[key] for key in want} == want, f"round {k}: {got}"
+    finally:
+        stop.set()
+        flooder.join(5.0)
+        sender.close()
+
+
 class PlainRobot:
     """Robot 0 as an ordinary ROS 2 node: a unicycle integrated at 20 Hz from the last
     Twist it received, published as Odometry; it also listens to its slot."""

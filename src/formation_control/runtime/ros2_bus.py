@@ -52,6 +52,8 @@ PACKAGES = (
 INSTALL = f"pip install 'formation-control[ros2]' (or: pip install {PACKAGES})"
 DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
 KEEP_LAST = 10
+SPIN_WAKE = 0.05  # s: the spin thread looks for a stop request this often
+CLOSE_TIMEOUT = 2.0  # s: how long close waits for the spin thread
 
 
 def missing() -> str | None:
@@ -129,12 +131,18 @@ class Ros2Bus:
         self.executor.add_node(self.node)
         self._shutdown = executors.ExternalShutdownException
         self._warned: set[str] = set()
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name=f"rclpy-{node}", daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
+        """Callbacks until :meth:`close` asks to stop. The executor is only ever shut
+        down once this loop has left: rclpy's ``Executor.shutdown`` destroys the guard
+        condition that a concurrent ``spin`` may be waiting on (rclpy issue #968), and
+        a process could then hang at exit."""
         try:
-            self.executor.spin()
+            while not self._stop.is_set() and self.context.ok():
+                self.executor.spin_once(timeout_sec=SPIN_WAKE)
         except self._shutdown:
             pass
 
@@ -183,7 +191,14 @@ class Ros2Bus:
         """Nothing waits to be delivered here (the executor delivers)."""
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=2.0)
-        self.node.destroy_node()
+        """Stop the spin thread, then shut the executor, node and context down on this
+        thread (nothing waits on them any more). Should the thread not stop (a callback
+        that never returns), the context is still shut down and the rest is left to the
+        process's exit."""
+        self._stop.set()
+        self.executor.wake()
+        self._thread.join(timeout=CLOSE_TIMEOUT)
+        if not self._thread.is_alive():
+            self.executor.shutdown(timeout_sec=CLOSE_TIMEOUT)
+            self.node.destroy_node()
         self.context.try_shutdown()
