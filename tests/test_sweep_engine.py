@@ -242,3 +242,25 @@ def test_local_workers_keep_glibcs_own_malloc_trimming(monkeypatch):
         got = {name: (value, error) for name, value, error in eng.run(os.getenv, names)}
     # the other settings of dask's nannies stay (OMP_NUM_THREADS=1)
     assert got == {"MALLOC_TRIM_THRESHOLD_": (None, None), "OMP_NUM_THREADS": ("1", None)}
+
+
+def _profiling(_item):
+    from distributed import get_worker
+
+    worker = get_worker()
+    return sorted(k for k in worker.periodic_callbacks if k.startswith("profile"))
+
+
+def test_local_workers_run_without_dasks_statistical_profiler():
+    # the profiler takes the GIL from the task thread every 10 ms; the embedded cluster's
+    # workers start without its periodic callbacks, and this process's config is as before
+    import dask
+    import distributed  # noqa: F401  (loads its config defaults)
+
+    from formation_control.sweep.engine import engine
+
+    before = dask.config.get("distributed.worker.profile.enabled")
+    with engine(workers=1, dashboard_address=None) as eng:
+        got = list(eng.run(_profiling, [0]))
+    assert got == [(0, [], None)]
+    assert dask.config.get("distributed.worker.profile.enabled") == before

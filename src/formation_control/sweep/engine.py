@@ -37,13 +37,20 @@ T = TypeVar("T")
 
 LOCAL_WORKER_CONFIG: dict[str, Any] = {
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
 }
-"""Dask settings of the embedded LocalCluster's workers.  Dask's nannies start every
-worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes glibc hand freed memory back
-to the system at once (and fixes its mmap threshold); the compiled step allocates and
-frees small arrays every tick, and under that setting the same trials ran 15-22 %
-slower in a worker than in one process (1,000 entity trials, the two runs side by side
-on 2 cores).  Unset, the same pairs differed by -4 to +5 %."""
+"""Dask settings of the embedded LocalCluster's workers.
+
+* Dask's nannies start every worker with ``MALLOC_TRIM_THRESHOLD_=65536``, which makes
+  glibc hand freed memory back to the system at once (and fixes its mmap threshold);
+  the compiled step allocates and frees small arrays every tick, and under that setting
+  the same trials ran 15-22 % slower in a worker than in one process (1,000 entity
+  trials, the two runs side by side on 2 cores).  Unset, the same pairs differed by -4
+  to +5 %.
+* The worker's statistical profiler samples the task thread's stack every 10 ms and
+  takes the GIL from it each time; off, the same pairs differed by +1 %.  The
+  dashboard's Profile page stays empty for the embedded cluster (a cluster of one's
+  own, ``--scheduler``, keeps dask's settings)."""
 
 
 def default_workers() -> int:
