@@ -24,7 +24,7 @@ SERIAL_MODULES = {
     "test_runtime_zenoh", "test_runtime_restart", "test_runtime_ros2_bridge",
     # local dask clusters on the dashboard's fixed port (two at once race for it, and
     # dask's fallback then leaves a socket open)
-    "test_sweep", "test_sweep_engine", "test_bench",
+    "test_sweep", "test_sweep_engine", "test_bench", "test_docs_long",
 }  # fmt: skip
 """Test modules marked ``serial``: ``make test`` runs them on their own after the
 parallel run of the rest."""

@@ -67,8 +67,7 @@ def test_command_lines_in_the_docs_parse() -> None:
 
 LONG = {"bench", "sweep", "launch", "control", "robot"}
 """Verbs whose doc examples run for minutes, or need other processes or a cluster: these are
-parsed above, and each verb runs with small arguments in its own tests (test_bench,
-test_sweep_*, test_runtime_*)."""
+parsed above and run scaled down in test_docs_long."""
 
 
 QUICK = sorted({page for page, argv in _commands() if argv[0] not in LONG})
