@@ -279,13 +279,72 @@ def test_lookup_across_tiles() -> None:
     field = np.full((2, 40), np.inf)
     field[1, 20] = 7.0
     index, tiles = navigate.tile_field(field)
-    assert_array_equal(index, [[0, 1, 0]]) and tiles.shape == (2, t, t)
+    assert_array_equal(index[index[:, 2] > 0], [[0, 1, 1]]) and tiles.shape == (2, t, t)
+    assert index.shape == (4, 3)  # the least power of two above twice the stored tiles
     pts = np.array([[0.82, 0.06], [0.86, 0.06], [0.82, 0.02], [0.02, 0.02], [1.58, 0.06]])
     got = detours.lookup(pts, np.zeros(2), index, tiles, navigate.CELL)
     assert_array_equal(got, [7.0, np.inf, np.inf, np.inf, np.inf])
     rm = navigate.Roadmap.from_dense(np.zeros(2), field, np.zeros((0, 2)), np.zeros((0, 0)), 0)
     assert_array_equal(ref_detour.lookup(rm, pts), got)
-    assert_array_equal(rm.dense()[:2, :40], field)
+    assert_array_equal(rm.dense((1, 3))[:2, :40], field)
+    assert rm.dense().shape == (t, 2 * t)  # up to the last stored tile
+
+
+def test_tile_table_finds_every_stored_tile_and_no_other() -> None:
+    # three tiles, any sign: numbered 1-3 in the order given, 8 slots (the least power of
+    # two above 6); a tile not stored reads 0
+    rows, cols = np.array([0, -3, 7]), np.array([0, 5, -2])
+    table = detours.tile_table(rows, cols)
+    assert table.shape == (8, 3) and int(np.sum(table[:, 2] < 0)) == 5
+    got = detours.tile_numbers(
+        table, np.array([-3, 7, 0, 0, 5, -2, 1]), np.array([5, -2, 0, 1, -3, 7, 0])
+    )
+    assert_array_equal(got, [2, 3, 1, 0, 0, 0, 0])
+    # 5,000 distinct tiles drawn from a 400 x 400 block round the origin (many share a
+    # first slot): each found with its number, and 5,000 others are not
+    rng = np.random.default_rng(3)
+    keys = rng.choice(400 * 400, size=10_000, replace=False)
+    r, c = keys // 400 - 200, keys % 400 - 200
+    table = detours.tile_table(r[:5000], c[:5000])
+    assert table.shape[0] == 16384
+    assert_array_equal(detours.tile_numbers(table, r[:5000], c[:5000]), np.arange(1, 5001))
+    assert not detours.tile_numbers(table, r[5000:], c[5000:]).any()
+
+
+def test_lookup_off_the_grid_and_not_finite() -> None:
+    # no tile stored: every point, NaN and far ones included, reads +inf
+    table = detours.tile_table(np.zeros(0, np.int64), np.zeros(0, np.int64))
+    tiles = np.full((1, navigate.TILE, navigate.TILE), np.inf)
+    pts = np.array([[0.0, 0.0], [np.nan, 1.0], [1e300, 0.0], [-np.inf, 2.0]])
+    assert_array_equal(detours.lookup(pts, np.zeros(2), table, tiles, navigate.CELL), np.inf)
+
+
+def test_a_far_obstacle_stores_only_the_tiles_round_each_obstacle() -> None:
+    # two discs 4.2 km apart (a grid over their box: 22 million tiles): the field's
+    # memory is the tiles near them, the values near the far one are its exact
+    # distances, and between them every point is free
+    import tracemalloc
+
+    centres = np.array([[3000.0, 3000.0], [3000.0, 3000.0], [0.0, 3.0]])
+    obstacles = geometry.concat(geometry.circle([0.0, 3.0], 0.2), geometry.circle(centres[0], 0.2))
+    tracemalloc.start()
+    rm = navigate.build_roadmap(obstacles, 0.3, 0.35)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 20e6
+    assert len(rm.tiles) <= 2 * 9 + 1  # at most 3 x 3 tiles round each disc, and tile 0
+    near = np.array([[3000.5, 3000.0], [3000.0, 2999.6], [0.0, 3.45]])
+    got = detours.lookup(near, rm.origin, rm.index, rm.tiles, navigate.CELL)
+    cell_centre = navigate.CELL * (np.floor((near - rm.origin) / navigate.CELL) + 0.5) + rm.origin
+    assert_allclose(got, np.hypot(*(cell_centre - centres).T) - 0.2, atol=1e-9)
+    between = np.array([[1500.0, 1500.0], [10.0, 10.0], [2990.0, 2990.0]])
+    assert_array_equal(
+        detours.lookup(between, rm.origin, rm.index, rm.tiles, navigate.CELL), np.inf
+    )
+    assert_array_equal(
+        ref_detour.lookup(rm, np.concatenate([near, between])),
+        np.concatenate([got, np.full(3, np.inf)]),
+    )
 
 
 def test_segment_free_samples_as_the_batch_longest_needs() -> None:

@@ -61,11 +61,6 @@ def _first(text: str) -> str:
          "radius: 0.2}]\n",
          "line 5: sensors.count: expected at most 4,000,000 sonar ray tests a tick (robots x "
          "sonars x 5 rays x obstacles), got 4,320,000"),
-        (LINE % 3 + LEAD + "obstacles:\n  - {type: circle, center: [0, 3], radius: 0.2}\n"
-         "  - {type: circle, center: [3000, 3000], radius: 0.2}\n",
-         "line 6: obstacles.1: expected the obstacles within about 2554 m x 2554 m for the "
-         "detour grid (16,000,000 tiles of 0.64 m), got 3e+03 m x 3e+03 m; this obstacle lies "
-         "farthest out (or set controller.detours.enabled: false)"),
         (LINE % 3 + LEAD + "obstacles: [{type: circle, center: [3, 3], radius: 1.0e+6}]\n",
          "line 4: obstacles.0.radius: expected a value <= 100000 m, got 1000000.0"),
         (LINE % 3 + LEAD + "obstacles: [{type: circle, center: [3, 1e300], radius: 1}]\n",
@@ -199,19 +194,20 @@ def test_limited_field_keeps_the_roadmap_exact() -> None:
         )
         lo, hi = navigate.grid_box(obs)
         whole = navigate.Roadmap(*navigate.clearance_field(obs, lo, hi), rm.nodes, rm.dist, 0)
-        full, field = whole.dense(), rm.dense()
+        shape = navigate.tile_shape(lo, hi)
+        full, field = whole.dense(shape), rm.dense(shape)
         assert np.array_equal(rm.origin, lo) and field.shape == full.shape
         low = (full < clearance + navigate.FIELD_REACH) | (field < clearance)
         assert np.array_equal(field[low], full[low]), name
         assert np.all(field[~low] >= clearance) and np.all(full[~low] >= clearance), name
         assert np.isinf(field).mean() > 0.5, name  # most of the grid is not measured
         # ... and most of it is not stored: only tiles near an obstacle are
-        assert len(rm.tiles) - 1 < 0.5 * rm.index.size, name
+        assert len(rm.tiles) - 1 < 0.5 * shape[0] * shape[1], name
 
 
 def test_far_obstacle_is_stored_by_what_lies_near_it() -> None:
     # an obstacle 300 m out: the dense field over the box would be 7,500 x 7,575 cells
-    # (450 MB); the tiles near the two obstacles and the tile index take under 2 MB
+    # (450 MB); the tiles near the two obstacles and their table take under 2 MB
     import tracemalloc
 
     obs = geometry.Shapes(
@@ -222,7 +218,7 @@ def test_far_obstacle_is_stored_by_what_lies_near_it() -> None:
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 5e6
-    assert rm.index.shape == navigate.tile_shape(*navigate.grid_box(obs))
+    assert rm.index.shape[0] <= 64  # the table: the least power of two above 2 x tiles
     # each disc's window (0.4 m and 0.35 m round it: 28 cells a side) spans <= 3 x 3 tiles
     assert 2 <= len(rm.tiles) - 1 <= 18
     near = np.array([[0.0, 3.0 + 0.2 + 0.1], [300.0 + 0.2 + 0.1, 300.0], [150.0, 150.0]])
@@ -237,7 +233,10 @@ def test_far_obstacle_is_stored_by_what_lies_near_it() -> None:
     )
 
 
-def test_far_obstacle_costs_nothing_before_it_is_refused() -> None:
+def test_a_far_obstacle_costs_only_the_tiles_near_it() -> None:
+    # an obstacle 4.2 km from the other: the detour field stores the tiles round each, not
+    # a grid over the 3 km box that holds both (22 million tiles, 88 MB of index alone),
+    # so the scenario validates and its roadmap takes little memory
     import tracemalloc
 
     text = (
@@ -245,18 +244,20 @@ def test_far_obstacle_costs_nothing_before_it_is_refused() -> None:
         + LEAD
         + (
             "obstacles:\n  - {type: circle, center: [0, 3], radius: 0.2}\n"
-            "  - {type: circle, center: [90000, 90000], radius: 0.2}\n"
+            "  - {type: circle, center: [3000, 3000], radius: 0.2}\n"
         )
     )
     tracemalloc.start()
-    start = time.perf_counter()
-    (p,) = problems(text)
+    assert problems(text) == []
+    _, setup, params, _ = load(text)
+    rb = setup.robot
+    rm = navigate.build_roadmap(
+        setup.obstacles,
+        rb.half_diagonal + params.detour_clearance,
+        rb.half_diagonal + params.detours.node_clearance,
+    )
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert time.perf_counter() - start < 2.0
     assert peak < 50e6
-    assert p.path == ("obstacles", 1) and "detour grid" in p.message
-    # with detours off the same world is fine
-    ok = text + "controller: {type: default, detours: {enabled: false}}\n"
-    assert problems(ok) == []
-    load(ok)
+    assert len(rm.tiles) <= 19 and rm.index.shape[0] <= 64  # tiles and their table
+    assert np.isfinite(rm.dist[0]).sum() > 1  # the nodes round each disc are joined

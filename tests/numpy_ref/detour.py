@@ -13,16 +13,26 @@ Array = NDArray[np.float64]
 
 
 def lookup(rm: Roadmap, pts: Array) -> Array:
-    """Clearance at points (..., 2), m: the nearest cell's value (+inf off the grid)."""
-    ij = np.floor((pts - rm.origin) / CELL).astype(np.intp)
-    ht, wt = rm.index.shape
+    """Clearance at points (..., 2), m: the nearest cell's value (+inf in a tile not
+    stored). The tiles are found by a binary search over the table's stored keys (the
+    compiled rule hashes them)."""
     t = rm.tiles.shape[1]
-    h, w = ht * t, wt * t
-    inside = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
-    col = np.clip(ij[..., 0], 0, w - 1)
-    row = np.clip(ij[..., 1], 0, h - 1)
-    value = rm.tiles[rm.index[row // t, col // t], row % t, col % t]
-    return np.where(inside, value, np.inf)
+    with np.errstate(invalid="ignore"):
+        ij = np.floor((pts - rm.origin) / CELL)
+    finite = np.all(np.abs(ij) < 2.0**40, axis=-1)
+    ij = np.where(finite[..., None], ij, 0).astype(np.int64)
+    tile = ij // t
+    stored = rm.index[rm.index[:, 2] > 0]
+    span = np.int64(1) << 32
+    keys = stored[:, 0] * span + stored[:, 1]
+    order = np.argsort(keys)
+    keys, numbers = keys[order], stored[order, 2]
+    key = tile[..., 1] * span + tile[..., 0]
+    at = np.clip(np.searchsorted(keys, key), 0, max(len(keys) - 1, 0))
+    hit = (keys[at] == key) if len(keys) else np.zeros(key.shape, dtype=bool)
+    number = np.where(hit & finite, numbers[at] if len(keys) else 0, 0)
+    value = rm.tiles[number, ij[..., 1] - tile[..., 1] * t, ij[..., 0] - tile[..., 0] * t]
+    return np.where(finite, value, np.inf)
 
 
 def segment_free(rm: Roadmap, a: Array, b: Array, need: Array) -> NDArray[np.bool_]:

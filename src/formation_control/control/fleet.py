@@ -36,12 +36,12 @@ from formation_control.rules.roadmap import Roadmap, build_roadmap
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
-Road = tuple[Array, NDArray[np.int32], Array, Array, Array, float]
-"""A roadmap as the step takes it: origin, tile index, tiles, nodes, dist, clearance."""
+Road = tuple[Array, NDArray[np.int64], Array, Array, Array, float]
+"""A roadmap as the step takes it: origin, tile table, tiles, nodes, dist, clearance."""
 
 _NO_ROADMAP: Road = (
     np.zeros(2),
-    np.zeros((1, 1), dtype=np.int32),
+    np.full((1, 3), -1, dtype=np.int64),  # a tile table with no tile
     np.full((1, 1, 1), np.inf),
     np.zeros((0, 2)),
     np.zeros((0, 0)),
@@ -141,7 +141,7 @@ class FleetController:
             return tuple(np.array(x) for x in _NO_ROADMAP[:5]) + (0.0,)  # type: ignore[return-value]
         return (
             np.array(rm.origin, np.float64),
-            np.array(rm.index, np.int32),
+            np.array(rm.index, np.int64),
             np.array(rm.tiles, np.float64),
             np.array(rm.nodes, np.float64),
             np.array(rm.dist, np.float64),

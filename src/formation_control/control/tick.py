@@ -62,7 +62,7 @@ def control_tick(
     radius: Array,
     centroid: Array,
     rm_origin: Array,
-    rm_index: NDArray[np.int32],
+    rm_index: NDArray[np.int64],
     rm_tiles: Array,
     rm_nodes: Array,
     rm_dist: Array,

@@ -50,7 +50,7 @@ from formation_control.rules.relaxation import approach_offset, relax_slots
 
 Array = NDArray[np.float64]
 Bool = NDArray[np.bool_]
-Index = NDArray[np.int32]
+Index = NDArray[np.int64]
 Int8 = NDArray[np.int8]
 
 __all__ = [

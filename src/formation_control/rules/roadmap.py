@@ -7,8 +7,8 @@ The default controller then aims each blocked robot along the shortest free path
 1. a clearance field: the distance from every cell centre of a grid (``CELL`` m) over the
    obstacles and a margin (:func:`grid_box`), to the nearest obstacle surface (exact, per
    cell), measured only near the obstacles and stored in tiles of ``TILE`` x ``TILE``
-   cells (:func:`clearance_field`), so its memory follows the obstacles' surroundings and
-   not the box that holds them all;
+   cells found through a hash table (:func:`clearance_field`), so its memory follows the
+   obstacles' surroundings and not the box that holds them all;
 2. path nodes round every obstacle, ``node_clearance`` m out from its surface, at each
    corner along both edge normals and their bisector (8 round a disc), dropped where they
    fall inside another obstacle's reach; a straight segment is free where the field stays
@@ -20,7 +20,7 @@ The default controller then aims each blocked robot along the shortest free path
    once within ``detours.capture`` of a); the distance to go is the whole path's length.
 
 The grid, nodes and node paths are built once per obstacle set (rebuilt when the
-obstacles object changes); off the grid every point is free.
+obstacles object changes); in a tile not stored every point is free.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class Roadmap:
     """A clearance field and the shortest paths between the path nodes."""
 
     origin: Array  # (2,) lower-left corner of the grid, m
-    index: NDArray[np.int32]  # (Ht, Wt) tile of each TILE x TILE block of cells (0: none)
+    index: NDArray[np.int64]  # (S, 3) tile table (detours.tile_table): tile row, column, number
     tiles: Array  # (K, TILE, TILE) clearance of each cell centre to the nearest obstacle, m
     nodes: Array  # (V, 2) path nodes, m
     dist: Array  # (V, V) shortest free path between nodes, m (inf: none)
@@ -69,11 +69,19 @@ class Roadmap:
         index, tiles = tile_field(field)
         return cls(np.asarray(origin, dtype=np.float64), index, tiles, nodes, dist, clearance)
 
-    def dense(self) -> Array:
-        """The clearance field as one (Ht * TILE, Wt * TILE) array, m (+inf unmeasured)."""
-        ht, wt = self.index.shape
+    def dense(self, shape: tuple[int, int] | None = None) -> Array:
+        """The clearance field from the grid's origin over ``shape`` (Ht, Wt) tiles
+        (:func:`tile_shape`; None: up to the last stored tile) as one (Ht * TILE,
+        Wt * TILE) array, m (+inf unmeasured); for tests and pictures."""
+        stored = self.index[self.index[:, 2] > 0]
+        if shape is None:
+            shape = (int(stored[:, 0].max(initial=0)) + 1, int(stored[:, 1].max(initial=0)) + 1)
+        ht, wt = shape
+        stored = stored[(stored[:, 0] < ht) & (stored[:, 1] < wt)]
         t = self.tiles.shape[1]
-        return np.asarray(self.tiles[self.index].transpose(0, 2, 1, 3).reshape(ht * t, wt * t))
+        number = np.zeros((ht, wt), dtype=np.int64)
+        number[stored[:, 0], stored[:, 1]] = stored[:, 2]
+        return np.asarray(self.tiles[number].transpose(0, 2, 1, 3).reshape(ht * t, wt * t))
 
 
 def grid_box(obstacles: geometry.Shapes) -> tuple[Array, Array]:
@@ -116,44 +124,58 @@ def tile_shape(lo: Array, hi: Array) -> tuple[int, int]:
     return -(-h // TILE), -(-w // TILE)
 
 
-def tile_field(field: Array) -> tuple[NDArray[np.int32], Array]:
-    """A dense (H, W) field (m) cut into tiles: the index (Ht, Wt) of each block's tile
-    (0: the shared all-+inf tile) and the tiles (K, TILE, TILE), m, padded with +inf."""
+def tile_field(field: Array) -> tuple[NDArray[np.int64], Array]:
+    """A dense (H, W) field (m) cut into tiles: the tile table (S, 3) of the blocks that
+    hold a finite value, numbered in row-major order from 1 (a block not stored reads
+    as the shared all-+inf tile 0), and the tiles (K, TILE, TILE), m, padded with +inf."""
     h, w = field.shape
     ht, wt = -(-h // TILE), -(-w // TILE)
     pad = np.full((ht * TILE, wt * TILE), np.inf)
     pad[:h, :w] = field
     blocks = pad.reshape(ht, TILE, wt, TILE).transpose(0, 2, 1, 3)  # (Ht, Wt, T, T)
     used = ~np.all(np.isinf(blocks) & (blocks > 0), axis=(2, 3))
-    index = np.zeros((ht, wt), dtype=np.int32)
-    index[used] = np.arange(1, int(used.sum()) + 1, dtype=np.int32)
+    rows, cols = np.nonzero(used)
+    table = detours.tile_table(rows.astype(np.int64), cols.astype(np.int64))
     tiles = np.concatenate([np.full((1, TILE, TILE), np.inf), blocks[used]])
-    return index, np.ascontiguousarray(tiles)
+    return table, np.ascontiguousarray(tiles)
+
+
+def window_tiles(boxes: NDArray[np.intp], width: int) -> tuple[NDArray[np.int64], ...]:
+    """The tiles (rows (K,), columns (K,), in row-major order, each once) that the cell
+    windows ``boxes`` (M, 4) (:func:`windows`; empty ones touch none) touch on a grid
+    ``width`` cells wide."""
+    wt = -(-width // TILE)
+    keys = [np.zeros(0, dtype=np.int64)]
+    for r0, r1, c0, c1 in boxes:  # a loop over obstacles, once per obstacle set
+        if r1 > r0 and c1 > c0:
+            tr = np.arange(r0 // TILE, (r1 - 1) // TILE + 1, dtype=np.int64)
+            tc = np.arange(c0 // TILE, (c1 - 1) // TILE + 1, dtype=np.int64)
+            keys.append((tr[:, None] * wt + tc[None, :]).ravel())
+    key = np.unique(np.concatenate(keys))
+    return key // wt, key % wt
 
 
 def clearance_field(
     obstacles: geometry.Shapes, lo: Array, hi: Array, reach: float = np.inf
-) -> tuple[Array, NDArray[np.int32], Array]:
+) -> tuple[Array, NDArray[np.int64], Array]:
     """Distance from the cell centres of the grid over [lo, hi] (m) to the nearest
     obstacle surface (negative inside), in tiles: the grid's origin (2,) m, the tile
-    index (Ht, Wt) and the tiles (K, TILE, TILE) m (:class:`Roadmap`).
+    table (S, 3) and the tiles (K, TILE, TILE) m (:class:`Roadmap`).
 
     Each obstacle is measured over its :func:`windows` only: a cell farther than
     ``reach`` m from every obstacle holds +inf instead of its distance (> reach), so with
     ``reach`` at least the clearance a roadmap asks for, every comparison it makes comes
-    out the same. Only tiles that some window touches are stored (the rest share tile 0,
-    all +inf): memory is the measured cells' tiles plus 4 bytes a tile of the grid."""
-    ht, wt = tile_shape(lo, hi)
+    out the same. Only tiles that some window touches are stored, numbered in row-major
+    order (the rest read as tile 0, all +inf): memory is the measured cells' tiles and
+    their table, however far apart the obstacles lie."""
+    _, width = grid_shape(lo, hi)
     verts = np.ascontiguousarray(obstacles.vertices, dtype=np.float64)
     radius = np.ascontiguousarray(obstacles.radius, dtype=np.float64)
     boxes = windows(obstacles, lo, hi, reach)
     win = [(k, *box) for k, box in enumerate(boxes) if box[1] > box[0] and box[3] > box[2]]
-    index = np.zeros((ht, wt), dtype=np.int32)
-    for _, r0, r1, c0, c1 in win:  # a loop over obstacles, once per obstacle set
-        index[r0 // TILE : (r1 - 1) // TILE + 1, c0 // TILE : (c1 - 1) // TILE + 1] = 1
-    used = index > 0
-    index[used] = np.arange(1, int(used.sum()) + 1, dtype=np.int32)
-    tiles = np.full((int(used.sum()) + 1, TILE, TILE), np.inf)
+    rows_t, cols_t = window_tiles(boxes, width)
+    table = detours.tile_table(rows_t, cols_t)
+    tiles = np.full((len(rows_t) + 1, TILE, TILE), np.inf)
     for k, r0, r1, c0, c1 in win:
         rows, cols = np.arange(r0, r1), np.arange(c0, c1)
         xs = lo[0] + CELL * (cols + 0.5)
@@ -161,13 +183,13 @@ def clearance_field(
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)[None]
         d, _, _ = contacts.point_polygon_rows(pts, verts[k : k + 1], radius[k : k + 1])
-        at = (
-            index[rows[:, None] // TILE, cols[None, :] // TILE],
-            (rows % TILE)[:, None],
-            (cols % TILE)[None, :],
+        tr, tc = np.meshgrid(rows // TILE, cols // TILE, indexing="ij")
+        number = detours.tile_numbers(
+            table, tr.ravel().astype(np.int64), tc.ravel().astype(np.int64)
         )
+        at = (number.reshape(tr.shape), (rows % TILE)[:, None], (cols % TILE)[None, :])
         tiles[at] = np.minimum(tiles[at], d[0].reshape(len(rows), len(cols)))
-    return lo.copy(), index, tiles
+    return lo.copy(), table, tiles
 
 
 FIELD_REACH = 2 * CELL

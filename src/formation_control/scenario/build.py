@@ -120,7 +120,6 @@ def assemble(
         robot=robot,
         obstacles=obstacles,
         sensors=scenario.sensors.suite(),
-        anchors=np.concatenate([ld.waypoints for ld in leaders]),
     )
     if problems:
         return None, problems

@@ -16,8 +16,6 @@ limit                       what it bounds
                             samples
 :data:`MAX_WINDOW_CELLS`    the deadlock window's history: robots x window / dt
 :data:`MAX_SONAR_TESTS`     a tick's sonar tracing: robots x sonars x rays x obstacles
-:data:`MAX_GRID_TILES`      the detour grid's tile index over the obstacles (tiles of
-                            16 x 16 cells of 0.04 m, 4 bytes each)
 :data:`MAX_FIELD_CELLS`     the detour field's work: cells measured, summed over obstacles
 :data:`MAX_ROADMAP_NODES`   detour path nodes
 :data:`MAX_ROADMAP_SAMPLES` the detour roadmap's segment tests: node pairs x samples
@@ -26,8 +24,6 @@ limit                       what it bounds
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -47,7 +43,6 @@ MAX_RECORD_BYTES = 2 << 30
 MAX_OBSTACLE_SAMPLES = 100_000_000
 MAX_WINDOW_CELLS = 10_000_000
 MAX_SONAR_TESTS = 4_000_000
-MAX_GRID_TILES = 16_000_000
 MAX_FIELD_CELLS = 4_000_000
 MAX_ROADMAP_NODES = 2_000
 MAX_ROADMAP_SAMPLES = 50_000_000
@@ -91,12 +86,10 @@ def check_run(
     robot: RobotParams,
     obstacles: geometry.Shapes,
     sensors: SensorSuite,
-    anchors: np.ndarray,
 ) -> list[Problem]:
     """Every limit of the module table a run of ``n`` robots for ``duration`` s would
     pass, as problems (empty: within every limit). ``duration_given``: the file sets
-    ``duration`` (else it is the leaders' time plus 10 s); ``anchors`` (M, 2) m: points
-    the robots pass (the leaders' waypoints), to tell which obstacle lies far out."""
+    ``duration`` (else it is the leaders' time plus 10 s)."""
     out: list[Problem] = []
 
     def bad(path: Path_, message: str) -> None:
@@ -147,42 +140,18 @@ def check_run(
             f"{RAYS_PER_CONE} rays x obstacles), got {tests:,}",
         )
     if params.detours.enabled and k and sensors.kind == "ground_truth":
-        out += _roadmap(params, robot, obstacles, anchors)
+        out += _roadmap(params, robot, obstacles)
     return out
 
 
-def _farthest(obstacles: geometry.Shapes, anchors: np.ndarray) -> int:
-    """Index of the obstacle whose bounding box lies farthest from every anchor point
-    (M, 2) m (the leaders' waypoints): the one that stretches the grid."""
-    b = obstacles.bounds()
-    gap = np.maximum(
-        np.maximum(b[:, None, :2] - anchors[None], anchors[None] - b[:, None, 2:]), 0.0
-    )  # (K, M, 2) per-axis distance from each anchor to each box
-    return int(np.argmax(np.hypot(gap[..., 0], gap[..., 1]).min(axis=1)))
-
-
 def _roadmap(
-    params: ControllerParams, robot: RobotParams, obstacles: geometry.Shapes, anchors: np.ndarray
+    params: ControllerParams, robot: RobotParams, obstacles: geometry.Shapes
 ) -> list[Problem]:
     """The detour roadmap's grid, field, nodes and segment tests within their limits."""
     from formation_control.rules import roadmap  # its compiled kernels, only when detours run
     from formation_control.rules.detours import sample_count
 
     lo, hi = roadmap.grid_box(obstacles)
-    span = hi - lo
-    ht, wt = roadmap.tile_shape(lo, hi)
-    if ht * wt > MAX_GRID_TILES:
-        side = math.sqrt(MAX_GRID_TILES) * roadmap.TILE * roadmap.CELL - 2 * roadmap.MARGIN
-        return [
-            Problem(
-                ("obstacles", _farthest(obstacles, anchors)),
-                f"expected the obstacles within about {side:.0f} m x {side:.0f} m for the "
-                f"detour grid ({MAX_GRID_TILES:,} tiles of {roadmap.TILE * roadmap.CELL:g} "
-                f"m), got {span[0] - 2 * roadmap.MARGIN:.3g} m x "
-                f"{span[1] - 2 * roadmap.MARGIN:.3g} m; this obstacle lies farthest out (or "
-                "set controller.detours.enabled: false)",
-            )
-        ]
     clearance = robot.half_diagonal + params.detour_clearance
     win = roadmap.windows(obstacles, lo, hi, clearance + roadmap.FIELD_REACH)
     measured = int(np.sum((win[:, 1] - win[:, 0]) * (win[:, 3] - win[:, 2])))
