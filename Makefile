@@ -111,6 +111,7 @@ test-ros2: $(BIN)/python
 	$(ROS2_VENV)/bin/pytest tests/test_runtime_ros2.py tests/test_runtime_ros2_bridge.py \
 		tests/test_record_ros2.py -v \
 		-W ignore::DeprecationWarning
+	$(ROS2_VENV)/bin/pytest tests/test_docs_long.py -k runtime -v -W ignore::DeprecationWarning
 
 bench-batch: $(STAMP)  ## fc.run of entity and simulation, 1,000 entity trials in one lockstep call
 	$(BIN)/python benchmarks/bench_batch.py --trials 1000 --profile
