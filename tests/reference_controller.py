@@ -444,6 +444,7 @@ class ReferenceController:
             p.relaxation.lookahead,
             memory.relax_side,
             2.0 * rb.half_diagonal + p.relaxation.spacing,
+            rest_slack=p.pin.rest_slack,
         )
         offset, rate = approach_offset(
             memory.relax_offset, relaxed - slots.xy, p.relaxation.rate, p.dt

@@ -252,6 +252,7 @@ def test_relax_composition_matches_the_controller(name: str) -> None:
             p.relaxation.rate,
             p.dt,
             p.relaxation.enabled,
+            p.pin.rest_slack,
         )
         for g, w in zip(got, (want_slots.xy, want_slots.vel, want_side, want_off), strict=True):
             assert g.dtype == w.dtype

@@ -47,3 +47,29 @@ def test_slots_clear_of_obstacles_are_untouched() -> None:
     )
     assert_allclose(out, slot)
     assert np.all(side == 0)
+
+
+def test_a_slot_at_rest_keeps_the_rest_slack_and_a_moving_one_does_not() -> None:
+    # both slots just outside the grown wall (0.005 m); with rest_slack 0.01 m the one at
+    # rest is inside the wall grown by GROW + 0.01 and steps straight out to 0.01 m
+    # beyond GROW, while the moving one (0.1 m/s along the wall) is clear and untouched;
+    # the compiled rule gives the same slots
+    from formation_control.rules import relaxation
+
+    slot = np.array([[0.95 - GROW - 0.005, 0.4], [0.95 - GROW - 0.005, -0.8]])
+    vel = np.array([[0.0, 0.0], [0.0, 0.1]])
+    heading = np.full(2, np.pi / 2)
+    side = np.zeros(2, np.int8)
+    out, new_side = relax_slots(slot, vel, heading, WALL, GROW, 0.0, side, rest_slack=0.01)
+    assert_allclose(out[0], [0.95 - GROW - 0.01, 0.4], atol=1e-9)
+    assert_allclose(out[1], slot[1])
+    assert new_side[0] != 0 and new_side[1] == 0
+    # without the slack neither moves
+    plain, _ = relax_slots(slot, vel, heading, WALL, GROW, 0.0, side)
+    assert_allclose(plain, slot)
+    got, got_side = relaxation.relax_slots(
+        slot, vel, heading, WALL.vertices, WALL.radius, WALL.centroid, GROW, 0.0, side, 0.0,
+        0.01,
+    )  # fmt: skip
+    assert_allclose(got, out, atol=1e-12)
+    assert np.array_equal(got_side, new_side)

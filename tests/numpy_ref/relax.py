@@ -90,19 +90,26 @@ def relax_slots(
     lookahead: float,
     side: NDArray[np.int8],
     spacing: float = 0.0,
+    rest_slack: float = 0.0,
 ) -> tuple[Array, NDArray[np.int8]]:
     """Relaxed slots (N, 2) and the kept sides (N,) int8 (0 where no relaxation).
 
     slot_xy, slot_vel (N, 2); heading (N,) formation heading, rad; inflate (m) and
     lookahead (s) as in the module docstring; side (N,) the sides kept from last tick;
-    spacing (m): relaxed slots are then kept this far apart (see :func:`space_out`).
+    spacing (m): relaxed slots are then kept this far apart (see :func:`space_out`);
+    rest_slack (m): a slot at rest (slower than STILL_SPEED) grows the obstacles by
+    inflate + rest_slack instead.
     """
     n = slot_xy.shape[0]
     if len(obstacles) == 0 or n == 0:
         return slot_xy, np.zeros(n, dtype=np.int8)
     lat = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
     ahead = slot_xy + lookahead * slot_vel
+    at_rest = np.linalg.norm(slot_vel, axis=1) < STILL_SPEED
     both = _point_clear(np.concatenate([slot_xy, ahead]), obstacles, inflate)
+    if rest_slack and np.any(at_rest):
+        rest_both = _point_clear(np.concatenate([slot_xy, ahead]), obstacles, inflate + rest_slack)
+        both = np.where(np.concatenate([at_rest, at_rest])[:, None], rest_both, both)
     c_now, c_ahead = both[:n], both[n:]
     depth = np.minimum(c_now, c_ahead)
     k = np.argmin(depth, axis=1)
@@ -120,13 +127,13 @@ def relax_slots(
     shift = np.zeros(len(idx))
     for pts, clear in ((slot_xy[idx], c_now[idx, kk]), (ahead[idx], c_ahead[idx, kk])):
         s = np.where(clear < 0, _exit_shift(pts, axis, obstacles, kk, inflate), 0.0)
-        shift = np.maximum(shift, s)
+        shift = np.maximum(shift, s)  # only moving slots take it: their grow is inflate
     out = slot_xy.copy()
     out[idx] += shift[:, None] * axis
-    still = np.linalg.norm(slot_vel[idx], axis=1) < STILL_SPEED
+    still = at_rest[idx]
     if np.any(still):
         rest = idx[still]
-        out[rest] = _push_out(slot_xy[rest], obstacles, kk[still], inflate)
+        out[rest] = _push_out(slot_xy[rest], obstacles, kk[still], inflate + rest_slack)
     return space_out(out, heading, inside, spacing), new_side
 
 

@@ -81,6 +81,7 @@ class StepSettings(NamedTuple):
     estimate_reset: float
     relax_slots: bool
     relax_margin: float
+    relax_rest_slack: float
     relax_spacing: float
     relax_rate: float
     relax_lookahead: float
@@ -186,6 +187,7 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         estimate_reset=RESET,
         relax_slots=relax.enabled,
         relax_margin=p.relaxation_margin,
+        relax_rest_slack=p.pin.rest_slack,
         relax_spacing=relax.spacing,
         relax_rate=relax.rate,
         relax_lookahead=relax.lookahead,

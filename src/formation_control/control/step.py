@@ -165,7 +165,7 @@ def plan(
         slot_xy, slot_vel, relax_side, relax_offset = relax(
             slot_xy, slot_vel, slot_heading, verts, radius, centroid, inflate,
             s.relax_lookahead, relax_side_prev, spacing, relax_offset_prev, s.relax_rate,
-            s.dt, s.relax_slots and k_obs > 0,
+            s.dt, s.relax_slots and k_obs > 0, s.relax_rest_slack,
         )  # fmt: skip
     else:  # the openings' choice (rules/openings.py)
         slot_xy, slot_vel, relax_side, relax_offset = relax_openings(
@@ -173,7 +173,7 @@ def plan(
             inflate, s.relax_lookahead, relax_side_prev, spacing, relax_offset_prev,
             s.relax_rate, s.dt, toward_sides(offsets[assign]), rm_origin, rm_index,
             rm_tiles, rm_nodes, rm_dist, rm_clearance, s.cell, s.detour_tol,
-            s.opening_ratio,
+            s.opening_ratio, s.relax_rest_slack,
         )  # fmt: skip
     slot_relaxed = slot_xy
     slot_xy, slot_vel, slot_acc = detour_targets(

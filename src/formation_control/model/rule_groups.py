@@ -160,6 +160,14 @@ class WallPin(Group):
         " family from 95 to 90 % on trials 0-49)",
         ge=0,
     )
+    rest_slack: float = param(
+        0.01,
+        "m",
+        "a relaxed slot at rest (its leader arrived) keeps this much more clearance from"
+        " obstacles than a moving one: room to correct a heading error when parking"
+        " beside a wall",
+        ge=0,
+    )
 
 
 @dataclass(frozen=True)

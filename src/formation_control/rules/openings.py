@@ -196,6 +196,7 @@ def relax_sides(
     cell: float,
     tol: float,
     ratio: float,
+    rest_slack: float = 0.0,
 ) -> Int8:
     """The sides (N,) int8 slot relaxation starts from (its ``side`` argument): the kept
     sides ``side_prev``, and where none is kept (0) the side ``toward`` (N,) the leader's
@@ -220,11 +221,13 @@ def relax_sides(
     if mode == SQUEEZE:
         return want
     q_out, s_out = relax_slots(
-        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, side_prev, spacing
-    )
+        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, side_prev,
+        spacing, rest_slack,
+    )  # fmt: skip
     q_in, s_in = relax_slots(
-        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, want, spacing
-    )
+        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, want, spacing,
+        rest_slack,
+    )  # fmt: skip
     pick = np.empty(n, dtype=np.intp)
     m = 0
     for r in range(n):
@@ -274,6 +277,7 @@ def relax_openings(
     cell: float,
     tol: float,
     ratio: float,
+    rest_slack: float = 0.0,
 ) -> tuple[Array, Array, Int8, Array]:
     """Slot relaxation with the openings' choice (modes AUTO and SQUEEZE; DETOUR is
     :func:`~formation_control.rules.relaxation.relax` itself), composed as ``relax``:
@@ -295,11 +299,12 @@ def relax_openings(
     start = relax_sides(
         mode, kept, toward, xy, slot_xy, slot_vel, heading, verts, radius, centroid,
         inflate, lookahead, spacing, origin, index, tiles, nodes, dist, clearance, cell,
-        tol, ratio,
+        tol, ratio, rest_slack,
     )  # fmt: skip
     relaxed, new_side = relax_slots(
-        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, start, spacing
-    )
+        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, start, spacing,
+        rest_slack,
+    )  # fmt: skip
     want = relaxed - slot_xy
     shut = blocked_lines(xy, slot_xy, origin, index, tiles, clearance, cell, tol)
     for r in range(n):

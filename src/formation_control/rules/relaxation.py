@@ -177,6 +177,7 @@ def relax_slots(
     lookahead: float,
     side: Int8,
     spacing: float,
+    rest_slack: float = 0.0,
 ) -> tuple[Array, Int8]:
     """Relaxed slots (N, 2) m and the kept sides (N,) int8 (0: not relaxed), as
     relax.relax_slots.
@@ -184,7 +185,8 @@ def relax_slots(
     slot_xy, slot_vel (N, 2) slots and their velocities; heading (N,) the formation's
     heading, rad; verts (K, V, 2), radius (K,), centroid (K, 2) the obstacles; inflate m
     (obstacles grow by it); lookahead s (slots are also tested at slot + lookahead vel);
-    side (N,) the sides kept from last tick; spacing m (see :func:`space_out`).
+    side (N,) the sides kept from last tick; spacing m (see :func:`space_out`);
+    rest_slack m: a slot at rest grows the obstacles by inflate + rest_slack instead.
 
     A slot is inside when its depth min(clear now, clear ahead) to its deepest obstacle k
     (first minimum) is < 0. It keeps its side, else takes the sign of
@@ -203,15 +205,18 @@ def relax_slots(
     inside = np.zeros(n, dtype=np.bool_)
     for r in range(n):
         x, y = slot_xy[r, 0], slot_xy[r, 1]
-        fx = x + lookahead * slot_vel[r, 0]
-        fy = y + lookahead * slot_vel[r, 1]
+        vx, vy = slot_vel[r, 0], slot_vel[r, 1]
+        still = math.sqrt(vx * vx + vy * vy) < STILL_SPEED
+        grow = inflate + rest_slack if still else inflate
+        fx = x + lookahead * vx
+        fy = y + lookahead * vy
         kk = 0
         best = np.inf
         c_now = 0.0
         c_ahead = 0.0
         for o in range(k):
-            cn, _, _ = point_clear(pt, x, y, verts[o], radius[o], inflate)
-            ca, _, _ = point_clear(pt, fx, fy, verts[o], radius[o], inflate)
+            cn, _, _ = point_clear(pt, x, y, verts[o], radius[o], grow)
+            ca, _, _ = point_clear(pt, fx, fy, verts[o], radius[o], grow)
             depth = min(cn, ca)
             if o == 0 or depth < best:
                 best = depth
@@ -235,12 +240,11 @@ def relax_slots(
         ay = ly * float(sd)
         shift = 0.0
         if c_now < 0:
-            shift = max(shift, exit_shift(pt, x, y, ax, ay, verts[kk], radius[kk], inflate))
+            shift = max(shift, exit_shift(pt, x, y, ax, ay, verts[kk], radius[kk], grow))
         if c_ahead < 0:
-            shift = max(shift, exit_shift(pt, fx, fy, ax, ay, verts[kk], radius[kk], inflate))
-        vx, vy = slot_vel[r, 0], slot_vel[r, 1]
-        if math.sqrt(vx * vx + vy * vy) < STILL_SPEED:  # at rest: straight out
-            c, nx, ny = point_clear(pt, x, y, verts[kk], radius[kk], inflate)
+            shift = max(shift, exit_shift(pt, fx, fy, ax, ay, verts[kk], radius[kk], grow))
+        if still:  # at rest: straight out
+            c, nx, ny = point_clear(pt, x, y, verts[kk], radius[kk], grow)
             c = min(c, 0.0)
             out[r, 0] = x - c * nx
             out[r, 1] = y - c * ny
@@ -290,12 +294,13 @@ def relax(
     rate: float,
     dt: float,
     enabled: bool,
+    rest_slack: float = 0.0,
 ) -> tuple[Array, Array, Int8, Array]:
     """The slots moved aside round obstacles, as FleetController._relax: relaxed slots
     (:func:`relax_slots`), approached by the offset at ``rate`` (:func:`approach_offset`).
 
     Arguments as :func:`relax_slots` (inflate = half width + relax_margin, spacing =
-    2 half diagonal + relax_spacing), plus offset (N, 2) m the previous tick's offsets
+    2 half diagonal + relax_spacing, rest_slack), plus offset (N, 2) m the previous tick's offsets
     (memory.relax_offset), rate m/s, dt s and ``enabled`` (relax_slots on; with no
     obstacle nothing changes either). Returns slot xy + offset (N, 2), slot vel + offset
     rate (N, 2), the new sides (N,) int8 and offsets (N, 2); disabled: copies of the slots,
@@ -304,7 +309,8 @@ def relax(
     if not (enabled and verts.shape[0] > 0):
         return slot_xy.copy(), slot_vel.copy(), side.copy(), offset.copy()
     relaxed, new_side = relax_slots(
-        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, side, spacing
-    )
+        slot_xy, slot_vel, heading, verts, radius, centroid, inflate, lookahead, side, spacing,
+        rest_slack,
+    )  # fmt: skip
     new, vel = approach_offset(offset, relaxed - slot_xy, rate, dt)
     return slot_xy + new, slot_vel + vel, new_side, new
