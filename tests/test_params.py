@@ -222,7 +222,18 @@ def test_moved_covers_every_parameter_once() -> None:
 
 ADDED = {"detours.capture", "detours.openings"} | {
     f"pin.{k}"
-    for k in ("speed", "back", "turn", "turn_rate", "angle", "floor", "reach", "heading", "slack")
+    for k in (
+        "speed",
+        "back",
+        "turn",
+        "turn_rate",
+        "angle",
+        "floor",
+        "reach",
+        "heading",
+        "slack",
+        "rest_slack",
+    )  # fmt: skip
 }
 """Parameters that came after the flat names were grouped (neither moved nor former
 constants)."""
@@ -403,9 +414,9 @@ def test_the_controller_reads_the_reserve_in_all_three_places(monkeypatch) -> No
         seen["detours"] = clearance - rb.half_diagonal
         return real[1](obstacles, clearance, node_clearance)
 
-    def relax(xy, vel, heading, obstacles, grow, *rest):
+    def relax(xy, vel, heading, obstacles, grow, *rest, **kw):
         seen["relaxation"] = grow - rb.half_width
-        return real[2](xy, vel, heading, obstacles, grow, *rest)
+        return real[2](xy, vel, heading, obstacles, grow, *rest, **kw)
 
     monkeypatch.setattr(ctl.safety, "constraints", constraints)
     monkeypatch.setattr(ctl.navigate, "build_roadmap", build_roadmap)

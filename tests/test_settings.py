@@ -81,6 +81,7 @@ FIELDS: dict[str, set[str]] = {
     "pin.reach": {"pin_reach"},
     "pin.heading": {"pin_heading"},
     "pin.slack": {"relax_margin"},  # relaxation.margin is None in DEFAULT: reserve + slack
+    "pin.rest_slack": {"relax_rest_slack"},
     "relaxation.enabled": {"relax_slots"},
     "relaxation.margin": {"relax_margin"},
     "relaxation.spacing": {"relax_spacing"},
