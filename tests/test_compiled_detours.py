@@ -123,6 +123,7 @@ def test_relax_slots_hand_values() -> None:
         5.0,
         np.zeros(2, np.int8),
         0.0,
+        0.0,  # rest_slack
     )
     assert_allclose(out, [[0.74, 0.4], [0.0, 0.0]], atol=1e-12)
     assert_array_equal(side, [1, 0])  # lean (0.77 - 1, 0.4) . (0, 1) = 0.4 > 0: side +1
@@ -139,6 +140,7 @@ def test_relax_slots_hand_values() -> None:
         0.0,
         np.zeros(1, np.int8),
         0.0,
+        0.0,  # rest_slack
     )
     assert abs(out[0, 1] - 0.4) < 1e-12 and 0.74 - 3e-3 < out[0, 0] <= 0.74 + 1e-12
     assert_array_equal(side, [1])  # lean (0.77 - 1, 0.4) . (-1, 0) = 0.23 > 0: side +1
@@ -182,6 +184,7 @@ def _check_relax_slots(rng: np.random.Generator, obs: geometry.Shapes, xy: np.nd
             5.0,
             side,
             spacing,
+            0.0,  # rest_slack
         )
         assert_allclose(got[0], want[0], rtol=0, atol=ATOL)
         assert got[1].dtype == np.int8

@@ -18,8 +18,7 @@ from formation_control.cli.main import main
 from test_docs import LONG, _commands
 
 SCALED = {"bench", "sweep", "launch"}
-TOGETHER = LONG - SCALED
-"""Verbs that a page starts one process at a time: run by the runtime tests."""
+"""The long verbs run here; the rest of LONG (control, robot) by the runtime tests."""
 
 
 def scaled(argv: list[str]) -> list[str]:
@@ -67,7 +66,7 @@ def test_scaling_keeps_the_verb_and_cuts_the_sizes() -> None:
         "--n", "60", "--steps", "3"
     ]  # fmt: skip
     assert scaled("launch f.yaml --out o/".split())[-2:] == ["--rate", "20"]
-    assert {argv[0] for _, argv in LONG_COMMANDS} == SCALED
+    assert {argv[0] for _, argv in LONG_COMMANDS} == SCALED and SCALED <= LONG
 
 
 @pytest.mark.parametrize(

@@ -64,6 +64,7 @@ def _sides(mode: int, shapes: geometry.Shapes) -> np.ndarray:
         CELL,
         TOL,
         openings.RATIO,
+        0.0,  # rest_slack
     )
 
 
@@ -130,6 +131,7 @@ def test_auto_keeps_the_detour_beside_a_short_wall() -> None:
             0.0,
             np.array([side], np.int8),
             0.0,
+            0.0,  # rest_slack
         )
         assert_allclose(out[0], want, atol=1e-3)
 
@@ -162,6 +164,7 @@ def _relax_openings(xy, slot, side, offset, mode=openings.AUTO):
         CELL,
         TOL,
         openings.RATIO,
+        0.0,  # rest_slack
     )
 
 
@@ -195,10 +198,10 @@ def test_without_a_choice_relax_openings_is_relax_bit_for_bit() -> None:
     off = rng.normal(0.0, 0.1, (n, 2))
     toward = np.zeros(n, np.int8)  # every slot on its leader's line: no side towards it
     args = (vel, np.zeros(n), WALL.vertices, WALL.radius, WALL.centroid, GROW, 2.0)
-    want = relaxation.relax(slot, *args, side, 0.45, off, 0.12, 0.05, True)
+    want = relaxation.relax(slot, *args, side, 0.45, off, 0.12, 0.05, True, 0.0)
     got = openings.relax_openings(
         openings.AUTO, xy, slot, *args, side, 0.45, off, 0.12, 0.05, toward,
-        *_road(WALL), CELL, TOL, openings.RATIO,
+        *_road(WALL), CELL, TOL, openings.RATIO, 0.0,
     )  # fmt: skip
     for g, w in zip(got, want, strict=True):
         assert_array_equal(g, w)

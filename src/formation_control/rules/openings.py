@@ -196,7 +196,7 @@ def relax_sides(
     cell: float,
     tol: float,
     ratio: float,
-    rest_slack: float = 0.0,
+    rest_slack: float,
 ) -> Int8:
     """The sides (N,) int8 slot relaxation starts from (its ``side`` argument): the kept
     sides ``side_prev``, and where none is kept (0) the side ``toward`` (N,) the leader's
@@ -277,7 +277,7 @@ def relax_openings(
     cell: float,
     tol: float,
     ratio: float,
-    rest_slack: float = 0.0,
+    rest_slack: float,
 ) -> tuple[Array, Array, Int8, Array]:
     """Slot relaxation with the openings' choice (modes AUTO and SQUEEZE; DETOUR is
     :func:`~formation_control.rules.relaxation.relax` itself), composed as ``relax``:

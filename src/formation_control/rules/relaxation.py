@@ -177,7 +177,7 @@ def relax_slots(
     lookahead: float,
     side: Int8,
     spacing: float,
-    rest_slack: float = 0.0,
+    rest_slack: float,
 ) -> tuple[Array, Int8]:
     """Relaxed slots (N, 2) m and the kept sides (N,) int8 (0: not relaxed), as
     relax.relax_slots.
@@ -294,7 +294,7 @@ def relax(
     rate: float,
     dt: float,
     enabled: bool,
-    rest_slack: float = 0.0,
+    rest_slack: float,
 ) -> tuple[Array, Array, Int8, Array]:
     """The slots moved aside round obstacles, as FleetController._relax: relaxed slots
     (:func:`relax_slots`), approached by the offset at ``rate`` (:func:`approach_offset`).

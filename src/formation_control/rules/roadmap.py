@@ -72,7 +72,7 @@ class Roadmap:
     def dense(self, shape: tuple[int, int] | None = None) -> Array:
         """The clearance field from the grid's origin over ``shape`` (Ht, Wt) tiles
         (:func:`tile_shape`; None: up to the last stored tile) as one (Ht * TILE,
-        Wt * TILE) array, m (+inf unmeasured); for tests and pictures."""
+        Wt * TILE) array, m (+inf unmeasured); for the tests."""
         stored = self.index[self.index[:, 2] > 0]
         if shape is None:
             shape = (int(stored[:, 0].max(initial=0)) + 1, int(stored[:, 1].max(initial=0)) + 1)
