@@ -178,8 +178,9 @@ def test_heading_filter_is_in_arc_length_not_time() -> None:
 
 def test_robot_led_trail_on_an_l_by_hand() -> None:
     # the leader robot drives (0, 0) -> (4, 0) -> (4, 0.8), 1 cm a tick, heading along
-    # its path; its trail hangs 0.6 and 1.2 m back along what it drove
-    track = _track(depth=1.2, history_step=0.02)
+    # its path; its trail hangs 0.6 and 1.2 m back along what it drove (positions taken
+    # raw, position_time 0: the filter's corner tick is tested on its own below)
+    track = _track(depth=1.2, history_step=0.02, position_time=0.0)
     pts = [(0.01 * k, 0.0) for k in range(401)] + [(4.0, 0.01 * k) for k in range(1, 81)]
     for k, p in enumerate(pts):
         theta = 0.0 if p[1] == 0.0 else math.pi / 2
@@ -228,3 +229,41 @@ def test_batched_slalom_equals_the_python_loop() -> None:
     # slot (2.33 m) with it on the arc, robot 3's (0.53 m) still on the first leg x = 0
     assert runs[0].slot_xy[-1, 0, 0] > 0.05
     assert runs[0].slot_xy[-1, 3].tolist() == pytest.approx([0.0, 0.53], abs=0.01)
+
+
+def test_filtered_position_by_hand() -> None:
+    from formation_control.formation.track import filter_position
+
+    # odometry: 0.1 m/s x 0.05 s along the mean heading 0.1 rad, then 1 - exp(-0.1) of
+    # the way to the measurement
+    out = filter_position(np.zeros(2), np.array([0.02, 0.01]), 0.0, 0.2, 0.1, 0.05, 0.5)
+    pred = 0.005 * np.array([math.cos(0.1), math.sin(0.1)])
+    expect = pred + (1 - math.exp(-0.1)) * (np.array([0.02, 0.01]) - pred)
+    np.testing.assert_allclose(out, expect, rtol=0, atol=1e-15)
+    raw = filter_position(np.zeros(2), np.array([0.02, 0.01]), 0.0, 0.2, 0.1, 0.05, 0.0)
+    np.testing.assert_array_equal(raw, [0.02, 0.01])
+
+
+@pytest.mark.parametrize("position_time", [0.0, 0.5])
+def test_noisy_leader_positions_do_not_pull_the_trail_forward(position_time: float) -> None:
+    # a leader driving straight on at 0.12 m/s, measured with 1 cm of white noise a tick
+    # (the platform's): the zigzag of raw positions lengthens the remembered path, so
+    # the slots 0.6 and 1.8 m back sit tens of mm ahead of where it drove; the filtered
+    # position keeps them within a few mm
+    worst, mean = [], []
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        track = _track(depth=1.8, position_time=position_time)
+        x = 0.0
+        for k in range(601):
+            x = 0.12 * 0.05 * k
+            z = np.array([[x, 0.0]]) + rng.normal(0.0, 0.01, (1, 2))
+            track.observe(0.05 * k, z, rng.normal(0.0, 0.02, 1), np.array([0.12]))
+        p, _, _ = track.path_slots(0, track.position[0], np.array([-0.6, -1.8]), np.zeros(2), 0.12)
+        along = p[:, 0] - (x + np.array([-0.6, -1.8]))
+        worst.append(np.abs(along).max())
+        mean.append(along[1])
+    if position_time > 0:
+        assert max(worst) < 0.01 and abs(np.mean(mean)) < 0.003
+    else:  # the raw measurement, for contrast: 1.8 m back, about 2 cm ahead on average
+        assert np.mean(mean) > 0.012

@@ -146,3 +146,18 @@ def test_goal_slot_warning_follows_the_path() -> None:
     lines = [w.format() for w in warned]
     assert any("goal slot of robot 2 at (4.70, 0.00)" in w for w in lines), lines
     assert not any("goal slot of robot 1" in w for w in lines)
+
+
+@pytest.mark.slow
+def test_robot_led_slalom_arrives_on_the_driven_path() -> None:
+    # slalom_4 led by its robot 0 under platform noise, seed 8: on the raw measured
+    # positions the trail sat 61-73 mm ahead of its slots at the end and did not arrive
+    import formation_control as fc
+    from formation_control.api import load as api_load
+
+    scenario = api_load("slalom_4")[0].model_copy(deep=True)
+    text = scenario.model_dump(mode="json")
+    text["leader"] = {**text["leader"], "type": "robot", "robot": 0}
+    result = fc.run(type(scenario).model_validate(text), seed=8)
+    assert result.summary.arrived
+    assert max(result.summary.final_error_mm) < 30.0

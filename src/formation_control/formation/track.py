@@ -11,7 +11,14 @@ leader that backs up a little to correct itself does not turn its formation roun
 Driving the same path more slowly or stopping on the way changes nothing: it is a
 filter in arc length, not in time.
 
-The driven path is a history of the leader's positions, one point each time the leader
+The leader's measured position is noisy too (about 1 cm a tick on the platform), and a
+noisy path is a longer path: the slots along it would sit ahead of where the leader
+drove. So the formation rides on the leader's *filtered position*: each tick it moves by
+the measured odometry, ``v dt`` along the measured heading (the axle midpoint moves only
+along the heading), then closes ``1 - exp(-dt / position_time)`` of its gap to the
+measured position (``position_time`` 0: the raw measurement).
+
+The driven path is a history of the filtered positions, one point each time the leader
 has moved ``history_step`` from the last one, kept as far back as the formation's
 deepest slot needs. Slots ``follow: path`` sit on it by arc length
 (:meth:`LeaderTrack.path_slots`); before the leader has driven that far the path is
@@ -53,6 +60,15 @@ class HeadingFilter:
         ge=0.0,
         le=10.0,
     )
+    position_time: float = param(
+        0.5,
+        "s",
+        "time constant over which the robot leader's filtered position (the formation's "
+        "origin and its driven path) closes on the measured one, between odometry "
+        "predictions; 0: the raw measured position",
+        ge=0.0,
+        le=100.0,
+    )
     history_step: float = param(
         0.10,
         "m",
@@ -70,6 +86,21 @@ class HeadingFilter:
 def wrap(a: Array | float) -> Array | float:
     """Angle(s) wrapped to [-pi, pi), rad."""
     return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def filter_position(
+    est: Array, xy: Array, theta_prev: float, theta: float, speed: float, dt: float, tau: float
+) -> Array:
+    """The robot leader's filtered position (see the module docstring): the estimate
+    est (2,) m moved by the odometry ``speed`` (m/s) x ``dt`` (s) along the mean of the
+    last two measured headings (rad), then ``1 - exp(-dt / tau)`` of the way to the
+    measured position xy (2,) m; tau (s) 0 gives xy. Returns (2,) m."""
+    xy = np.asarray(xy, dtype=np.float64)
+    if tau <= 0.0:
+        return xy.copy()
+    mid = theta_prev + 0.5 * float(wrap(theta - theta_prev))
+    pred = est + speed * dt * np.array([math.cos(mid), math.sin(mid)])
+    return pred + (1.0 - math.exp(-dt / tau)) * (xy - pred)
 
 
 class _Path:
@@ -150,6 +181,8 @@ class LeaderTrack:
         self.filters = filters
         idx = [max(i, 0) for i in leaders]
         self.heading = np.asarray(initial_theta, dtype=np.float64)[idx].copy()
+        self.position = np.asarray(initial_xy, dtype=np.float64)[idx].copy()
+        self._theta = self.heading.copy()  # the leaders' last measured headings
         self.rate = np.zeros(len(leaders))
         self.paths = [
             _Path(initial_xy[i], float(initial_theta[i]), d + HISTORY_MARGIN) if d > 0 else None
@@ -162,6 +195,7 @@ class LeaderTrack:
         m/s. A second call for the same t changes nothing."""
         if self.t is not None and t == self.t:
             return
+        first = self.t is None
         dt = 0.0 if self.t is None else t - self.t
         self.t = t
         for g, lead in enumerate(self.leaders):  # one leader per formation
@@ -174,9 +208,14 @@ class LeaderTrack:
             if moving and dt > 0:
                 self.heading[g] += (1.0 - math.exp(-abs(speed) * dt / f.distance)) * gap
                 self.heading[g] = float(wrap(self.heading[g]))
+            tau = 0.0 if first else f.position_time  # the first tick starts on the measurement
+            self.position[g] = filter_position(
+                self.position[g], xy[lead], self._theta[g], float(theta[lead]), speed, dt, tau
+            )
+            self._theta[g] = float(theta[lead])
             path = self.paths[g]
             if path is not None:
-                path.add(np.asarray(xy[lead], dtype=np.float64), f.history_step)
+                path.add(self.position[g].copy(), f.history_step)
 
     def path_slots(
         self, g: int, lead_xy: Array, along: Array, across: Array, speed: float

@@ -127,8 +127,8 @@ class Setup:
     def _tracked(
         self, base: SlotTargets, t: float, state: FleetState, track: LeaderTrack
     ) -> SlotTargets:
-        """:meth:`slots` of robot-led formations from the leader's filtered heading and
-        driven path (``track``, fed with ``state`` at t)."""
+        """:meth:`slots` of robot-led formations from the leader's filtered heading,
+        filtered position and driven path (``track``, fed with ``state`` at t)."""
         track.observe(t, state.xy, state.theta, state.v)
         xy, vel, acc = base.xy.copy(), base.vel.copy(), base.acc.copy()
         heading, rate = base.heading.copy(), base.rate.copy()
@@ -143,7 +143,7 @@ class Setup:
             c, s_ = np.cos(psi), np.sin(psi)
             r = rel[rigid]
             ro = np.stack([c * r[:, 0] - s_ * r[:, 1], s_ * r[:, 0] + c * r[:, 1]], 1)
-            xy[rigid] = state.xy[lead] + ro
+            xy[rigid] = track.position[g] + ro
             vel[rigid] = spd * np.array([np.cos(th), np.sin(th)]) + w * np.stack(
                 [-ro[:, 1], ro[:, 0]], axis=1
             )
@@ -152,7 +152,7 @@ class Setup:
             along = np.flatnonzero(others & self.follow_mask)
             if along.size:
                 p, v, tangent = track.path_slots(
-                    g, state.xy[lead], rel[along, 0], rel[along, 1], spd
+                    g, track.position[g], rel[along, 0], rel[along, 1], spd
                 )
                 xy[along], vel[along], acc[along] = p, v, 0.0
                 heading[along] = np.arctan2(tangent[:, 1], tangent[:, 0])
