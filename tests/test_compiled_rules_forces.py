@@ -306,9 +306,22 @@ def test_exchange_hand_values() -> None:
     i, j = np.array([0, 1]), np.array([1, 2])
     close(exchange.swap_gain(xy, slot, i, j), [2.0, 1.0 + 0.0 - 9.0 - 4.0])
     cur = np.arange(3)
-    assert exchange.reassign(xy, slot, i, j, cur, np.zeros(3, np.intp), 0.05).tolist() == [1, 0, 2]
+    one, none = np.zeros(3, np.intp), np.zeros(3, np.bool_)
+    assert exchange.reassign(xy, slot, i, j, cur, one, none, 0.05).tolist() == [1, 0, 2]
     # of different formations: no exchange
-    assert exchange.reassign(xy, slot, i, j, cur, np.array([0, 1, 1]), 0.05).tolist() == [0, 1, 2]
+    assert exchange.reassign(xy, slot, i, j, cur, np.array([0, 1, 1]), none, 0.05).tolist() == [
+        0,
+        1,
+        2,
+    ]
+    # robot 0 leads its formation (keeps its slot): it never exchanges, whatever the gain
+    lead = np.array([True, False, False])
+    assert exchange.reassign(xy, slot, i, j, cur, one, lead, 0.05).tolist() == [0, 1, 2]
+    assert exchange.reassign(xy, slot, i, j, cur, one, lead[::-1].copy(), 0.05).tolist() == [
+        1,
+        0,
+        2,
+    ]
     # an exact tie between (0, 1) and (1, 2): neither swaps; (3, 4) still does
     gain = np.array([0.3, 0.3, 0.2])
     a, b = np.array([0, 1, 3]), np.array([1, 2, 4])
@@ -337,7 +350,10 @@ def test_exchange_matches_numpy(seed: int) -> None:
     for memory in (None, cur):
         ref = ctrl._reassign(xy, slots, i, j, memory)
         current = np.arange(n) if memory is None else memory
-        got = exchange.reassign(xy, slot, i, j, current, group, ctrl.params.exchange.min_gain)
+        keeps = np.zeros(n, np.bool_)
+        got = exchange.reassign(
+            xy, slot, i, j, current, group, keeps, ctrl.params.exchange.min_gain
+        )
         np.testing.assert_array_equal(got, ref)
 
 

@@ -13,6 +13,7 @@ from formation_control.cli.main import main
 from formation_control.formation.track import HeadingFilter
 from formation_control.scenario import load, problems
 from formation_control.scenario.schema import json_schema
+from formation_control.sim.simulator import simulate
 
 LEADER = "leader: {type: waypoints, waypoints: [[0, 0], [6, 0], [6, 4]], speed: 0.1}\n"
 
@@ -161,3 +162,32 @@ def test_robot_led_slalom_arrives_on_the_driven_path() -> None:
     result = fc.run(type(scenario).model_validate(text), seed=8)
     assert result.summary.arrived
     assert max(result.summary.final_error_mm) < 30.0
+
+
+RANDOM_TRAIL = """\
+name: robot_trail_random
+description: a trail of 4 led by robot 0 from random starts
+robots:
+  count: 4
+  initial: {type: random, seed: 2, region: [-2.0, -1.0, 0.5, 1.0]}
+formation: {type: trail, spacing: 0.6}
+leader: {type: robot, robot: 0, waypoints: [[0, 0], [4, 0], [4, 3]], speed: 0.12}
+noise: platform
+seed: 0
+"""
+
+
+@pytest.mark.slow
+def test_slot_exchange_leaves_a_robot_leader_on_its_own_slot() -> None:
+    # from these starts robot 0 once exchanged its slot with a follower: it then chased
+    # a slot hung off its own pose, and the trail stalled at the start (robots 1 and 2
+    # 80 and 108 mm off their slots, the follower that took the lead at the goal)
+    from formation_control.sim.arrival import arrival
+
+    _, setup, params, seed = load(RANDOM_TRAIL)
+    assert setup.keeps == (0,)
+    result = simulate(setup, params, seed)
+    end = arrival(result, setup)
+    assert end.arrived and not end.stalled.any()
+    # robot 0 leads to its own goal slot, a spacing (0.6 m) back from the path's end
+    assert np.hypot(*(result.xy[-1, 0] - [4.0, 2.4])) < 0.05

@@ -43,6 +43,7 @@ def control_scenes(
     roads,  # numba typed List of the roadmap tables per scene (see FleetController)
     offsets: Array,
     group: NDArray[np.intp],
+    keeps: NDArray[np.bool_],
     mem1: Array,
     mem2: Array,
     mem_i8: NDArray[np.int8],
@@ -61,12 +62,12 @@ def control_scenes(
 ) -> None:
     """One control tick of B scenes of N robots each.
 
-    Measured state xy_m (B, N, 2) m, theta_m, v_m, omega_m (B, N); the slots (N, 2) m,
-    m/s, m/s^2 and headings (N,) rad, offsets (N, 2) and group (N,) shared by the scenes;
-    the memory mem1 (B, 8, N), mem2 (B, >= 4, N, 2), mem_i8 (B, 2, N), mem_b (B, >= 1, N),
-    assign (B, N) and history (B, W, N, 2) m (``filled``, ``head`` and ``est_started``
-    shared: the scenes tick together). Writes out1 (B, 8, N), out2 (B, 9, N, 2), out_i8
-    (B, 2, N), out_b (B, 4, N), out_assign (B, N) and history[b, head] (the pose
+    Measured state xy_m (B, N, 2) m, theta_m, v_m, omega_m (B, N); the slots (N, 2) m, m/s,
+    m/s^2 and headings (N,) rad, offsets (N, 2), group (N,) and keeps (N,) bool shared by
+    the scenes; the memory mem1 (B, 8, N), mem2 (B, >= 4, N, 2), mem_i8 (B, 2, N), mem_b (B,
+    >= 1, N), assign (B, N) and history (B, W, N, 2) m (``filled``, ``head`` and
+    ``est_started`` shared: the scenes tick together). Writes out1 (B, 8, N), out2 (B, 9, N,
+    2), out_i8 (B, 2, N), out_b (B, 4, N), out_assign (B, N) and history[b, head] (the pose
     estimates).
     """
     two_pi = 2.0 * np.pi
@@ -79,7 +80,7 @@ def control_scenes(
             wants = control_tick(
                 cfg, xy_m[b], theta_m[b], v_m[b], omega_m[b],
                 slot_xy, slot_vel, slot_acc, slot_heading, verts, radius, centroid,
-                origin, index, tiles, nodes, dist, clearance, offsets, group,
+                origin, index, tiles, nodes, dist, clearance, offsets, group, keeps,
                 mem1[b], mem2[b], mem_i8[b], mem_b[b], assign[b], history[b],
                 filled, head, est_started, ang,
                 out1[b], out2[b], out_i8[b], out_b[b], out_assign[b],

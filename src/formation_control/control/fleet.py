@@ -64,14 +64,18 @@ class FleetController:
         per-pair rest lengths of the default controller).
     group : (N,) formation index of each robot (pairs across formations use L); empty:
         one formation.
+    keeps : robots that keep their own slot (the leading robots of robot-led
+        formations, whose pose carries the formation): slot exchange leaves them out.
     """
 
     params: ControllerParams
     robot: RobotParams
     offsets: Array
     group: Index = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    keeps: tuple[int, ...] = ()
     _settings: np.ndarray = field(init=False, repr=False, compare=False)
     _group: Index = field(init=False, repr=False, compare=False)
+    _keeps: NDArray[np.bool_] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = self.offsets.shape[0]
@@ -82,6 +86,12 @@ class FleetController:
             raise ValueError(f"group: expected shape ({n},), got {self.group.shape}")
         object.__setattr__(self, "_settings", as_record(settings(self.params, self.robot)))
         object.__setattr__(self, "_group", grp)
+        keeps = np.zeros(n, np.bool_)
+        for r in self.keeps:
+            if not 0 <= r < n:
+                raise ValueError(f"keeps: expected robot indices in 0..{n - 1}, got {r}")
+            keeps[r] = True
+        object.__setattr__(self, "_keeps", keeps)
         object.__setattr__(self, "offsets", np.ascontiguousarray(self.offsets, dtype=np.float64))
 
     @property
@@ -94,6 +104,11 @@ class FleetController:
     def group_index(self) -> Index:
         """(N,) formation index of each robot, as the compiled loops take it."""
         return self._group
+
+    @property
+    def keeps_mask(self) -> NDArray[np.bool_]:
+        """(N,) bool, the robots slot exchange leaves out, as the compiled loops take it."""
+        return self._keeps
 
     def initial_memory(self, state: FleetState) -> ControllerMemory:
         n = state.n
@@ -175,7 +190,7 @@ class FleetController:
             self._settings, state.xy, state.theta, state.v, state.omega,
             slots.xy, slots.vel, slots.acc, slots.heading,
             np.ascontiguousarray(obstacles.vertices, dtype=np.float64), obstacles.radius,
-            obstacles.centroid, *road, self.offsets, self._group,
+            obstacles.centroid, *road, self.offsets, self._group, self._keeps,
             m1, m2, mi8, mb, assign_prev, hist, memory.filled, memory.head,
             memory.est_xy is not None and memory.est_theta is not None,
         )  # fmt: skip

@@ -114,6 +114,7 @@ def plan(
     rm_clearance: float,
     offsets: Array,
     group: NDArray[np.intp],
+    keeps: NDArray[np.bool_],
     est_xy: Array,
     est_theta: Array,
     est_started: bool,
@@ -130,7 +131,8 @@ def plan(
 ):
     """Stage 1 of a tick (see the module docstring): the forces before eq. 9's draw.
 
-    Shapes: N robots, K obstacles of V vertices, W window rows. Returns a tuple:
+    Shapes: N robots, K obstacles of V vertices, W window rows; keeps (N,) bool the
+    robots slot exchange leaves out (robot leaders). Returns a tuple:
     xy, theta (the estimate), heading, vel (N, 2), body (N, 4, 2), pairs i, j, assign
     (N,), slot_xy (N, 2) targets after relaxation and detours, relax_side, relax_offset,
     body pairs (bi, bj, bclear, bnormal, bpi, bpj), oc (N, K), on, opa (N, K, 2), the
@@ -154,7 +156,7 @@ def plan(
     i, j = neighbour_pairs(xy, s.P)
     assign = assign_prev.copy()
     if s.reassign_slots and i.shape[0] > 0:
-        assign = reassign(xy, slot_xy, i, j, assign_prev, group, s.reassign_gain)
+        assign = reassign(xy, slot_xy, i, j, assign_prev, group, keeps, s.reassign_gain)
     if s.reassign_slots:
         slot_xy, slot_vel = slot_xy[assign], slot_vel[assign]
         slot_acc, slot_heading = slot_acc[assign], slot_heading[assign]

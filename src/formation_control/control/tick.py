@@ -69,6 +69,7 @@ def control_tick(
     rm_clearance: float,
     offsets: Array,
     group: NDArray[np.intp],
+    keeps: NDArray[np.bool_],
     mem1: Array,
     mem2: Array,
     mem_i8: NDArray[np.int8],
@@ -87,16 +88,16 @@ def control_tick(
 ) -> bool:
     """One tick for N robots: plan, eq. 9's draws from ``ang`` (N,) rad, command.
 
-    Measured state xy_m (N, 2) m, theta_m (N,) rad, v_m (N,) m/s, omega_m (N,) rad/s;
-    slots (N, 2) m, m/s, m/s^2 and headings (N,) rad; obstacles verts (K, V, 2) m,
-    radius (K,) m, centroid (K, 2) m; the roadmap tables (see
-    :func:`~formation_control.rules.detours.detour_targets`); offsets (N, 2) m; group
-    (N,). Memory in the packed layout (mem1 (8, N), mem2 (>= 4, N, 2), mem_i8 (2, N),
-    mem_b (>= 1, N), assign_prev (N,), history (W, N, 2) m with ``filled`` rows and
-    ``head`` the next to write). Writes out1 (8, N), out2 (9, N, 2), out_i8 (2, N),
-    out_b (4, N) and out_assign (N,); the caller writes the pose estimate out2[3] into
-    history row ``head``. Returns True (and writes nothing) when a robot draws and
-    ``ang`` is empty.
+    Measured state xy_m (N, 2) m, theta_m (N,) rad, v_m (N,) m/s, omega_m (N,) rad/s; slots
+    (N, 2) m, m/s, m/s^2 and headings (N,) rad; obstacles verts (K, V, 2) m, radius (K,) m,
+    centroid (K, 2) m; the roadmap tables (see
+    :func:`~formation_control.rules.detours.detour_targets`); offsets (N, 2) m; group (N,);
+    keeps (N,) bool, the robots that keep their slot (robot leaders). Memory in the packed
+    layout (mem1 (8, N), mem2 (>= 4, N, 2), mem_i8 (2, N), mem_b (>= 1, N), assign_prev
+    (N,), history (W, N, 2) m with ``filled`` rows and ``head`` the next to write). Writes
+    out1 (8, N), out2 (9, N, 2), out_i8 (2, N), out_b (4, N) and out_assign (N,); the caller
+    writes the pose estimate out2[3] into history row ``head``. Returns True (and writes
+    nothing) when a robot draws and ``ang`` is empty.
     """
     s = cfg[0]
     (
@@ -107,7 +108,7 @@ def control_tick(
     ) = plan(
         cfg, xy_m, theta_m, v_m, omega_m, slot_xy, slot_vel, slot_acc, slot_heading,
         verts, radius, centroid, rm_origin, rm_index, rm_tiles, rm_nodes, rm_dist,
-        rm_clearance, offsets, group, mem2[3], mem1[6], est_started, assign_prev,
+        rm_clearance, offsets, group, keeps, mem2[3], mem1[6], est_started, assign_prev,
         mem_i8[1], mem2[2], mem_i8[0], mem2[0], history, filled, head, mem1[4], mem2[1],
     )  # fmt: skip
     n = xy.shape[0]

@@ -126,12 +126,21 @@ def greedy_swaps(assign: Index, i: Index, j: Index, gain: Array, threshold: floa
 
 @njit(cache=True, error_model="numpy")
 def reassign(
-    xy: Array, slot_xy: Array, i: Index, j: Index, current: Index, group: Index, threshold: float
+    xy: Array,
+    slot_xy: Array,
+    i: Index,
+    j: Index,
+    current: Index,
+    group: Index,
+    keeps: Bool,
+    threshold: float,
 ) -> Index:
     """The slot each robot tracks this tick (default's exchange rule), (N,) int.
 
     Mirrors ``FleetController._reassign`` while reassign_slots is on: the pairs (i, j)
-    (K,) int of one formation (group[i] == group[j], group (N,) int) whose exchange of
+    (K,) int of one formation (group[i] == group[j], group (N,) int), neither of which
+    keeps its slot (keeps (N,) bool: a robot leader, whose own pose carries its
+    formation, never takes a follower's slot), whose exchange of
     their current slots shortens the summed squared distances by more than
     ``threshold`` m^2 (``exchange.min_gain``) exchange them (:func:`greedy_swaps`). xy (N, 2)
     robot positions m; slot_xy (N, 2) the formation's slots m, unpermuted; current (N,)
@@ -144,7 +153,7 @@ def reassign(
     for p in range(k):
         a = i[p]
         b = j[p]
-        keep[p] = group[a] == group[b]
+        keep[p] = group[a] == group[b] and not keeps[a] and not keeps[b]
         if keep[p]:
             sa = current[a]
             sb = current[b]

@@ -210,7 +210,8 @@ class ControllerNode:
         if tuple(idx.tolist()) != self.active or self.ctrl is None or self.memory is None:
             self.active = tuple(idx.tolist())
             group = setup.group[idx]
-            self.ctrl = FleetController(self.params, setup.robot, setup.offsets[idx], group)
+            keeps = tuple(int(q) for q in np.flatnonzero(np.isin(idx, setup.keeps)))
+            self.ctrl = FleetController(self.params, setup.robot, setup.offsets[idx], group, keeps)
             self.memory = self.ctrl.initial_memory(mine)
         cmd, self.memory, diag = self.ctrl.step(mine, slots, obstacles, self.memory, self.rng)
         assigned = slots.xy if diag.slot_index is None else slots.xy[diag.slot_index]
@@ -248,7 +249,7 @@ class ControllerNode:
         state = setup.initial
         rng = np.random.default_rng(0)
         slots = setup.slots(0.0, state)
-        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group)
+        ctrl = FleetController(self.params, setup.robot, setup.offsets, setup.group, setup.keeps)
         ctrl.step(state, slots, setup.obstacles, ctrl.initial_memory(state), rng)
         if setup.n > 1:
             rest = np.arange(1, setup.n)

@@ -209,6 +209,7 @@ def run_scenes(
     leaders: tuple[Array, Array, Array, Array, Array, NDArray[np.intp], NDArray[np.bool_]],
     offsets: Array,
     group: NDArray[np.intp],
+    keeps: NDArray[np.bool_],
     state: tuple[Array, Array, Array, Array],
     measured: tuple[Array, Array],
     shapes,  # numba typed List of (verts, radius, centroid) per scene
@@ -260,7 +261,7 @@ def run_scenes(
         slot_arrays(k * dt, *args_slots, sl_xy, sl_vel, sl_acc, sl_head, sl_rate)
         control_scenes(
             cfg, xy_m, th_m, v, omega, sl_xy, sl_vel, sl_acc, sl_head, shapes, roads,
-            offsets, group, m1[p], m2[p], i8[p], fl[p], asg[p], history,
+            offsets, group, keeps, m1[p], m2[p], i8[p], fl[p], asg[p], history,
             counters[0], counters[1], estimating and k > 0, ctrl_rngs,
             m1[q], m2[q], i8[q], fl[q], asg[q],
         )  # fmt: skip
@@ -346,7 +347,7 @@ def simulate_batch(
     rec_force = np.zeros((nb, len(_FORCES), steps + 1, n, 2))
     rec_flag = np.zeros((nb, len(_FLAGS), steps + 1, n), np.bool_)
     run_args: tuple[Any, ...] = (
-        dt, ctrl.settings_record, leaders, ctrl.offsets, ctrl.group_index, state,
+        dt, ctrl.settings_record, leaders, ctrl.offsets, ctrl.group_index, ctrl.keeps_mask, state,
         (np.empty_like(state[0]), np.empty_like(state[1])), shapes, roads, memory, history,
         np.zeros(2, np.intp), (params.exchange.enabled, params.estimator.gain < 1.0),
         (nz.position_sigma, nz.heading_sigma, nz.wheel_sigma),

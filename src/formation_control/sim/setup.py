@@ -71,6 +71,12 @@ class Setup:
             return np.zeros(self.n, np.bool_)
         return np.ascontiguousarray(self.follow, dtype=np.bool_)
 
+    @property
+    def keeps(self) -> tuple[int, ...]:
+        """The robots that keep their own slot: the leading robots (``leader_robots``
+        without the -1 of virtual leaders); ``FleetController.keeps``."""
+        return tuple(r for r in self.leader_robots if r >= 0)
+
     def new_track(self) -> LeaderTrack | None:
         """A fresh :class:`LeaderTrack` of the robot leaders (None without any): what
         :meth:`slots` remembers from tick to tick."""

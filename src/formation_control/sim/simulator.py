@@ -108,7 +108,7 @@ class Simulation:
     ) -> None:
         self.setup, self.params = setup, params
         self.controller: Controller = controller or FleetController(
-            params, setup.robot, setup.offsets, setup.group
+            params, setup.robot, setup.offsets, setup.group, setup.keeps
         )
         self.dt = params.dt
         self.steps = tick_count(setup.duration, self.dt)
