@@ -9,7 +9,8 @@ A robot whose wheel-limited command breaks one of its safety or soft rows by mor
 GOVERN_TOL is governed. Its command is the point closest to its request in
 u = (v, lever omega) (m/s at the corners) that meets
 
-- hard: its wheel box (6 rows), the turning cap |omega| <= soft_turn_max (2 rows) and its
+- hard: its wheel box (6 rows), the turning cap |omega| <= soft_turn_max, or <= its last
+  command's |omega| when that is faster (2 rows, :func:`held_turn_cap`), and its
   max_rows tightest safety rows (smallest b);
 - soft: its max_soft tightest soft rows (smallest b, the original b throughout),
 
@@ -123,6 +124,14 @@ def infeasible_command(u: Array, a: Array, b: Array, valid: Mask, n_front: int) 
     return x
 
 
+def held_turn_cap(box_a: Array, box_b: Array, soft_turn_max: float) -> Array:
+    """(M,) turning caps, rad/s: soft_turn_max, or the last command's |omega| (the centre
+    of each wheel box (M, 6, 2), (M, 6)) plus 1e-9 when that is faster."""
+    base = -2.0 * box_a[:, 0, 1]
+    last = 0.5 * ((box_b[:, 2] - box_b[:, 3]) - (box_b[:, 0] - box_b[:, 1])) / base
+    return np.maximum(soft_turn_max, np.abs(last) + 1e-9)
+
+
 def filter_command(
     v_req: Array,
     omega_req: Array,
@@ -163,7 +172,8 @@ def filter_command(
     ha, hb, hv = _tier(slot, (who, a, b), scale, m, max_rows)
     sa, sb, sv = _tier(slot, soft, scale, m, max_soft)
     rows_a = np.concatenate([box_a[bad] * scale, cap_a, ha, sa], axis=1)
-    rows_b = np.concatenate([box_b[bad], np.full((m, 2), soft_turn_max), hb, sb], axis=1)
+    cap = held_turn_cap(box_a[bad], box_b[bad], soft_turn_max)
+    rows_b = np.concatenate([box_b[bad], np.repeat(cap[:, None], 2, axis=1), hb, sb], axis=1)
     valid = np.concatenate([np.ones((m, N_CAPPED), np.bool_), hv, sv], axis=1)
     n_front = N_CAPPED + hb.shape[1]
     u = np.stack([v_req[bad], lever * omega_req[bad]], axis=1)

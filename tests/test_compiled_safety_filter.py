@@ -201,15 +201,28 @@ def test_filter_command_is_numpy_s_when_the_hard_rows_conflict(
     assert governed.all()
 
 
-def test_filter_command_is_numpy_s_when_the_box_turns_beyond_the_cap() -> None:
-    """A previous command turning at 2 rad/s: the box cannot reach |omega| <= 1 this tick,
-    so the cap and the soft rows go and the box alone rules (as in numpy)."""
+def test_a_governed_spin_is_held_not_dropped_when_the_box_turns_beyond_the_cap() -> None:
+    """A previous command turning at 2 rad/s: the box reaches omega in [1.4, 2.6] this
+    tick (each wheel within 1.5 m/s^2 x 0.05 s = 0.075 m/s of +-0.25 m/s, over the
+    0.25 m wheel base), not |omega| <= 1. The cap is held at the last 2 rad/s, so the
+    hard rows stay feasible; the two soft rows v <= -0.3 and v >= 0.3 cannot both be
+    met, t* = 0.3 m/s at v = 0."""
     pl, pr = np.array([-0.25]), np.array([0.25])  # omega = 0.5 / 0.25 = 2 rad/s
     ba, bb = safety.wheel_box(pl, pr, RB.speed_max, RB.wheel_speed_max, RB.accel_max, 0.25, DT)
+    assert sf.held_turn_cap(ba[0], bb[0], 1.0) == pytest.approx(2.0 + sf.CAP_ROOM, abs=1e-12)
+    assert sf.held_turn_cap(ba[0], bb[0], 3.0) == 3.0
     sw, sa, sb = one([(1.0, 0.0, -0.3), (-1.0, 0.0, -0.3)])
-    args = (np.zeros(1), np.zeros(1), np.zeros(1), np.full(1, 2.0), I0, A0, B0, ba, bb)
-    check_numpy((*args, sw, sa, sb))
-    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, HD, *LIMITS) == np.inf
+    assert sf.soft_slack(ba[0], bb[0], A0, B0, sa, sb, HD, *LIMITS) == pytest.approx(0.3)
+    for w_req, w_out in ((0.0, 1.4), (3.0, 2.0)):
+        # asked to stop turning: the slowest turn reachable; asked to spin up to 3 rad/s:
+        # held at 2 (before, the cap went with the soft rows and the spin grew to 2.6)
+        v, w, g = sf.filter_command(
+            np.zeros(1), np.full(1, w_req), np.zeros(1), np.full(1, 2.0), I0, A0, B0, ba, bb,
+            HD, sw, sa, sb, *LIMITS,
+        )  # fmt: skip
+        assert g.tolist() == [True]
+        assert_allclose(v, [0.0], atol=1e-6)
+        assert_allclose(w, [w_out], atol=1e-6)
 
 
 def test_filter_command_edge_cases() -> None:

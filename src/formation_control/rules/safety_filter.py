@@ -25,12 +25,14 @@ solved again with every soft row loosened by t* + SOFT_TOL: the command closest 
 request among those that break no soft row by more than the least possible (numpy's
 ladder could return twice that: 0.20 m/s where 0.1005 was possible). The soft rows kept
 are the max_soft tightest by b, as in the unrelaxed QP (numpy re-ranked them by the
-loosened b at each slack). The turning cap keeps numpy's rule: it is a hard row
-whenever the soft rows are (for a robot with no soft rows too, as numpy's first QP), and
-goes with them only when the hard rows alone (box, cap, safety rows) have no common
-point; then, as numpy does past its last slack, numpy's candidate QP
-(``closest_feasible.closest_feasible_rows``, imported, not copied) over the wheel box and
-the safety rows alone picks the command with the least worst safety violation.
+loosened b at each slack). The turning cap is a hard row whenever the soft rows are (for
+a robot with no soft rows too, as numpy's first QP), held at the last command's turn rate
+when that is faster (:func:`held_turn_cap`, so it stays within the wheels' reach; numpy
+kept it at soft_turn_max), and goes with the soft rows only when the hard rows alone
+(box, cap, safety rows) have no common point; then, as numpy does past its last slack,
+numpy's candidate QP (``closest_feasible.closest_feasible_rows``, imported, not copied)
+over the wheel box and the safety rows alone picks the command with the least worst
+safety violation.
 
 The row counts and the turning cap are arguments: ``max_rows`` (safety rows a robot
 keeps, ``ControllerParams.safety.max_rows``), ``max_soft`` (soft rows,
@@ -69,6 +71,29 @@ N_BOX = 6
 """Wheel-box rows per robot, the first of its rows (``safety.wheel_box``)."""
 N_CAPPED = N_BOX + 2
 """The wheel box and the two turning-cap rows: the QP's hard rows."""
+CAP_ROOM = 1e-9
+"""rad/s the held turning cap lies beyond the last command's turn rate."""
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def held_turn_cap(box_a: Array, box_b: Array, soft_turn_max: float) -> float:
+    """The turning cap (rad/s) of one governed robot: ``soft_turn_max``, or its last
+    command's turn rate when that is faster (plus CAP_ROOM): a governed robot's spin
+    never grows past the cap.
+
+    Before, a robot spinning faster than the cap, which its wheels cannot bring down to
+    the cap in one tick, had hard rows with no common point; the cap went with the soft
+    rows, and the spin could grow while the robot was governed (2.0 to 2.8 rad/s beside
+    a robot of its own formation, whose corner it then swept 5 mm into). Holding the cap
+    at the last turn rate keeps it within reach. The last command's turn rate is the
+    centre of the wheel box (box_a (6, 2), box_b (6,), ``safety.wheel_box``; rows 0..3
+    bound the wheels, v_L <= b0, -v_L <= b1, v_R <= b2, -v_R <= b3, wheel base
+    2 x (-box_a[0, 1])): exact while neither wheel's bound is clipped at its top speed,
+    and inside the box in any case."""
+    base = -2.0 * box_a[0, 1]
+    lo = (-box_b[3] - box_b[0]) / base  # slowest right wheel minus fastest left
+    hi = (box_b[2] + box_b[1]) / base  # fastest right wheel minus slowest left
+    return max(soft_turn_max, abs(0.5 * (lo + hi)) + CAP_ROOM)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -163,7 +188,8 @@ def row_blocks(
             rows_a[r, q, 1] = box_a[bad[r], q, 1] * inv
             rows_b[r, q] = box_b[bad[r], q]
         rows_a[r, N_BOX, 1], rows_a[r, N_BOX + 1, 1] = inv, -inv
-        rows_b[r, N_BOX], rows_b[r, N_BOX + 1] = soft_turn_max, soft_turn_max
+        cap = held_turn_cap(box_a[bad[r]], box_b[bad[r]], soft_turn_max)
+        rows_b[r, N_BOX], rows_b[r, N_BOX + 1] = cap, cap
         rows_a[r, N_CAPPED:n_front] = ha[r]
         rows_b[r, N_CAPPED:n_front] = hb[r]
         valid[r, N_CAPPED:n_front] = hv[r]
@@ -325,8 +351,9 @@ def filter_command(
     for g in bad:
         for q in range(N_BOX):
             raw[q, 0], raw[q, 1], raw[q, 2] = box_a[g, q, 0], box_a[g, q, 1] * inv, box_b[g, q]
-        raw[N_BOX, 0], raw[N_BOX, 1], raw[N_BOX, 2] = 0.0, inv, soft_turn_max
-        raw[N_BOX + 1, 0], raw[N_BOX + 1, 1], raw[N_BOX + 1, 2] = 0.0, -inv, soft_turn_max
+        cap = held_turn_cap(box_a[g], box_b[g], soft_turn_max)
+        raw[N_BOX, 0], raw[N_BOX, 1], raw[N_BOX, 2] = 0.0, inv, cap
+        raw[N_BOX + 1, 0], raw[N_BOX + 1, 1], raw[N_BOX + 1, 2] = 0.0, -inv, cap
         nh = tightest(h_order, h_start[g], h_start[g + 1], b, max_rows, h_sel)
         for c in range(nh):
             q = h_sel[c]
