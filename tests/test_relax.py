@@ -73,3 +73,31 @@ def test_a_slot_at_rest_keeps_the_rest_slack_and_a_moving_one_does_not() -> None
     )  # fmt: skip
     assert_allclose(got, out, atol=1e-12)
     assert np.array_equal(got_side, new_side)
+
+
+def test_far_obstacles_are_skipped_and_change_nothing() -> None:
+    # slots by the wall, moving or at rest, some of them or their ahead-points (slot +
+    # 5 s x vel) inside it; obstacles far off (a disc 40 m out listed first, a rectangle
+    # 25 m out) are skipped by their enclosing discs: the compiled rule gives exactly the
+    # slots and sides of the numpy reference, which measures every obstacle, and of the
+    # world without them
+    from formation_control.rules import relaxation
+
+    rng = np.random.default_rng(3)
+    near = geometry.circle([3.0, 0.0], 0.3)
+    far = geometry.concat(
+        geometry.circle([40.0, 0.0], 0.5), geometry.rectangle([0.0, 25.0], 2.0, 1.0, 0.3)
+    )
+    world = geometry.concat(far, WALL, near)
+    slot = np.column_stack([rng.uniform(0.3, 1.0, 40), rng.uniform(-2.5, 2.5, 40)])
+    vel = np.where(rng.uniform(size=(40, 1)) < 0.3, 0.0, rng.normal(0.0, 0.1, (40, 2)))
+    heading = rng.uniform(-np.pi, np.pi, 40)
+    side = rng.integers(-1, 2, 40).astype(np.int8)
+    want, want_side = relax_slots(slot, vel, heading, world, GROW, 5.0, side, rest_slack=0.01)
+    for shapes in (world, geometry.concat(WALL, near)):
+        got, got_side = relaxation.relax_slots(
+            slot, vel, heading, shapes.vertices, shapes.radius, shapes.centroid, GROW, 5.0,
+            side, 0.0, 0.01,
+        )  # fmt: skip
+        assert np.array_equal(got, want) and np.array_equal(got_side, want_side)
+    assert (want_side != 0).sum() >= 5

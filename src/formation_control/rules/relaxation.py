@@ -20,6 +20,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.geometry.kernels import clearance_row
+from formation_control.rules.contacts import enclosing_disc
 
 Array = NDArray[np.float64]
 Int8 = NDArray[np.int8]
@@ -193,7 +194,10 @@ def relax_slots(
     (slot - centroid_k) . lat (+1 within 0.02 m), and moves along lat times its side by
     the larger exit shift (:func:`exit_shift`) of the two points that are inside; a slot at
     rest (|vel| < STILL_SPEED) moves instead straight out of grown obstacle k. No obstacle,
-    no robot or nothing inside: the slots unchanged and zero sides.
+    no robot or nothing inside: the slots unchanged and zero sides. An obstacle whose
+    enclosing disc (:func:`~formation_control.rules.contacts.enclosing_disc`, grown by
+    its radius and the growth) holds neither point is not measured: its depth is
+    positive, so it can be neither inside nor the deepest of those that are.
     """
     n = slot_xy.shape[0]
     k = verts.shape[0]
@@ -203,6 +207,9 @@ def relax_slots(
     pt = np.empty((1, 2))
     out = slot_xy.copy()
     inside = np.zeros(n, dtype=np.bool_)
+    disc = np.empty((k, 3))
+    for o in range(k):
+        disc[o, 0], disc[o, 1], disc[o, 2] = enclosing_disc(verts[o])
     for r in range(n):
         x, y = slot_xy[r, 0], slot_xy[r, 1]
         vx, vy = slot_vel[r, 0], slot_vel[r, 1]
@@ -215,6 +222,10 @@ def relax_slots(
         c_now = 0.0
         c_ahead = 0.0
         for o in range(k):
+            reach = disc[o, 2] + radius[o] + grow
+            far = (x - disc[o, 0]) ** 2 + (y - disc[o, 1]) ** 2 > reach * reach
+            if far and (fx - disc[o, 0]) ** 2 + (fy - disc[o, 1]) ** 2 > reach * reach:
+                continue
             cn, _, _ = point_clear(pt, x, y, verts[o], radius[o], grow)
             ca, _, _ = point_clear(pt, fx, fy, verts[o], radius[o], grow)
             depth = min(cn, ca)
