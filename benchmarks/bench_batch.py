@@ -67,7 +67,6 @@ def profile_tick(name: str, repeats: int = 2000) -> None:
     from numba import njit
 
     from formation_control.control import tick
-    from formation_control.control.fleet import _NO_ANGLES
     from formation_control.control.memory import packed
 
     sim = fc.Simulation(name)
@@ -82,7 +81,7 @@ def profile_tick(name: str, repeats: int = 2000) -> None:
         c._settings, st.xy, st.theta, st.v, st.omega, sl.xy, sl.vel, sl.acc, sl.heading,
         np.ascontiguousarray(ob.vertices), ob.radius, ob.centroid, *road, c.offsets,
         c._group, c.keeps_mask, *packed(mem), mem.history, mem.filled, mem.head, True,
-        _NO_ANGLES, np.empty((8, n)), np.empty((9, n, 2)), np.empty((2, n), np.int8),
+        np.random.default_rng(0), np.empty((8, n)), np.empty((9, n, 2)), np.empty((2, n), np.int8),
         np.empty((4, n), np.bool_), np.empty(n, np.intp),
     )  # fmt: skip
 

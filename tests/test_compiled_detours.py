@@ -373,6 +373,45 @@ def test_segment_free_samples_as_the_batch_longest_needs() -> None:
     assert detours.sample_count(0.0, cell) == 2 and detours.sample_count(0.4, cell) == 21
 
 
+def test_segments_meeting_no_stored_tile_are_clear_without_samples() -> None:
+    # door_3's field is stored in 0.64 m tiles near its obstacles only: a segment whose
+    # box (grown by a cell) meets none of them reads +inf throughout and is clear; one
+    # through the door, with a NaN end or spanning more tiles than allowed is not
+    # decided by the shortcut (the caller samples)
+    _, rm = scene("door_3")
+    o, idx, tl, cell = rm.origin, rm.index, rm.tiles, navigate.CELL
+    t = tl.shape[1]
+    far = (40.0, 40.0, 45.0, 41.0)
+    assert detours.no_stored_tile(*far, 1000, o, idx, t, cell)
+    assert not detours.no_stored_tile(*far, 2, o, idx, t, cell)  # 9 x 3 tiles > 2
+    pts = rm.nodes[:2].ravel()
+    assert not detours.no_stored_tile(*pts, 10**6, o, idx, t, cell)
+    assert not detours.no_stored_tile(np.nan, 40.0, 45.0, 41.0, 1000, o, idx, t, cell)
+    assert detours.segment_clear(*far, 3000, 1e9, o, idx, tl, cell)
+    assert not detours.segment_clear(*far, 3000, np.nan, o, idx, tl, cell)
+
+
+@pytest.mark.parametrize("name", ["door_3", "clutter_5", "u_trap_3"])
+def test_segment_free_matches_numpy_near_and_far(name: str) -> None:
+    # batches of segments round and far from the obstacles, short and up to 60 m long
+    # (so the short ones get many samples): the compiled test, with its no-stored-tile
+    # shortcut, gives numpy's sampled answer segment for segment
+    _, rm = scene(name)
+    rng = np.random.default_rng(11)
+    lo, hi = rm.nodes.min(axis=0) - 2.0, rm.nodes.max(axis=0) + 2.0
+    for _ in range(20):
+        m = 60
+        a = rng.uniform(lo, hi, (m, 2))
+        b = a + rng.normal(0.0, 0.5, (m, 2))
+        a[:5] += rng.uniform(10.0, 30.0, (5, 2))  # far off, long or short
+        b[:3] = a[:3] + rng.uniform(-60.0, 60.0, (3, 2))
+        need = rng.uniform(0.0, 0.4, m)
+        got = detours.segment_free(
+            a, b, need, rm.origin, rm.index, rm.tiles, navigate.CELL, navigate.TOL
+        )
+        assert_array_equal(got, ref_detour.segment_free(rm, a, b, need))
+
+
 def test_best_path_skips_blocked_segments_and_breaks_ties_row_major() -> None:
     # three nodes; straight distances robot -> node d_x and node -> goal d_g, node-to-node
     # dist. Pairs (a, c): (0, 0) = 1 + 0 + 5 = 6, (1, 1) = 2 + 0 + 2 = 4, (0, 1) = 1 + 1 +

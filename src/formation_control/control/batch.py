@@ -25,8 +25,6 @@ from formation_control.control.tick import control_tick
 
 Array = NDArray[np.float64]
 
-_NO_ANGLES = np.zeros(0)
-
 
 @njit(cache=True, error_model="numpy")
 def control_scenes(
@@ -70,22 +68,15 @@ def control_scenes(
     2), out_i8 (B, 2, N), out_b (B, 4, N), out_assign (B, N) and history[b, head] (the pose
     estimates).
     """
-    two_pi = 2.0 * np.pi
     for b in range(xy_m.shape[0]):
         verts, radius, centroid = shapes[b]
         origin, index, tiles, nodes, dist, clearance = roads[b]
-        n = xy_m.shape[1]
-        ang = _NO_ANGLES
-        for _attempt in range(2):
-            wants = control_tick(
-                cfg, xy_m[b], theta_m[b], v_m[b], omega_m[b],
-                slot_xy, slot_vel, slot_acc, slot_heading, verts, radius, centroid,
-                origin, index, tiles, nodes, dist, clearance, offsets, group, keeps,
-                mem1[b], mem2[b], mem_i8[b], mem_b[b], assign[b], history[b],
-                filled, head, est_started, ang,
-                out1[b], out2[b], out_i8[b], out_b[b], out_assign[b],
-            )  # fmt: skip
-            if not wants:
-                break
-            ang = ctrl_rngs[b].uniform(0.0, two_pi, n)
+        control_tick(
+            cfg, xy_m[b], theta_m[b], v_m[b], omega_m[b],
+            slot_xy, slot_vel, slot_acc, slot_heading, verts, radius, centroid,
+            origin, index, tiles, nodes, dist, clearance, offsets, group, keeps,
+            mem1[b], mem2[b], mem_i8[b], mem_b[b], assign[b], history[b],
+            filled, head, est_started, ctrl_rngs[b],
+            out1[b], out2[b], out_i8[b], out_b[b], out_assign[b],
+        )  # fmt: skip
         history[b, head] = out2[b, 3]

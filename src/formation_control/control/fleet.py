@@ -6,9 +6,9 @@ commands, the new memory and diagnostics. Memory is explicit
 replayed and tested; the same object drives simulated or networked robots. The work is
 done in one compiled call a tick (:func:`formation_control.control.tick.control_tick`,
 the two stages of :mod:`formation_control.control.step`); this class holds the fleet's
-fixed data (slot offsets, formations, settings), draws eq. 9's angles from the caller's
-Generator when the tick asks for them and keeps the detour roadmap of the obstacle set
-it last saw.
+fixed data (slot offsets, formations, settings), passes the caller's Generator into the
+compiled tick (eq. 9's angles are drawn there, when a robot draws) and keeps the detour
+roadmap of the obstacle set it last saw.
 For large fleets, :func:`formation_control.control.heap.keep_freed_memory` (a
 process-wide malloc setting, made by the ``formation`` command and the benchmarks, not
 by this class) lets a tick's arrays reuse the pages of the last tick's.
@@ -47,9 +47,6 @@ _NO_ROADMAP: Road = (
     np.zeros((0, 0)),
     0.0,
 )
-
-
-_NO_ANGLES = np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -195,8 +192,7 @@ class FleetController:
             memory.est_xy is not None and memory.est_theta is not None,
         )  # fmt: skip
         outs = (out1, out2, out_i8, out_b, out_assign)
-        if tick.control_tick(*args, _NO_ANGLES, *outs):  # eq. 9: someone draws
-            tick.control_tick(*args, rng.uniform(0.0, 2.0 * np.pi, size=n), *outs)
+        tick.control_tick(*args, rng, *outs)
         out_hist, window = advance_history(memory, out2[3])
         estimating = p.estimator.gain < 1.0
         new_memory = ControllerMemory(

@@ -7,11 +7,12 @@ about 3 us for every array it returns, 0.5 us for every array it takes). The mem
 travels between ticks in the same packed layout (:data:`F1_ROWS` and so on), so the
 arrays a tick writes are the ones the next tick reads.
 
-Eq. 9's angles come from the caller's Generator: a tick whose plan wants a fresh draw
-and gets no angles (``ang`` of length 0) writes nothing and returns True; the caller then
-draws one angle a robot, ``rng.uniform(0, 2 pi, size=N)``, and calls again with them.
-The batched step (:mod:`formation_control.control.batch`) draws the same angles from each
-scene's Generator inside the compiled loop.
+Eq. 9's angles come from the caller's ``numpy.random.Generator``, passed into the
+compiled call: a tick whose plan wants a fresh draw takes one angle a robot,
+``rng.uniform(0, 2 pi, size=N)`` (numba draws exactly numpy's numbers and advances the
+caller's Generator), and a tick where nobody draws takes none, so a seed gives the same
+run whatever the fleet's size. The batched step
+(:mod:`formation_control.control.batch`) passes each scene's Generator.
 """
 
 from __future__ import annotations
@@ -79,14 +80,14 @@ def control_tick(
     filled: int,
     head: int,
     est_started: bool,
-    ang: Array,
+    rng: np.random.Generator,
     out1: Array,
     out2: Array,
     out_i8: NDArray[np.int8],
     out_b: NDArray[np.bool_],
     out_assign: NDArray[np.intp],
-) -> bool:
-    """One tick for N robots: plan, eq. 9's draws from ``ang`` (N,) rad, command.
+) -> None:
+    """One tick for N robots: plan, eq. 9's draws from ``rng``, command.
 
     Measured state xy_m (N, 2) m, theta_m (N,) rad, v_m (N,) m/s, omega_m (N,) rad/s; slots
     (N, 2) m, m/s, m/s^2 and headings (N,) rad; obstacles verts (K, V, 2) m, radius (K,) m,
@@ -96,8 +97,7 @@ def control_tick(
     layout (mem1 (8, N), mem2 (>= 4, N, 2), mem_i8 (2, N), mem_b (>= 1, N), assign_prev
     (N,), history (W, N, 2) m with ``filled`` rows and ``head`` the next to write). Writes
     out1 (8, N), out2 (9, N, 2), out_i8 (2, N), out_b (4, N) and out_assign (N,); the caller
-    writes the pose estimate out2[3] into history row ``head``. Returns True (and writes
-    nothing) when a robot draws and ``ang`` is empty.
+    writes the pose estimate out2[3] into history row ``head``.
     """
     s = cfg[0]
     (
@@ -113,8 +113,7 @@ def control_tick(
     )  # fmt: skip
     n = xy.shape[0]
     if draw.any():
-        if ang.shape[0] == 0:
-            return True
+        ang = rng.uniform(0.0, 2.0 * np.pi, n)
         disturbance_forces(ang, draw, s.tau, disturbance)
         for r in range(n):
             if draw[r]:
@@ -139,4 +138,3 @@ def control_tick(
             out2[5, r, c] = f_nb[r, c] + f_contact[r, c] + f_pass[r, c]
             out2[6, r, c] = f_obs[r, c] + f_bar[r, c] + f_vortex[r, c]
             out2[7, r, c], out2[8, r, c] = f_fb[r, c], total[r, c]
-    return False

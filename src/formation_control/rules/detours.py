@@ -4,10 +4,11 @@ The rule is described in :mod:`formation_control.rules.roadmap` (its numpy refer
 for the tests, is ``tests/numpy_ref/detour.py``). The roadmap itself (clearance field,
 nodes, node-to-node shortest paths) is built once per obstacle set by
 ``roadmap.build_roadmap`` and arrives here as arrays: origin (2,) m, the field's tile
-table (S, 3) int64 and tiles (K, T, T) m (``roadmap.Roadmap``: cell (r, c) lies in tile
-(r // T, c // T), whose number :func:`tile_number` finds in the table, 0 for a tile not
-stored), nodes (V, 2) m, dist (V, V) m (inf: no path), the required clearance m, and
-the constants CELL and TOL (m) of :mod:`.roadmap`.
+table (S, 3) int64 and tiles (K, T, T) m (``roadmap.Roadmap``, read through
+:mod:`.field_tiles`), nodes (V, 2) m, dist (V, V) m (inf: no path), the required
+clearance m, and the constants CELL and TOL (m) of :mod:`.roadmap`. A segment whose box
+meets no stored tile reads +inf throughout and is clear without a sample
+(:func:`~formation_control.rules.field_tiles.no_stored_tile`).
 
 ``segment_free`` samples every segment of a batch at the same fractions, as many as the
 batch's longest segment needs (numpy samples the whole batch at once); the detour rule
@@ -25,13 +26,19 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.laws.attraction import unit
+from formation_control.rules.field_tiles import (
+    lookup,
+    lookup_point,
+    no_stored_tile,
+    tile_number,
+    tile_numbers,
+    tile_table,
+)
 
 Array = NDArray[np.float64]
 Bool = NDArray[np.bool_]
 Index = NDArray[np.int64]
 
-FAR_CELLS = 2.0**40
-"""A point more cells than this from the grid's origin (or not finite) is off the grid."""
 
 __all__ = [
     "detour",
@@ -41,6 +48,7 @@ __all__ = [
     "next_node",
     "lookup",
     "lookup_point",
+    "no_stored_tile",
     "tile_number",
     "tile_numbers",
     "tile_table",
@@ -48,86 +56,6 @@ __all__ = [
     "segment_clear",
     "segment_free",
 ]
-
-
-@njit(cache=True, inline="always")
-def _home(tr: int, tc: int, mask: int) -> int:
-    """The first slot (0..mask) a tile (tr, tc) is looked for in a table of mask + 1
-    slots (a multiplicative hash; int64 products wrap)."""
-    return (tr * 0x9E3779B1 + tc * 0x85EBCA77) & mask
-
-
-@njit(cache=True)
-def tile_table(rows: NDArray[np.int64], cols: NDArray[np.int64]) -> Index:
-    """The stored tiles' table: an open-addressing hash table (S, 3) int64 of rows
-    (tile row, tile column, tile number; number -1: an empty slot), where the tile
-    (rows[k], cols[k]) (K distinct pairs, any sign) has number k + 1. S is the least
-    power of two above 2 K, so at least half the slots stay empty and a search ends."""
-    k_all = rows.shape[0]
-    size = 1
-    while size <= 2 * k_all:
-        size *= 2
-    table = np.full((size, 3), -1, dtype=np.int64)
-    mask = size - 1
-    for k in range(k_all):
-        at = _home(rows[k], cols[k], mask)
-        while table[at, 2] >= 0:
-            at = (at + 1) & mask
-        table[at, 0] = rows[k]
-        table[at, 1] = cols[k]
-        table[at, 2] = k + 1
-    return table
-
-
-@njit(cache=True, inline="always")
-def tile_number(table: Index, tr: int, tc: int) -> int:
-    """The number of tile (tr, tc) in ``table`` (:func:`tile_table`), 0 when it is not
-    stored (tile 0 of the tiles is all +inf)."""
-    mask = table.shape[0] - 1
-    at = _home(tr, tc, mask)
-    while table[at, 2] >= 0:
-        if table[at, 0] == tr and table[at, 1] == tc:
-            return table[at, 2]
-        at = (at + 1) & mask
-    return 0
-
-
-@njit(cache=True)
-def tile_numbers(table: Index, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> Index:
-    """:func:`tile_number` of the tiles (rows[k], cols[k]): (K,) int64."""
-    out = np.empty(rows.shape[0], dtype=np.int64)
-    for k in range(rows.shape[0]):
-        out[k] = tile_number(table, rows[k], cols[k])
-    return out
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def lookup_point(
-    x: float, y: float, origin: Array, index: Index, tiles: Array, cell: float
-) -> float:
-    """Clearance (m) at (x, y): the value of the field's cell (side ``cell`` m, grid from
-    ``origin`` (2,), tiles (K, T, T) m by the tile table ``index`` (S, 3)) that holds the
-    point, +inf in a tile not stored (Roadmap.lookup)."""
-    t = tiles.shape[1]
-    fc = math.floor((x - origin[0]) / cell)
-    fr = math.floor((y - origin[1]) / cell)
-    if not (abs(fc) < FAR_CELLS and abs(fr) < FAR_CELLS):
-        return np.inf
-    c = int(fc)
-    r = int(fr)
-    tr = r // t
-    tc = c // t
-    return tiles[tile_number(index, tr, tc), r - tr * t, c - tc * t]
-
-
-@njit(cache=True, error_model="numpy")
-def lookup(pts: Array, origin: Array, index: Index, tiles: Array, cell: float) -> Array:
-    """Roadmap.lookup over points (M, 2): clearances (M,) m (+inf in a tile not stored)."""
-    m = pts.shape[0]
-    out = np.empty(m)
-    for r in range(m):
-        out[r] = lookup_point(pts[r, 0], pts[r, 1], origin, index, tiles, cell)
-    return out
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -159,7 +87,14 @@ def segment_clear(
 ) -> bool:
     """Whether the field stays >= ``threshold`` (m) at ``steps`` points (>= 2) evenly
     spaced from (ax, ay) to (bx, by), ends included, at the fractions of
-    np.linspace(0, 1, steps) (q / (steps - 1), the last exactly 1)."""
+    np.linspace(0, 1, steps) (q / (steps - 1), the last exactly 1). A segment whose box
+    meets no stored tile (:func:`no_stored_tile`, tried when it spans fewer tiles than
+    ``steps``) reads +inf throughout: clear for any threshold that is not NaN, with no
+    sample taken."""
+    if threshold <= np.inf and no_stored_tile(
+        ax, ay, bx, by, steps // 2, origin, index, tiles.shape[1], cell
+    ):
+        return True
     ex = bx - ax
     ey = by - ay
     step = 1.0 / (steps - 1)
