@@ -9,7 +9,7 @@ export MPLBACKEND := Agg
 
 .PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
 	bench-robustness bench-peers bench-runtime test-ros2 figures fuzz wheel-check \
-	bench-sweep-overhead bench-sweep-kp-tau bench-batch
+	bench-sweep-overhead bench-sweep-kp-tau bench-batch bench-crossing
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -93,6 +93,10 @@ $(PEERS_VENV)/bin/python:
 bench-peers: $(STAMP) $(PEERS_VENV)/bin/python  ## beside IR-SIM, navground, pyrvo (benchmarks/peers)
 	$(BIN)/python benchmarks/peers/compare.py --n 1000,10000 --steps 50 --warmup 5 \
 		--safety-steps 300 --peers-python $(PEERS_VENV)/bin/python
+
+bench-crossing: $(STAMP)  ## the crossing scene (10,000 robots): a step's time, the score, the picture
+	$(BIN)/python benchmarks/crossing.py --scenario crossing --out build/crossing \
+		--picture docs/images/crossing_trajectory.png
 
 bench-paper: $(STAMP)  ## the paper's experiments over seeds (entity 0-59, simulation 0-9)
 	$(BIN)/python benchmarks/paper_quality.py > docs/benchmarks/paper_quality.md

@@ -1,13 +1,14 @@
 """The built-in ``crossing`` scene (formation_control.scenario.crossing), timed.
 
-    python benchmarks/crossing.py [--scenario crossing] [--out DIR]
+    python benchmarks/crossing.py [--scenario crossing] [--out DIR] [--picture PNG]
 
 Simulates the scenario with its own controller and seed, one tick at a time, and prints
 one Markdown table row: robots, formations, steps, wall time per step (the simulation
 loop only: sensing, controller, plant, recording), collision steps, minimum clearances,
 ``arrived_share`` and the time summary.json took; then writes the run's outputs
 (summary.json, errors.png, trajectory.png) into DIR (default: a temporary directory),
-with the machine's description above the table.
+with the machine's description above the table; ``--picture`` also saves trajectory.png
+1,400 pixels wide in 128 colours (the copy in the docs).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="crossing")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--picture", type=Path, default=None)
     args = ap.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="crossing-"))
     _, setup, params, seed = load_builtin(args.scenario)
@@ -66,6 +68,14 @@ def main() -> None:
     t0 = time.perf_counter()
     write_outputs(out, setup, result, summary, [], tables=False, arrays=False)
     print(f"outputs in {out} ({time.perf_counter() - t0:.0f} s to draw)")
+    if args.picture is not None:
+        from PIL import Image  # matplotlib's own dependency
+
+        with Image.open(out / "trajectory.png") as im:
+            im.thumbnail((1400, 1400))
+            im.convert("P", palette=Image.Palette.ADAPTIVE, colors=128).save(
+                args.picture, optimize=True
+            )
 
 
 if __name__ == "__main__":
