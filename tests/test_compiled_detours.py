@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull
 from formation_control import geometry
 from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams
 from formation_control.model.state import FleetState, SlotTargets
-from formation_control.rules import detours, relaxation
+from formation_control.rules import detours, field_tiles, relaxation
 from formation_control.rules import roadmap as navigate
 from formation_control.scenario import trap_families as traps
 from formation_control.scenario.library import load_builtin
@@ -271,7 +271,7 @@ def test_lookup_hand_value() -> None:
     field = np.arange(6.0).reshape(2, 3)
     index, tiles = navigate.tile_field(field)
     pts = np.array([[2.2, 1.6], [1.0, 1.0], [0.9, 1.2], [2.6, 1.2], [1.0, 9.1]])
-    got = detours.lookup(pts, np.array([1.0, 1.0]), index, tiles, 0.5)
+    got = field_tiles.lookup(pts, np.array([1.0, 1.0]), index, tiles, 0.5)
     assert_array_equal(got, [5.0, 0.0, np.inf, np.inf, np.inf])
 
 
@@ -286,7 +286,7 @@ def test_lookup_across_tiles() -> None:
     assert_array_equal(index[index[:, 2] > 0], [[0, 1, 1]]) and tiles.shape == (2, t, t)
     assert index.shape == (4, 3)  # the least power of two above twice the stored tiles
     pts = np.array([[0.82, 0.06], [0.86, 0.06], [0.82, 0.02], [0.02, 0.02], [1.58, 0.06]])
-    got = detours.lookup(pts, np.zeros(2), index, tiles, navigate.CELL)
+    got = field_tiles.lookup(pts, np.zeros(2), index, tiles, navigate.CELL)
     assert_array_equal(got, [7.0, np.inf, np.inf, np.inf, np.inf])
     rm = navigate.Roadmap.from_dense(np.zeros(2), field, np.zeros((0, 2)), np.zeros((0, 0)), 0)
     assert_array_equal(ref_detour.lookup(rm, pts), got)
@@ -298,9 +298,9 @@ def test_tile_table_finds_every_stored_tile_and_no_other() -> None:
     # three tiles, any sign: numbered 1-3 in the order given, 8 slots (the least power of
     # two above 6); a tile not stored reads 0
     rows, cols = np.array([0, -3, 7]), np.array([0, 5, -2])
-    table = detours.tile_table(rows, cols)
+    table = field_tiles.tile_table(rows, cols)
     assert table.shape == (8, 3) and int(np.sum(table[:, 2] < 0)) == 5
-    got = detours.tile_numbers(
+    got = field_tiles.tile_numbers(
         table, np.array([-3, 7, 0, 0, 5, -2, 1]), np.array([5, -2, 0, 1, -3, 7, 0])
     )
     assert_array_equal(got, [2, 3, 1, 0, 0, 0, 0])
@@ -309,18 +309,18 @@ def test_tile_table_finds_every_stored_tile_and_no_other() -> None:
     rng = np.random.default_rng(3)
     keys = rng.choice(400 * 400, size=10_000, replace=False)
     r, c = keys // 400 - 200, keys % 400 - 200
-    table = detours.tile_table(r[:5000], c[:5000])
+    table = field_tiles.tile_table(r[:5000], c[:5000])
     assert table.shape[0] == 16384
-    assert_array_equal(detours.tile_numbers(table, r[:5000], c[:5000]), np.arange(1, 5001))
-    assert not detours.tile_numbers(table, r[5000:], c[5000:]).any()
+    assert_array_equal(field_tiles.tile_numbers(table, r[:5000], c[:5000]), np.arange(1, 5001))
+    assert not field_tiles.tile_numbers(table, r[5000:], c[5000:]).any()
 
 
 def test_lookup_off_the_grid_and_not_finite() -> None:
     # no tile stored: every point, NaN and far ones included, reads +inf
-    table = detours.tile_table(np.zeros(0, np.int64), np.zeros(0, np.int64))
+    table = field_tiles.tile_table(np.zeros(0, np.int64), np.zeros(0, np.int64))
     tiles = np.full((1, navigate.TILE, navigate.TILE), np.inf)
     pts = np.array([[0.0, 0.0], [np.nan, 1.0], [1e300, 0.0], [-np.inf, 2.0]])
-    assert_array_equal(detours.lookup(pts, np.zeros(2), table, tiles, navigate.CELL), np.inf)
+    assert_array_equal(field_tiles.lookup(pts, np.zeros(2), table, tiles, navigate.CELL), np.inf)
 
 
 def test_a_far_obstacle_stores_only_the_tiles_round_each_obstacle() -> None:
@@ -338,12 +338,12 @@ def test_a_far_obstacle_stores_only_the_tiles_round_each_obstacle() -> None:
     assert peak < 20e6
     assert len(rm.tiles) <= 2 * 9 + 1  # at most 3 x 3 tiles round each disc, and tile 0
     near = np.array([[3000.5, 3000.0], [3000.0, 2999.6], [0.0, 3.45]])
-    got = detours.lookup(near, rm.origin, rm.index, rm.tiles, navigate.CELL)
+    got = field_tiles.lookup(near, rm.origin, rm.index, rm.tiles, navigate.CELL)
     cell_centre = navigate.CELL * (np.floor((near - rm.origin) / navigate.CELL) + 0.5) + rm.origin
     assert_allclose(got, np.hypot(*(cell_centre - centres).T) - 0.2, atol=1e-9)
     between = np.array([[1500.0, 1500.0], [10.0, 10.0], [2990.0, 2990.0]])
     assert_array_equal(
-        detours.lookup(between, rm.origin, rm.index, rm.tiles, navigate.CELL), np.inf
+        field_tiles.lookup(between, rm.origin, rm.index, rm.tiles, navigate.CELL), np.inf
     )
     assert_array_equal(
         ref_detour.lookup(rm, np.concatenate([near, between])),
@@ -382,11 +382,11 @@ def test_segments_meeting_no_stored_tile_are_clear_without_samples() -> None:
     o, idx, tl, cell = rm.origin, rm.index, rm.tiles, navigate.CELL
     t = tl.shape[1]
     far = (40.0, 40.0, 45.0, 41.0)
-    assert detours.no_stored_tile(*far, 1000, o, idx, t, cell)
-    assert not detours.no_stored_tile(*far, 2, o, idx, t, cell)  # 9 x 3 tiles > 2
+    assert field_tiles.no_stored_tile(*far, 1000, o, idx, t, cell)
+    assert not field_tiles.no_stored_tile(*far, 2, o, idx, t, cell)  # 9 x 3 tiles > 2
     pts = rm.nodes[:2].ravel()
-    assert not detours.no_stored_tile(*pts, 10**6, o, idx, t, cell)
-    assert not detours.no_stored_tile(np.nan, 40.0, 45.0, 41.0, 1000, o, idx, t, cell)
+    assert not field_tiles.no_stored_tile(*pts, 10**6, o, idx, t, cell)
+    assert not field_tiles.no_stored_tile(np.nan, 40.0, 45.0, 41.0, 1000, o, idx, t, cell)
     assert detours.segment_clear(*far, 3000, 1e9, o, idx, tl, cell)
     assert not detours.segment_clear(*far, 3000, np.nan, o, idx, tl, cell)
 

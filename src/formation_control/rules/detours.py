@@ -30,9 +30,6 @@ from formation_control.rules.field_tiles import (
     lookup,
     lookup_point,
     no_stored_tile,
-    tile_number,
-    tile_numbers,
-    tile_table,
 )
 
 Array = NDArray[np.float64]
@@ -46,12 +43,6 @@ __all__ = [
     "detour_targets",
     "line_need",
     "next_node",
-    "lookup",
-    "lookup_point",
-    "no_stored_tile",
-    "tile_number",
-    "tile_numbers",
-    "tile_table",
     "sample_count",
     "segment_clear",
     "segment_free",

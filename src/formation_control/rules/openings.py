@@ -45,7 +45,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.detours import detour, line_need, lookup, segment_free
+from formation_control.rules.detours import detour, line_need, segment_free
+from formation_control.rules.field_tiles import lookup
 from formation_control.rules.relaxation import approach_offset, relax_slots
 
 Array = NDArray[np.float64]

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from formation_control import geometry
-from formation_control.rules import contacts, detours
+from formation_control.rules import contacts, detours, field_tiles
 
 Array = NDArray[np.float64]
 
@@ -55,7 +55,7 @@ class Roadmap:
     """A clearance field and the shortest paths between the path nodes."""
 
     origin: Array  # (2,) lower-left corner of the grid, m
-    index: NDArray[np.int64]  # (S, 3) tile table (detours.tile_table): tile row, column, number
+    index: NDArray[np.int64]  # (S, 3) tile table (field_tiles.tile_table): tile row, column, number
     tiles: Array  # (K, TILE, TILE) clearance of each cell centre to the nearest obstacle, m
     nodes: Array  # (V, 2) path nodes, m
     dist: Array  # (V, V) shortest free path between nodes, m (inf: none)
@@ -135,7 +135,7 @@ def tile_field(field: Array) -> tuple[NDArray[np.int64], Array]:
     blocks = pad.reshape(ht, TILE, wt, TILE).transpose(0, 2, 1, 3)  # (Ht, Wt, T, T)
     used = ~np.all(np.isinf(blocks) & (blocks > 0), axis=(2, 3))
     rows, cols = np.nonzero(used)
-    table = detours.tile_table(rows.astype(np.int64), cols.astype(np.int64))
+    table = field_tiles.tile_table(rows.astype(np.int64), cols.astype(np.int64))
     tiles = np.concatenate([np.full((1, TILE, TILE), np.inf), blocks[used]])
     return table, np.ascontiguousarray(tiles)
 
@@ -174,7 +174,7 @@ def clearance_field(
     boxes = windows(obstacles, lo, hi, reach)
     win = [(k, *box) for k, box in enumerate(boxes) if box[1] > box[0] and box[3] > box[2]]
     rows_t, cols_t = window_tiles(boxes, width)
-    table = detours.tile_table(rows_t, cols_t)
+    table = field_tiles.tile_table(rows_t, cols_t)
     tiles = np.full((len(rows_t) + 1, TILE, TILE), np.inf)
     for k, r0, r1, c0, c1 in win:
         rows, cols = np.arange(r0, r1), np.arange(c0, c1)
@@ -184,7 +184,7 @@ def clearance_field(
         pts = np.stack([gx.ravel(), gy.ravel()], axis=1)[None]
         d, _, _ = contacts.point_polygon_rows(pts, verts[k : k + 1], radius[k : k + 1])
         tr, tc = np.meshgrid(rows // TILE, cols // TILE, indexing="ij")
-        number = detours.tile_numbers(
+        number = field_tiles.tile_numbers(
             table, tr.ravel().astype(np.int64), tc.ravel().astype(np.int64)
         )
         at = (number.reshape(tr.shape), (rows % TILE)[:, None], (cols % TILE)[None, :])
@@ -235,7 +235,7 @@ def build_roadmap(obstacles: geometry.Shapes, clearance: float, node_clearance: 
     origin, index, tiles = clearance_field(obstacles, lo, hi, clearance + FIELD_REACH)
     empty = Roadmap(origin, index, tiles, np.zeros((0, 2)), np.zeros((0, 0)), clearance)
     nodes = path_nodes(obstacles, node_clearance)
-    nodes = nodes[detours.lookup(nodes, origin, index, tiles, CELL) >= clearance]
+    nodes = nodes[field_tiles.lookup(nodes, origin, index, tiles, CELL) >= clearance]
     v = len(nodes)
     if v == 0:
         return empty
