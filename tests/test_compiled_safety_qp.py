@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from formation_control.rules import safety_qp as qp
+from formation_control.rules.safety_lp import LP_RADIUS
 from numpy_ref import safety
 
 PROP = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -114,12 +115,16 @@ def test_closest_point_is_numpy_s(seed: int, k: int, tight: float, parallel: boo
 def test_closest_point_finds_no_point_where_numpy_finds_none(seed: int, k: int) -> None:
     """Random bounds: some sets of rows are empty. Both agree on whether a point exists
     (they differ only in a 1e-10..1e-9 m/s round-off band), and on the point when it
-    does; a point found breaks no row by more than 1e-9."""
+    does; a point found breaks no row by more than 1e-9. The QP searches the disk of
+    radius LP_RADIUS (1,000 m/s; the filter's wheel box keeps every command within 1 m/s),
+    so a set whose only points lie beyond it (nearly parallel rows meeting far away,
+    seed 230 with k = 2: 1,322 m/s out) counts as empty."""
     rng = np.random.default_rng(seed)
     a = rng.normal(size=(k, 2))
     b = rng.uniform(-1.0, 0.3, k)
     u = rng.uniform(-1.0, 1.0, 2)
     x_ref, ok = reference(u, a, b)
+    ok = ok and bool(np.hypot(*x_ref) < LP_RADIUS)
     found, x, y = qp.closest_point(lines_of(a, b), k, u[0], u[1])
     an = a / np.linalg.norm(a, axis=1)[:, None]
     bn = b / np.linalg.norm(a, axis=1)
