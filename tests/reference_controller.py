@@ -153,7 +153,7 @@ class ReferenceController:
         else:
             f_att = forces.attraction_paper(state.xy, vel, slots.xy, slots.vel, a.I1, a.mu)
         f_vortex, side = self._escape(state, slots, obstacles, oc, on, f_att, memory.side)
-        f_pass = self._passing(state.xy, f_att, i, j)
+        f_pass = self._passing(state.xy, f_att, i, j, slots.xy)
 
         # --- eq. 10: variable repulsive force feedback -----------------------------
         f_nb_rep = forces.neighbour_force(
@@ -604,15 +604,19 @@ class ReferenceController:
         turning = ~backing & (away < np.sin(pin.angle))
         return v, np.where(turning, side * pin.turn_rate, 0.0)
 
-    def _passing(self, xy: Array, f_att: Array, i: Index, j: Index) -> Array:
-        """Keep-right force between robots of different formations (default)."""
+    def _passing(
+        self, xy: Array, f_att: Array, i: Index, j: Index, target: Array | None = None
+    ) -> Array:
+        """Keep-right force between robots of different formations (default); with
+        ``passing.on_way`` each robot only against a robot on its way to its target."""
         p = self.params
         if p.passing.gain == 0.0 or len(i) == 0:
             return np.zeros_like(xy)
         group = self.group if len(self.group) else np.zeros(xy.shape[0], np.intp)
         other = group[i] != group[j]
+        lane = 2.0 * (self.robot.half_diagonal + p.passing.margin) if p.passing.on_way else 0.0
         return forces.passing_force(
-            xy, f_att, i[other], j[other], p.passing.gain, p.passing.distance
+            xy, f_att, i[other], j[other], p.passing.gain, p.passing.distance, target, lane
         )
 
     def _deadlock(

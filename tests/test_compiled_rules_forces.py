@@ -163,11 +163,38 @@ def test_passing_hand_values() -> None:
     xy = np.array([[0.0, 0.0], [1.0, 0.0]])
     att = np.array([[2.0, 0.0], [-2.0, 0.0]])
     i, j = np.array([0]), np.array([1])
-    f = passing.passing(xy, att, i, j, np.array([0, 1]), 1.0, 2.5)
+    none = np.zeros((0, 2))
+    f = passing.passing(xy, att, i, j, np.array([0, 1]), 1.0, 2.5, none, 0.0)
     close(f, [[0.0, -1.2], [0.0, 1.2]])
-    close(passing.passing_force(xy, att, i, j, 1.0, 2.5), f)
+    close(passing.passing_force(xy, att, i, j, 1.0, 2.5, none, 0.0), f)
     # one formation: nothing
-    assert not passing.passing(xy, att, i, j, np.array([3, 3]), 1.0, 2.5).any()
+    assert not passing.passing(xy, att, i, j, np.array([3, 3]), 1.0, 2.5, none, 0.0).any()
+    # on the way (lane 0.464 m): targets 2 m ahead of each robot, the other on the line
+    targets = np.array([[2.0, 0.0], [-1.0, 0.0]])
+    on = passing.passing(xy, att, i, j, np.array([0, 1]), 1.0, 2.5, targets, 0.464)
+    close(on, f)
+    # robot 1 moved 0.5 m to the side: off robot 0's way (0.5 > 0.464), and robot 0 off
+    # robot 1's way (the line from (1, 0.5) to (-1, 0.5) passes 0.5 m from robot 0)
+    side = np.array([[0.0, 0.0], [1.0, 0.5]])
+    t_side = np.array([[2.0, 0.0], [-1.0, 0.5]])
+    assert not passing.passing(side, att, i, j, np.array([0, 1]), 1.0, 2.5, t_side, 0.464).any()
+    # robot 0's target 0.5 m ahead: robot 1 at 1 m lies past it by more than the lane,
+    # so only robot 1 (whose way to (-1, 0) passes through robot 0) keeps right
+    short = np.array([[0.5, 0.0], [-1.0, 0.0]])
+    f_short = passing.passing(xy, att, i, j, np.array([0, 1]), 1.0, 2.5, short, 0.464)
+    close(f_short, [[0.0, 0.0], [0.0, 1.2]])
+
+
+def test_in_way_hand_values() -> None:
+    # from (0, 0) to (2, 0), lane 0.3: ahead on the line, beside, behind, past the target
+    assert passing.in_way(0.0, 0.0, 2.0, 0.0, 1.0, 0.29, 0.3)
+    assert not passing.in_way(0.0, 0.0, 2.0, 0.0, 1.0, 0.31, 0.3)
+    assert not passing.in_way(0.0, 0.0, 2.0, 0.0, -0.1, 0.0, 0.3)
+    assert passing.in_way(0.0, 0.0, 2.0, 0.0, 2.29, 0.0, 0.3)
+    assert not passing.in_way(0.0, 0.0, 2.0, 0.0, 2.31, 0.0, 0.3)
+    assert not passing.in_way(0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.3)  # at the target: no way
+    # rotated by 90 degrees: from (1, 1) to (1, 3), a centre at (1.2, 2) lies 0.2 off
+    assert passing.in_way(1.0, 1.0, 1.0, 3.0, 1.2, 2.0, 0.3)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -183,15 +210,28 @@ def test_passing_matches_numpy(seed: int) -> None:
     i, j = i.astype(np.intp), j.astype(np.intp)
     extra_i, extra_j = random_pairs(rng, n, 5)  # repeats and reversed pairs
     i, j = np.concatenate([i, extra_i]), np.concatenate([j, extra_j])
+    target = rng.uniform(0.0, 3.0, (n, 2))
+    target[4] = xy[4]  # at its target: no way
+    none = np.zeros((0, 2))
     for gain in (1.0, 0.0):
         close(
-            passing.passing_force(xy, att, i, j, gain, 2.5),
+            passing.passing_force(xy, att, i, j, gain, 2.5, none, 0.0),
             forces.passing_force(xy, att, i, j, gain, 2.5),
         )
-        ctrl = controller(group, **{"passing.gain": gain, "passing.distance": 2.5})
-        close(passing.passing(xy, att, i, j, group, gain, 2.5), ctrl._passing(xy, att, i, j))
+        close(
+            passing.passing_force(xy, att, i, j, gain, 2.5, target, 0.8),
+            forces.passing_force(xy, att, i, j, gain, 2.5, target, 0.8),
+        )
+        for on_way in (False, True):
+            keys = {"passing.gain": gain, "passing.distance": 2.5, "passing.on_way": on_way}
+            ctrl = controller(group, **keys)
+            lane = 2.0 * (ctrl.robot.half_diagonal + 0.02) if on_way else 0.0
+            close(
+                passing.passing(xy, att, i, j, group, gain, 2.5, target, lane),
+                ctrl._passing(xy, att, i, j, target),
+            )
     e = np.zeros(0, np.intp)
-    assert not passing.passing(xy, att, e, e, group, 1.0, 2.5).any()
+    assert not passing.passing(xy, att, e, e, group, 1.0, 2.5, none, 0.0).any()
 
 
 # --- knot ------------------------------------------------------------------------------

@@ -220,7 +220,7 @@ def test_moved_covers_every_parameter_once() -> None:
     assert set(paths) - set(moved) - former == {"dt"} | ADDED
 
 
-ADDED = {"detours.capture", "detours.openings"} | {
+ADDED = {"detours.capture", "detours.openings", "passing.on_way", "passing.margin"} | {
     f"pin.{k}"
     for k in (
         "speed",

@@ -48,6 +48,8 @@ FIELDS: dict[str, set[str]] = {
     "escape.gain": {"vortex_gain"},
     "passing.gain": {"pass_gain"},
     "passing.distance": {"pass_distance"},
+    "passing.on_way": {"pass_lane"},
+    "passing.margin": {"pass_lane"},
     "exchange.enabled": {"reassign_slots"},
     "exchange.min_gain": {"reassign_gain"},
     "knot.speed": {"backoff_speed"},
@@ -133,11 +135,14 @@ def test_the_record_holds_the_declared_values(params: ControllerParams) -> None:
         value = params.get(path)
         if path == "detours.openings":  # the compiled step reads the choice's code
             value = openings.CODES[value]
-        derived = ("conflict.window", "pin.slack")  # window_steps, relax_margin: below
+        derived = ("conflict.window", "pin.slack", "passing.on_way", "passing.margin")
         if len(names) == 1 and value is not None and path not in derived:
             (name,) = names
             assert rec[name] == value, path
     assert rec["window_steps"] == params.window_steps == 40
+    hd = RobotParams().half_diagonal  # the keep-right lane: 2 (half diagonal + margin), or off
+    lane = 2.0 * (hd + params.passing.margin) if params.passing.on_way else 0.0
+    assert rec["pass_lane"] == lane == (0.0 if params is PAPER else 2.0 * (hd + 0.02))
     assert rec["relax_margin"] == params.relaxation_margin
     assert rec["knot_touch"] == params.knot.touch == 0.06
     assert (rec["max_rows"], rec["max_soft"], rec["soft_turn_max"]) == (32, 10, 1.0)

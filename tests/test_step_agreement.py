@@ -10,7 +10,8 @@ is drawn, and wherever a knot back-off or a wall-pin escape starts. From each ke
 (measured state, slots, obstacles, memory and the state of the controller's Generator)
 one compiled step and one reference step (``reference_controller.ReferenceController``,
 numpy, with the exact least-violation safety filter of ``reference_safety``) must agree:
-commands, forces and memory to ATOL, flags and slot indices exactly.
+commands, forces and memory to ATOL (ATOL_LP on ticks whose soft rows cannot all be
+met), flags and slot indices exactly.
 :func:`test_situations_covered` checks that the kept ticks include governed robots,
 deadlocks, fresh disturbances, soft rows that cannot all be met (t* by linprog), hard
 rows that cannot (the last resort), slot exchanges, a back-off and a wall-pin escape, so
@@ -43,6 +44,13 @@ from numpy_ref import safety
 from reference_controller import ReferenceController
 
 ATOL = 1e-9
+ATOL_LP = 1e-8
+"""Ticks where some robot's soft rows cannot all be met: the reference finds the least
+violation t* with scipy's linprog, the compiled filter with an incremental LP and loosens
+the rows by t* + SOFT_TOL (1e-9 m/s); where two rows meet at a shallow angle the closest
+point then moves by 1-2e-9 m/s in u = (v, half diagonal omega) (up to 7.6e-9 rad/s in
+omega, antipodal_8 tick 492), inside the filter's documented band of 2e-9 m/s over the
+least violation."""
 SAMPLE_EVERY = 50
 """Every this many ticks an input is kept, whatever happens in it."""
 GOVERNED_EVERY = 3
@@ -51,9 +59,9 @@ SCENARIOS = (
     "entity",
     "simulation",
     *(names[0] for names in traps.FAMILIES.values()),
-    "head_on_5",  # the first knot back-off of the smaller scenarios, at t = 29 s
+    "head_on_5",  # the first knot back-off of the smaller scenarios, at t = 39.6 s
 )
-DURATION = {"entity": 45.0, "antipodal_8": 40.0, "head_on_5": 31.0}
+DURATION = {"entity": 45.0, "antipodal_8": 40.0, "head_on_5": 41.0}
 """s: runs cut short (the rest of the run adds time, not situations)."""
 PIN_SLACK = {"door_3", "corridor_line_5"}
 """Scenarios run with relaxed slots 0.01 m further out (``pin.slack``)."""
@@ -146,10 +154,16 @@ def _generator(state: dict[str, Any]) -> np.random.Generator:
 
 
 def _differences(
-    name: str, a: Any, b: Any, k: int, out: list[str], worst: dict[str, float]
+    name: str,
+    a: Any,
+    b: Any,
+    k: int,
+    out: list[str],
+    worst: dict[str, float],
+    atol: float = ATOL,
 ) -> None:
     """Appends to ``out`` every field of the dataclasses a (reference) and b (compiled)
-    that disagrees (floats beyond ATOL, anything else not exactly); the largest float
+    that disagrees (floats beyond ``atol``, anything else not exactly); the largest float
     difference of each field goes to ``worst``."""
     for f in fields(a):
         if not f.compare:  # a cache (ControllerMemory.packed), not part of the state
@@ -181,7 +195,7 @@ def _differences(
         elif x.dtype.kind == "f":
             d = float(np.max(np.abs(x - y), initial=0.0))
             worst[key] = max(worst.get(key, 0.0), d)
-            if not d <= ATOL:
+            if not d <= atol:
                 out.append(f"tick {k}: {key} differs by {d:.3g}")
         elif not np.array_equal(x, y):
             out.append(f"tick {k}: {key} differs at {np.flatnonzero(x != y)[:5]}")
@@ -236,8 +250,9 @@ def compare(name: str) -> Agreement:
                 _copy(t.memory),
                 _generator(t.rng_state),
             )
+            atol = ATOL_LP if any(np.isfinite(lp[solved:])) else ATOL
             for part, x, y in zip(("command", "memory", "diagnostics"), a, b, strict=True):
-                _differences(part, x, y, t.k, mismatches, worst)
+                _differences(part, x, y, t.k, mismatches, worst, atol)
             cmd, mem, diag = a
             n = len(cmd.v)
             seen["ticks"] += 1
@@ -262,7 +277,7 @@ def test_one_step_agrees(name: str) -> None:
     got = compare(name)
     assert got.ticks >= 20
     assert not got.mismatches, "\n".join(got.mismatches[:20])
-    assert got.worst["command.v"] <= ATOL  # floats were compared at all
+    assert got.worst["command.v"] <= ATOL_LP  # floats were compared at all
 
 
 def test_situations_covered() -> None:

@@ -251,6 +251,8 @@ def passing_force(
     j: Index,
     gain: float,
     distance: float,
+    target: Array | None = None,
+    lane: float = 0.0,
 ) -> Array:
     """Keep-right rule between robots on a collision course (default).
 
@@ -259,7 +261,10 @@ def passing_force(
     e_ij, (e_y, -e_x): the part of its attraction F_att,i (N, 2) that drives it into j,
     turned to the right. The same for j with e_ji = -e_ij. Both step to their own
     right, so head-on swaps and crowds crossing at one point circulate one way instead
-    of meeting in a symmetric deadlock. Pairs i, j (K,); xy (N, 2) m. Returns (N, 2), N.
+    of meeting in a symmetric deadlock. With ``lane`` > 0 (m), robot i's side acts only
+    when j's centre lies on i's way to its target (N, 2) m: within ``lane`` of the line
+    from i to its target, ahead of i and at most ``lane`` past the target (and the same
+    for j). Pairs i, j (K,); xy (N, 2) m. Returns (N, 2), N.
     """
     out = np.zeros_like(xy)
     if len(i) == 0 or gain == 0.0:
@@ -271,10 +276,24 @@ def passing_force(
     ii, jj, dn = i[near], j[near], d[near]
     w = 1.0 - dn / distance
     right = np.stack([e[:, 1], -e[:, 0]], axis=1)
-    for who, sign in ((ii, 1.0), (jj, -1.0)):
+    for who, other, sign in ((ii, jj, 1.0), (jj, ii, -1.0)):
         towards = np.maximum(np.einsum("kd,kd->k", attraction[who], sign * e), 0.0)
+        if lane > 0.0 and target is not None:
+            towards = np.where(_on_way(xy[who], target[who], xy[other], lane), towards, 0.0)
         np.add.at(out, who, sign * (gain * towards * w)[:, None] * right)
     return out
+
+
+def _on_way(p: Array, s: Array, q: Array, lane: float) -> NDArray[np.bool_]:
+    """(K,) whether centres q (K, 2) lie on the way from p (K, 2) to targets s (K, 2): within
+    ``lane`` of the line, ahead of p and at most ``lane`` past s (m)."""
+    a = s - p
+    span = np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+    unit = a / np.where(span > 1e-9, span, 1.0)[:, None]
+    dq = q - p
+    along = dq[:, 0] * unit[:, 0] + dq[:, 1] * unit[:, 1]
+    across = np.abs(dq[:, 0] * unit[:, 1] - dq[:, 1] * unit[:, 0])
+    return (span > 1e-9) & (along > 0.0) & (along < span + lane) & (across < lane)
 
 
 def resultant(*parts: Array) -> Array:

@@ -62,6 +62,7 @@ class StepSettings(NamedTuple):
     crowd_speed: float
     pass_gain: float
     pass_distance: float
+    pass_lane: float
     reassign_slots: bool
     backoff_speed: float
     backoff_hold: float
@@ -168,6 +169,7 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         crowd_speed=crowd.speed,
         pass_gain=p.passing.gain,
         pass_distance=p.passing.distance,
+        pass_lane=2.0 * (rb.half_diagonal + p.passing.margin) if p.passing.on_way else 0.0,
         reassign_slots=p.exchange.enabled,
         backoff_speed=knot.speed,
         backoff_hold=knot.hold,

@@ -221,7 +221,7 @@ def plan(
     f_vortex, side = escape(
         xy, heading, slot_xy, centroid, oc, on, f_att, side_prev, s.vortex_gain, s.influence
     )
-    f_pass = passing(xy, f_att, i, j, group, s.pass_gain, s.pass_distance)
+    f_pass = passing(xy, f_att, i, j, group, s.pass_gain, s.pass_distance, slot_xy, s.pass_lane)
     # --- eq. 10 ----------------------------------------------------------------------
     f_rep = f_obs + f_bar + f_contact + f_nb_rep
     f_fb, fb_active = repulsion_feedback(f_rep, rep_prev, s.kp)

@@ -18,7 +18,7 @@ DEFAULT = PAPER.replace(
     dynamics={"exact_linearisation": True},
     contact={"gain": 2e-4},
     escape={"gain": 1.5},
-    passing={"gain": 1.0, "distance": 2.5},
+    passing={"gain": 1.0, "distance": 2.5, "on_way": True},
     exchange={"enabled": True},
     knot={"speed": 0.05},
     pin={"speed": 0.05},
@@ -78,6 +78,10 @@ DEFAULT_CHANGES: dict[str, str] = {
     " apart, so a crowd crossing at one point packs into a ring nobody leaves; ORCA's"
     " half-planes (2 s horizon) in the safety filter share each avoidance and let it flow",
     "passing.distance": "2.5 m: a crowd crossing at one point starts circulating before it packs",
+    "passing.on_way": "against every robot within 2.5 m, robots of crossing streams 1-2.5 m"
+    " to the side, on no collision course, added up to a sideways push as large as the"
+    " attraction and drove robots off their lanes (crossing: 17 % of the formations did not"
+    " arrive); only a robot on the way to the target is on a collision course",
     "knot.speed": "robots of different formations packed into a knot (antipodal) are each"
     " pinned: corners within the filter's reserve on both sides block turning, a neighbour"
     " blocks the way ahead, and they wait for 20 s or more; the lowest-numbered of each"

@@ -50,6 +50,16 @@ class Passing(Group):
     distance: float = param(
         1.0, "m", "the keep-right rule acts between robot centres closer than this", gt=0
     )
+    on_way: bool = param(
+        False,
+        "",
+        "keep-right acts only against a robot on the way: its centre within 2 (half"
+        " diagonal + passing.margin) of the straight line to the robot's target, ahead of"
+        " the robot and at most that far past the target",
+    )
+    margin: float = param(
+        0.02, "m", "added to the half diagonal for the lane of passing.on_way", ge=0
+    )
 
 
 @dataclass(frozen=True)

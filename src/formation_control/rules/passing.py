@@ -61,6 +61,29 @@ def keep_right_pair(
     return True, mi * rx, mi * ry, mj * rx, mj * ry
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def in_way(px: float, py: float, sx: float, sy: float, qx: float, qy: float, lane: float) -> bool:
+    """Whether a robot centred at (qx, qy) lies on the way of a robot at (px, py) to its
+    target (sx, sy), all m: within ``lane`` (m) of the straight line between them, ahead
+    of the robot and at most ``lane`` past the target (the keep-right rule's
+    ``passing.on_way``; ``lane`` is the two robots' disc radii, 2 (half diagonal +
+    ``passing.margin``)). False for a robot beside the way, behind the robot or beyond
+    the target, and for a robot within PASS_EPS of its target (no way)."""
+    ax = sx - px
+    ay = sy - py
+    span = math.sqrt(ax * ax + ay * ay)
+    if span <= PASS_EPS:
+        return False
+    ax /= span
+    ay /= span
+    dx = qx - px
+    dy = qy - py
+    along = dx * ax + dy * ay
+    if along <= 0.0 or along >= span + lane:
+        return False
+    return abs(dx * ay - dy * ax) < lane
+
+
 @njit(cache=True, error_model="numpy")
 def _passing_pairs(
     xy: Array,
@@ -70,10 +93,14 @@ def _passing_pairs(
     keep: Bool,
     gain: float,
     distance: float,
+    target: Array,
+    lane: float,
 ) -> Array:
     """Keep-right summed per robot over the pairs with keep[p] (see passing_force).
-    As numpy's np.add.at, all i-side terms are added (in pair order) before all
-    j-side terms."""
+    With lane > 0 (m) a robot's side of a pair acts only when the other robot is on its
+    way to its target (N, 2) m (:func:`in_way`); lane 0 (target unread) keeps every pair
+    closer than ``distance``. As numpy's np.add.at, all i-side terms are added (in pair
+    order) before all j-side terms."""
     n = xy.shape[0]
     k = i.shape[0]
     out = np.zeros((n, 2))
@@ -94,6 +121,13 @@ def _passing_pairs(
             gain,
             distance,
         )
+        if ok and lane > 0.0:  # each side only against a robot on its way to its target
+            if not in_way(xy[a, 0], xy[a, 1], target[a, 0], target[a, 1], xy[b, 0], xy[b, 1], lane):
+                fix = 0.0
+                fiy = 0.0
+            if not in_way(xy[b, 0], xy[b, 1], target[b, 0], target[b, 1], xy[a, 0], xy[a, 1], lane):
+                fjx = 0.0
+                fjy = 0.0
         if ok:
             acts[p] = True
             out[a, 0] += fix
@@ -115,17 +149,21 @@ def passing_force(
     j: Index,
     gain: float,
     distance: float,
+    target: Array,
+    lane: float,
 ) -> Array:
     """Keep-right between all listed pairs (default's passing rule), (N, 2) N.
 
-    Mirrors ``numpy_ref.forces.passing_force`` (:func:`keep_right_pair`
-    per pair). xy (N, 2) m; attraction (N, 2) N; pairs i, j (K,) int; gain
-    dimensionless; distance m. Zeros with no pairs or gain 0.
+    Mirrors ``numpy_ref.forces.passing_force`` (:func:`keep_right_pair` per pair, each
+    side only against a robot on its way when ``lane`` > 0, :func:`in_way`). xy (N, 2) m;
+    attraction (N, 2) N; pairs i, j (K,) int; gain dimensionless; distance m; target
+    (N, 2) m each robot's target (read only when lane > 0); lane m (0: every pair closer
+    than ``distance``). Zeros with no pairs or gain 0.
     """
     if i.shape[0] == 0 or gain == 0.0:
         return np.zeros((xy.shape[0], 2))
     keep = np.ones(i.shape[0], np.bool_)
-    return _passing_pairs(xy, attraction, i, j, keep, gain, distance)
+    return _passing_pairs(xy, attraction, i, j, keep, gain, distance, target, lane)
 
 
 @njit(cache=True, error_model="numpy")
@@ -137,12 +175,16 @@ def passing(
     group: Index,
     gain: float,
     distance: float,
+    target: Array,
+    lane: float,
 ) -> Array:
     """Keep-right between robots of different formations (default), (N, 2) N.
 
     Mirrors ``FleetController._passing``: :func:`passing_force` over the pairs (i, j)
-    (K,) with group[i] != group[j]. group (N,) int formation index of each robot;
-    other arguments as :func:`passing_force`. Zeros with no pairs or gain 0.
+    (K,) with group[i] != group[j]. group (N,) int formation index of each robot; target
+    (N, 2) m the robots' targets (slots after relaxation and detours); lane m
+    (``passing.on_way``: 2 (half diagonal + ``passing.margin``), else 0); other arguments
+    as :func:`passing_force`. Zeros with no pairs or gain 0.
     """
     k = i.shape[0]
     if k == 0 or gain == 0.0:
@@ -150,4 +192,4 @@ def passing(
     keep = np.empty(k, np.bool_)
     for p in range(k):
         keep[p] = group[i[p]] != group[j[p]]
-    return _passing_pairs(xy, f_att, i, j, keep, gain, distance)
+    return _passing_pairs(xy, f_att, i, j, keep, gain, distance, target, lane)
