@@ -1,8 +1,8 @@
 """One compiled fleet step against one numpy reference step, from states of recorded runs.
 
 Each scenario (the entity and simulation experiments on the DEFAULT preset, trial 0 of
-the smallest scenario of every trap family, and head_on_5 up to its knot back-off; all
-with ``detours.openings: detour``, the rules the reference implements) is
+the smallest scenario of every trap family, and antipodal_8 trial 1 up to its knot
+back-off; all with ``detours.openings: detour``, the rules the reference implements) is
 run once with the compiled :class:`formation_control.control.fleet.FleetController`
 driving the robots. The controller's input is kept at every SAMPLE_EVERY-th tick, at
 every GOVERNED_EVERY-th tick where the safety filter governs or a deadlock disturbance
@@ -59,20 +59,26 @@ SCENARIOS = (
     "entity",
     "simulation",
     *(names[0] for names in traps.FAMILIES.values()),
-    "head_on_5",  # the first knot back-off of the smaller scenarios, at t = 39.6 s
+    "antipodal_8:1",  # trial 1 (seed 1): a knot back-off at t = 29.9 s
 )
-DURATION = {"entity": 45.0, "antipodal_8": 40.0, "head_on_5": 41.0}
+DURATION = {"entity": 45.0, "antipodal_8": 40.0, "antipodal_8:1": 31.0}
 """s: runs cut short (the rest of the run adds time, not situations)."""
 PIN_SLACK = {"door_3", "corridor_line_5"}
 """Scenarios run with relaxed slots 0.01 m further out (``pin.slack``)."""
 
 
+def trial(name: str) -> int:
+    """The trap trial (and seed) of a scenario name: after its colon, else 0."""
+    return int(name.split(":")[1]) if ":" in name else 0
+
+
 def scenario(name: str) -> tuple[Setup, ControllerParams]:
-    """Set-up and parameters of one scenario (trap trials: trial 0)."""
+    """Set-up and parameters of one scenario (trap trials: trial 0, or the trial after a
+    colon, ``antipodal_8:1``; the run's seed is the trial's, :func:`trial`)."""
     if name in ("entity", "simulation"):
         setup, params = getattr(experiments, name)(), DEFAULT
     else:
-        setup, params = traps.trial_setup(name, 0)
+        setup, params = traps.trial_setup(name.split(":")[0], trial(name))
     # the numpy reference has the rules without the openings' choice (its squeeze is
     # tested in test_openings.py); detours.openings: detour is the rules unchanged
     params = params.replace(detours={"openings": "detour"})
@@ -219,7 +225,7 @@ def compare(name: str) -> Agreement:
     setup, params = scenario(name)
     args = (params, setup.robot, setup.offsets, setup.group)
     rec = Recorder(FleetController(*args), params)
-    simulate(setup, params, 0, controller=rec)
+    simulate(setup, params, trial(name), controller=rec)
     ref, cc = ReferenceController(*args), FleetController(*args)
     lp: list[float] = []  # t* of every soft block the reference could not meet
     original = reference_safety.min_max_violation
