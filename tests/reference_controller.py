@@ -225,6 +225,21 @@ class ReferenceController:
             if p.crowd.speed > 0:
                 who, c_rows, c_bounds = self._crowd_rows(bodies, n, who, c_rows, c_bounds)
             soft = self._reciprocal(state.xy, vel, heading, i, j, slots.xy)
+            if p.safety.separation_depth > 0:
+                soft = safety.separation_rows(
+                    state.xy,
+                    heading,
+                    near.i,
+                    near.j,
+                    near.clear,
+                    near.normal,
+                    near.point_i,
+                    near.point_j,
+                    p.dynamics.lever_arm,
+                    p.safety.separation_depth,
+                    p.safety.separation_rate,
+                    soft,
+                )
             box_a, box_b = safety.wheel_box(
                 memory.left,
                 memory.right,

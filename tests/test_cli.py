@@ -95,7 +95,7 @@ def test_params_prints_every_parameter_grouped_with_units(capsys):
     assert main(["params"]) == 0
     out = capsys.readouterr().out
     lines = out.splitlines()
-    assert lines[0] == f"controller preset 'default' (77 parameters in {len(GROUPS)} groups)"
+    assert lines[0] == f"controller preset 'default' (79 parameters in {len(GROUPS)} groups)"
     assert lines[2].split() == ["name", "value", "unit", "description"]
     # one section per group, in order, headed by its name and what it is
     heads = [i for i, line in enumerate(lines) if " -- " in line and not line.startswith(" ")]
@@ -104,7 +104,7 @@ def test_params_prints_every_parameter_grouped_with_units(capsys):
         assert lines[i] == f"{group} -- {summary(GROUPS[group])}"
     # every parameter on its own line under its group: name, value, unit, description
     rows = describe(ControllerParams)
-    assert len(rows) == 77
+    assert len(rows) == 79
     for row in rows:
         group, name = row["group"], row["name"].removeprefix(row["group"] + ".")
         start = heads[list(GROUPS).index(group)] if group else 0
@@ -123,7 +123,7 @@ def test_params_prints_every_parameter_grouped_with_units(capsys):
     assert clearance.split()[:4] == ["clearance", "0.06", "^", "*"]
     openings = next(line for line in detours if line.split()[:1] == ["openings"])
     assert openings.split()[:3] == ["openings", "auto", "-"]
-    assert "* differs from the paper preset (26 parameters)" in lines
+    assert "* differs from the paper preset (27 parameters)" in lines
     assert main(["params", "--controller", "paper"]) == 0
     paper = capsys.readouterr().out
     assert "differs from the paper" not in paper and "follows" not in paper

@@ -220,7 +220,14 @@ def test_moved_covers_every_parameter_once() -> None:
     assert set(paths) - set(moved) - former == {"dt"} | ADDED
 
 
-ADDED = {"detours.capture", "detours.openings", "passing.on_way", "passing.margin"} | {
+ADDED = {
+    "detours.capture",
+    "detours.openings",
+    "passing.on_way",
+    "passing.margin",
+    "safety.separation_depth",
+    "safety.separation_rate",
+} | {
     f"pin.{k}"
     for k in (
         "speed",

@@ -64,6 +64,8 @@ FIELDS: dict[str, set[str]] = {
     "safety.body_reach": {"body_reach"},
     "safety.corner_reach": {"corner_reach"},
     "safety.max_rows": {"max_rows"},
+    "safety.separation_depth": {"separation_depth"},
+    "safety.separation_rate": {"separation_rate"},
     "crowd.speed": {"crowd_speed"},
     "crowd.reach": {"crowd_reach"},
     "crowd.count": {"crowd_count"},

@@ -14,7 +14,8 @@ commands, forces and memory to ATOL (ATOL_LP on ticks whose soft rows cannot all
 met), flags and slot indices exactly.
 :func:`test_situations_covered` checks that the kept ticks include governed robots,
 deadlocks, fresh disturbances, soft rows that cannot all be met (t* by linprog), hard
-rows that cannot (the last resort), slot exchanges, a back-off and a wall-pin escape, so
+rows that cannot (the last resort), slot exchanges, a back-off, a wall-pin escape and
+separation rows, so
 the comparison cannot pass on idle ticks alone.
 :func:`test_filter_agrees_on_random_rows` compares the two safety filters alone.
 """
@@ -229,19 +230,28 @@ def compare(name: str) -> Agreement:
     ref, cc = ReferenceController(*args), FleetController(*args)
     lp: list[float] = []  # t* of every soft block the reference could not meet
     original = reference_safety.min_max_violation
+    separating: list[int] = []  # separation rows the reference added, per call
+    original_sep = safety.separation_rows
 
     def counted(*rows: Any) -> tuple[float, Any]:
         t, x = original(*rows)
         lp.append(t)
         return t, x
 
+    def counted_sep(*args: Any) -> Any:
+        soft = original_sep(*args)
+        before = 0 if args[-1] is None else len(args[-1][0])
+        separating.append(0 if soft is None else len(soft[0]) - before)
+        return soft
+
     mismatches: list[str] = []
     worst: dict[str, float] = {}
     seen: Counter[str] = Counter()
     reference_safety.min_max_violation = counted
+    safety.separation_rows = counted_sep
     try:
         for t in rec.kept:
-            solved = len(lp)
+            solved, separated = len(lp), len(separating)
             a = ref.step(
                 _copy(t.state),
                 _copy(t.slots),
@@ -268,6 +278,7 @@ def compare(name: str) -> Agreement:
             seen["feedback"] += bool(diag.feedback_active.any())
             seen["soft rows infeasible"] += any(np.isfinite(lp[solved:]))
             seen["hard rows infeasible"] += any(np.isinf(lp[solved:]))
+            seen["separating"] += sum(separating[separated:]) > 0
             seen["slots exchanged"] += bool(
                 diag.slot_index is not None and np.any(diag.slot_index != np.arange(n))
             )
@@ -275,6 +286,7 @@ def compare(name: str) -> Agreement:
             seen["escaping a wall pin"] += bool(mem.escape is not None and np.any(mem.escape > 0))
     finally:
         reference_safety.min_max_violation = original
+        safety.separation_rows = original_sep
     return Agreement(len(rec.kept), mismatches, worst, seen)
 
 
@@ -290,7 +302,8 @@ def test_situations_covered() -> None:
     seen: Counter[str] = sum((compare(name).seen for name in SCENARIOS), Counter())
     for what in ("governed", "deadlocked", "disturbance drawn", "soft rows infeasible"):
         assert seen[what] >= 10, (what, dict(seen))
-    for what in ("hard rows infeasible", "slots exchanged", "backing off", "escaping a wall pin"):
+    once = ("hard rows infeasible", "slots exchanged", "backing off", "escaping a wall pin")
+    for what in (*once, "separating"):
         assert seen[what] >= 1, (what, dict(seen))
 
 

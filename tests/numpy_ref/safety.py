@@ -374,3 +374,43 @@ def _solve(
     # with soft rows an infeasible robot goes on to a larger slack or to the safety rows
     # alone, so only the last of those needs the least-violation choice
     return closest_feasible(u, rows_a, rows_b, valid, hard, fallback=soft is None)
+
+
+def separation_rows(
+    xy: Array,
+    heading: Array,
+    pair_i: Index,
+    pair_j: Index,
+    pair_clear: Array,
+    pair_normal: Array,
+    pair_pa: Array,
+    pair_pb: Array,
+    lever: float,
+    depth: float,
+    rate: float,
+    soft: tuple[Index, Array, Array] | None,
+) -> tuple[Index, Array, Array] | None:
+    """The separation rule: every robot pair closer than ``depth`` (m) gives each of its
+    robots the soft row a . u <= -rate (depth - c) (a its contact row, as in
+    :func:`constraints`), appended to ``soft`` (rows for i, then for j); ``soft`` itself
+    when no pair is that close."""
+    near = pair_clear < depth
+    if not near.any():
+        return soft
+    i, j, c = pair_i[near], pair_j[near], pair_clear[near]
+    nrm, pa, pb = pair_normal[near], pair_pa[near], pair_pb[near]
+    whos, rows_a, rows_b = [], [], []
+    if soft is not None:
+        whos.append(soft[0])
+        rows_a.append(soft[1])
+        rows_b.append(soft[2])
+    for who, n, p in ((i, nrm, pa), (j, -nrm, pb)):
+        r = p - xy[who] + lever * heading[who]
+        whos.append(who)
+        rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
+        rows_b.append(-rate * (depth - c))
+    return (
+        np.concatenate(whos).astype(np.intp),
+        np.concatenate(rows_a),
+        np.concatenate(rows_b),
+    )

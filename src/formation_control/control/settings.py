@@ -78,6 +78,8 @@ class StepSettings(NamedTuple):
     governor: bool
     governor_margin: float
     governor_margin_obstacle: float
+    separation_depth: float
+    separation_rate: float
     estimate_gain: float
     estimate_reset: float
     relax_slots: bool
@@ -185,6 +187,8 @@ def settings(params: ControllerParams, robot: RobotParams) -> StepSettings:
         governor=safety.enabled,
         governor_margin=safety.robot_reserve,
         governor_margin_obstacle=safety.obstacle_reserve,
+        separation_depth=safety.separation_depth,
+        separation_rate=safety.separation_rate,
         estimate_gain=p.estimator.gain,
         estimate_reset=RESET,
         relax_slots=relax.enabled,

@@ -53,6 +53,7 @@ from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
 from formation_control.rules.safety_filter import filter_command
 from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
+from formation_control.rules.separation import separation_rows
 from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
 
 Array = NDArray[np.float64]
@@ -386,6 +387,11 @@ def command(
             xy, vel, heading, i, j, slot_xy, group, s.reciprocal_horizon, s.lever_arm,
             s.half_diagonal, s.reciprocal_astray, s.reciprocal_neighbours, s.reciprocal_margin,
         )  # fmt: skip
+        if s.separation_depth > 0.0:
+            soft_who, soft_a, soft_b = separation_rows(
+                xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
+                s.separation_depth, s.separation_rate, soft_who, soft_a, soft_b,
+            )  # fmt: skip
         box_a, box_b = wheel_box(mem_left, mem_right, *limits)
         v_safe, w_safe, governed = filter_command(
             v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,

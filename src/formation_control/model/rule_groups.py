@@ -216,6 +216,19 @@ class Safety(Group):
         ge=1,
         le=MAX_ROWS,
     )
+    separation_depth: float = param(
+        0.0,
+        "m",
+        "two robots estimated closer than this get a soft row each asking them to move"
+        " apart (0 = off)",
+        ge=0,
+    )
+    separation_rate: float = param(
+        2.0,
+        "1/s",
+        "separation rows ask for rate x (depth - clearance) m/s apart",
+        gt=0,
+    )
 
 
 @dataclass(frozen=True)
