@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint docs clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
+.PHONY: demo test lint docs warm-numba clean lock bench-traps bench-traps-test bench-traps-others bench-paper \
 	bench-robustness bench-peers bench-runtime test-ros2 figures fuzz wheel-check \
 	bench-sweep-overhead bench-sweep-kp-tau bench-batch bench-crossing
 
@@ -45,13 +45,19 @@ lint: $(TEST_STAMP)
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy src/formation_control
 
-# The suite in PYTEST_WORKERS processes (pytest-xdist), then the tests marked serial
-# (wall-clock processes, dask clusters on a fixed port) on their own.
+# The linters, the docs build and one compilation of the numba kernels side by side;
+# then the suite in PYTEST_WORKERS processes (pytest-xdist), which load those kernels
+# from numba's cache, then the tests marked serial (wall-clock processes, dask clusters
+# on a fixed port) on their own.
 PYTEST_WORKERS ?= 2
-test: lint docs
+test: $(TEST_STAMP)
+	$(MAKE) -j3 --output-sync=target lint docs warm-numba
 	$(BIN)/pytest -n $(PYTEST_WORKERS) -m "not serial"
 	$(BIN)/pytest -m serial
 	$(MAKE) wheel-check
+
+warm-numba: $(TEST_STAMP)
+	$(BIN)/python tests/warm_numba.py
 
 # The documentation site (MkDocs, strict: a warning fails the build) into build/site/.
 docs: $(TEST_STAMP)

@@ -143,11 +143,31 @@ def _yaml_trap(text: str, rng: np.random.Generator) -> str:
     return text + "x: " + "1" * int(rng.choice([31, 4301, 100_000])) + "\n"
 
 
+def _dumper() -> type:
+    """:class:`~formation_control.scenario.yamlread.CoreDumper`'s rules on libyaml's
+    emitter (PyYAML's own, in Python, took half of a campaign's time); CoreDumper
+    itself where PyYAML was built without libyaml."""
+    import yaml
+
+    from formation_control.scenario.yamlread import CoreDumper
+
+    if not yaml.__with_libyaml__:
+        return CoreDumper
+    return type(
+        "CoreCDumper",
+        (yaml.CSafeDumper,),
+        {
+            "yaml_implicit_resolvers": CoreDumper.yaml_implicit_resolvers,
+            "ignore_aliases": CoreDumper.ignore_aliases,
+        },
+    )
+
+
 def _data_op(text: str, rng: np.random.Generator) -> str:
     """A change to the parsed file: a value set, a key deleted or a list item repeated."""
     import yaml
 
-    from formation_control.scenario.yamlread import CoreDumper, compose
+    from formation_control.scenario.yamlread import compose
 
     data = compose(text, None)[0]
     spots: list[tuple[Any, Any]] = []
@@ -171,7 +191,9 @@ def _data_op(text: str, rng: np.random.Generator) -> str:
     else:
         value = compose(f"v: {rng.choice(AWKWARD)}\n", None)[0] if rng.random() < 0.9 else None
         node[key] = value["v"] if isinstance(value, dict) else None
-    return str(yaml.dump(data, Dumper=CoreDumper, sort_keys=False))
+    if "dumper" not in _STATE:
+        _STATE["dumper"] = _dumper()
+    return str(yaml.dump(data, Dumper=_STATE["dumper"], sort_keys=False))
 
 
 def mutant(seed: int, k: int, bases: list[tuple[str, str]]) -> tuple[str, str]:
