@@ -11,6 +11,7 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 from formation_control.geometry import Shapes, empty_shapes  # noqa: E402
 from formation_control.model import RobotParams  # noqa: E402
@@ -18,6 +19,12 @@ from formation_control.model.state import FleetState  # noqa: E402
 from formation_control.sim.noise import IDEAL  # noqa: E402
 from formation_control.sim.setup import Setup  # noqa: E402
 from formation_control.sim.simulator import SimResult  # noqa: E402
+
+# Property tests draw the same examples on every run (a seed per test), so a run of the
+# suite passes or fails for the code alone; HYPOTHESIS_PROFILE=explore draws fresh ones.
+settings.register_profile("derandomized", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "derandomized"))
 
 SERIAL_MODULES = {
     # controller and robot processes that keep 20 Hz on the wall clock

@@ -285,6 +285,17 @@ def test_rect_vertices_ccw_and_heading() -> None:
 # ---------------------------------------------------------------- shapely cross-checks
 
 
+def test_points_closer_than_the_square_of_a_float_can_hold() -> None:
+    # 1.69e-161 m squared is subnormal: sqrt of it is off by 0.2 %, and so was the normal
+    a = np.zeros((1, 1, 2))
+    b = np.array([[[1.68885073e-161, 0.0]]])
+    for dist in (g.polygon_distance, g.polygon_distance_numpy):
+        d, pa, pb, n = dist(a, b)
+        assert d[0] == 1.68885073e-161
+        assert_allclose(n[0], [-1.0, 0.0], rtol=0, atol=1e-15)
+        assert_allclose(pa[0] - pb[0], d[0] * n[0], rtol=1e-15, atol=0)
+
+
 @FAST
 @given(close_pairs(cores))
 def test_core_distance_matches_shapely(pair: tuple[Case, Case]) -> None:

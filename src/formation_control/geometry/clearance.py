@@ -12,6 +12,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from formation_control.geometry.shapes import Shapes, ShapesLike, _distinct_mean
 
+SQUARE_UNDERFLOW = 2.2250738585072014e-308
+"""The smallest normal float64: a squared distance below it (a distance under 1.5e-154
+m) has lost bits, so the distance is taken from the two points' ``hypot`` instead (here
+and in the compiled ``kernels``); above it the arithmetic is unchanged."""
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -151,11 +156,15 @@ def polygon_distance_numpy(a: ArrayLike, b: ArrayLike) -> tuple[Array, Array, Ar
     d2_ab, va, qb = _closest_vertex_edge(pa_v, pb_v)
     d2_ba, vb, qa = _closest_vertex_edge(pb_v, pa_v)
     use_ab = d2_ab <= d2_ba
-    d_sep = np.sqrt(np.minimum(d2_ab, d2_ba))
+    d2 = np.minimum(d2_ab, d2_ba)
+    d_sep = np.sqrt(d2)
     close_a = np.where(use_ab[:, None], va, qa)
     close_b = np.where(use_ab[:, None], qb, vb)
     delta = close_a - close_b
     pos = d_sep > 0
+    coarse = pos & (d2 < SQUARE_UNDERFLOW)  # sqrt of a subnormal square has lost bits
+    if coarse.any():
+        d_sep = np.where(coarse, np.hypot(delta[:, 0], delta[:, 1]), d_sep)
     u = np.zeros_like(delta)
     np.divide(delta, np.where(pos, d_sep, 1.0)[:, None], out=u, where=pos[:, None])
 

@@ -21,6 +21,8 @@ import numpy as np
 from numba import njit, types
 from numpy.typing import NDArray
 
+from formation_control.geometry.clearance import SQUARE_UNDERFLOW
+
 Array = NDArray[np.float64]
 
 __all__ = ["clearance_row", "clearance_rows", "polygon_distance_rows"]
@@ -136,6 +138,8 @@ def _row_distance(a: Array, b: Array) -> tuple[float, float, float, float, float
         cbx = b[ib, 0]
         cby = b[ib, 1]
     pos = d_sep > 0
+    if pos and min(d2_ab, d2_ba) < SQUARE_UNDERFLOW:  # sqrt of a subnormal square is coarse
+        d_sep = math.hypot(cax - cbx, cay - cby)
     ux = 0.0
     uy = 0.0
     if pos:
