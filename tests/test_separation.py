@@ -107,16 +107,16 @@ def _standing_pair(params: ControllerParams, gap: float, ticks: int) -> list[flo
 
 
 def test_two_robots_left_5_mm_apart_move_apart() -> None:
-    assert DEFAULT.safety.separation_depth == 0.015
+    assert DEFAULT.safety.separation_depth == 0.02
     # without the contact barrier (which would push them apart on its own)
     params = DEFAULT.replace(**{"contact.gain": 0.0})
     gaps = _standing_pair(params, 0.005, 40)
-    # each robot moves apart at 2 (0.015 - 0.005) = 0.02 m/s for a 0.05 s tick: 7 mm
-    # after one tick, then the gap left to 15 mm shrinks by 1 - 2 x 2 x 0.05 = 0.8 a tick
-    assert abs(gaps[0] - 0.007) < 1e-6
-    assert abs((0.015 - gaps[1]) / (0.015 - gaps[0]) - 0.8) < 0.01
+    # each robot moves apart at 2 (0.02 - 0.005) = 0.03 m/s for a 0.05 s tick: 8 mm
+    # after one tick, then the gap left to 20 mm shrinks by 1 - 2 x 2 x 0.05 = 0.8 a tick
+    assert abs(gaps[0] - 0.008) < 1e-6
+    assert abs((0.02 - gaps[1]) / (0.02 - gaps[0]) - 0.8) < 0.01
     assert all(b >= a - 1e-12 for a, b in zip(gaps, gaps[1:], strict=False))
-    assert 0.0149 < gaps[-1] <= 0.015 + 1e-9
+    assert 0.0199 < gaps[-1] <= 0.02 + 1e-9
     # without the rule the safety rows hold robot 0 where it is pushed: 5 mm
     held = _standing_pair(params.replace(**{"safety.separation_depth": 0.0}), 0.005, 40)
     assert max(abs(g - 0.005) for g in held) < 1e-6

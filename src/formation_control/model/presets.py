@@ -22,7 +22,7 @@ DEFAULT = PAPER.replace(
     exchange={"enabled": True},
     knot={"speed": 0.05},
     pin={"speed": 0.05},
-    safety={"enabled": True, "robot_reserve": 0.03, "separation_depth": 0.015},
+    safety={"enabled": True, "robot_reserve": 0.03, "separation_depth": 0.02},
     crowd={"speed": 0.08},
     reciprocal={"horizon": 2.0},
     relaxation={"enabled": True, "margin": None, "lookahead": 5.0},
@@ -93,7 +93,8 @@ DEFAULT_CHANGES: dict[str, str] = {
     "safety.separation_depth": "inside the reserve the filter's rows forbid approach but"
     " never ask for separation, so the estimate's few-millimetre error lets a robot turning"
     " in place beside a neighbour creep into it (antipodal_32 trial 26 with 1 mm more start"
-    " jitter overlapped 1.5 mm); below 15 mm both robots are asked to move apart, as soft"
+    " jitter overlapped 1.5 mm); below 20 mm (4 sigma of the estimate's relative error, 13"
+    " mm, and a margin) both robots are asked to move apart, as soft"
     " rows (as hard rows the asks of a robot wedged between two could not all be met, and"
     " the filter's fallback let one drive into its neighbour)",
     "estimator.gain": "the platform's 10 mm position noise exceeds the safety filter's 2 cm"
