@@ -25,6 +25,7 @@ Run from the command line for a larger campaign (``make fuzz``)::
 from __future__ import annotations
 
 import argparse
+import functools
 import multiprocessing
 import os
 import re
@@ -143,6 +144,7 @@ def _yaml_trap(text: str, rng: np.random.Generator) -> str:
     return text + "x: " + "1" * int(rng.choice([31, 4301, 100_000])) + "\n"
 
 
+@functools.cache
 def _dumper() -> type:
     """:class:`~formation_control.scenario.yamlread.CoreDumper`'s rules on libyaml's
     emitter (PyYAML's own, in Python, took half of a campaign's time); CoreDumper
@@ -191,9 +193,7 @@ def _data_op(text: str, rng: np.random.Generator) -> str:
     else:
         value = compose(f"v: {rng.choice(AWKWARD)}\n", None)[0] if rng.random() < 0.9 else None
         node[key] = value["v"] if isinstance(value, dict) else None
-    if "dumper" not in _STATE:
-        _STATE["dumper"] = _dumper()
-    return str(yaml.dump(data, Dumper=_STATE["dumper"], sort_keys=False))
+    return str(yaml.dump(data, Dumper=_dumper(), sort_keys=False))
 
 
 def mutant(seed: int, k: int, bases: list[tuple[str, str]]) -> tuple[str, str]:

@@ -46,6 +46,13 @@ def _cross(a: Array, b: Array) -> Array:
     return np.asarray(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
 
 
+def contact_rows(heading: Array, r: Array, n: Array) -> Array:
+    """Row coefficients a (K, 2) of K contacts: unit headings (K, 2), contact points r
+    (K, 2) m from the axle centre, unit normals n (K, 2) from the body towards the robot;
+    the point approaches at a . (v, omega) with a = (-(h . n), -(r x n))."""
+    return np.stack([-np.einsum("ij,ij->i", heading, n), -_cross(r, n)], 1)
+
+
 def constraints(
     xy: Array,
     heading: Array,
@@ -100,7 +107,7 @@ def constraints(
         closing = np.maximum(other_in - np.einsum("ij,ij->i", vel[who], n), 0.0)
         cap = approach_cap(c, margin_robot, 0.5 * accel, 2.0 * dt * closing)
         whos.append(who)
-        rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
+        rows_a.append(contact_rows(heading[who], r, n))
         rows_b.append(cap)
     n_rob, m = obs_clear.shape
     who = np.repeat(np.arange(n_rob), m)
@@ -117,7 +124,7 @@ def constraints(
         closing = np.maximum(-np.einsum("ij,ij->i", vel[who], n), 0.0)
         cap = approach_cap(c, margin_obstacle, accel, 2.0 * dt * closing)
         whos.append(who)
-        rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
+        rows_a.append(contact_rows(heading[who], r, n))
         rows_b.append(cap)
     if not whos:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
@@ -407,7 +414,7 @@ def separation_rows(
     for who, n, p in ((i, nrm, pa), (j, -nrm, pb)):
         r = p - xy[who] + lever * heading[who]
         whos.append(who)
-        rows_a.append(np.stack([-np.einsum("ij,ij->i", heading[who], n), -_cross(r, n)], 1))
+        rows_a.append(contact_rows(heading[who], r, n))
         rows_b.append(-rate * (depth - c))
     return (
         np.concatenate(whos).astype(np.intp),
