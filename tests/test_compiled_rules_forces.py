@@ -197,6 +197,17 @@ def test_in_way_hand_values() -> None:
     assert passing.in_way(1.0, 1.0, 1.0, 3.0, 1.2, 2.0, 0.3)
 
 
+def test_way_direction_hand_values() -> None:
+    # from (1, 1) to (4, 5): span 5 m along (0.6, 0.8); at the target: no way
+    span, ux, uy = passing.way_direction(1.0, 1.0, 4.0, 5.0)
+    assert (span, ux, uy) == pytest.approx((5.0, 0.6, 0.8), abs=1e-15)
+    assert passing.way_direction(1.0, 1.0, 1.0, 1.0) == (0.0, 0.0, 0.0)
+    # on that way: 2 m along and 0.2 m to its left (lane 0.3); 0.4 m off is beside it
+    assert passing.on_way(1.0, 1.0, span, ux, uy, 1.0 + 1.2 - 0.16, 1.0 + 1.6 + 0.12, 0.3)
+    assert not passing.on_way(1.0, 1.0, span, ux, uy, 1.0 + 1.2 - 0.32, 1.0 + 1.6 + 0.24, 0.3)
+    assert not passing.on_way(1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.3)
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_passing_matches_numpy(seed: int) -> None:
     rng = np.random.default_rng(seed)

@@ -62,6 +62,36 @@ def keep_right_pair(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def way_direction(px: float, py: float, sx: float, sy: float) -> tuple[float, float, float]:
+    """The way of a robot at (px, py) to its target (sx, sy), all m, for :func:`in_way`:
+    (span m, ux, uy) its length and unit direction; span <= PASS_EPS means no way (the
+    direction is then (0, 0) and unread)."""
+    ax = sx - px
+    ay = sy - py
+    span = math.sqrt(ax * ax + ay * ay)
+    if span <= PASS_EPS:
+        return span, 0.0, 0.0
+    return span, ax / span, ay / span
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def on_way(
+    px: float, py: float, span: float, ux: float, uy: float, qx: float, qy: float, lane: float
+) -> bool:
+    """:func:`in_way` with the way given by :func:`way_direction` (span m, unit (ux, uy)):
+    whether (qx, qy) lies within ``lane`` (m) of the line from (px, py), ahead of the
+    robot and at most ``lane`` past the target; False when span <= PASS_EPS."""
+    if span <= PASS_EPS:
+        return False
+    dx = qx - px
+    dy = qy - py
+    along = dx * ux + dy * uy
+    if along <= 0.0 or along >= span + lane:
+        return False
+    return abs(dx * uy - dy * ux) < lane
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def in_way(px: float, py: float, sx: float, sy: float, qx: float, qy: float, lane: float) -> bool:
     """Whether a robot centred at (qx, qy) lies on the way of a robot at (px, py) to its
     target (sx, sy), all m: within ``lane`` (m) of the straight line between them, ahead
@@ -69,19 +99,8 @@ def in_way(px: float, py: float, sx: float, sy: float, qx: float, qy: float, lan
     ``passing.on_way``; ``lane`` is the two robots' disc radii, 2 (half diagonal +
     ``passing.margin``)). False for a robot beside the way, behind the robot or beyond
     the target, and for a robot within PASS_EPS of its target (no way)."""
-    ax = sx - px
-    ay = sy - py
-    span = math.sqrt(ax * ax + ay * ay)
-    if span <= PASS_EPS:
-        return False
-    ax /= span
-    ay /= span
-    dx = qx - px
-    dy = qy - py
-    along = dx * ax + dy * ay
-    if along <= 0.0 or along >= span + lane:
-        return False
-    return abs(dx * ay - dy * ax) < lane
+    span, ux, uy = way_direction(px, py, sx, sy)
+    return on_way(px, py, span, ux, uy, qx, qy, lane)
 
 
 @njit(cache=True, error_model="numpy")
@@ -106,11 +125,26 @@ def _passing_pairs(
     out = np.zeros((n, 2))
     acts = np.zeros(k, np.bool_)
     fj = np.empty((k, 2))  # read only where acts
+    way = np.empty((n if lane > 0.0 else 0, 3))  # each robot's way, once (way_direction)
+    for r in range(way.shape[0]):
+        way[r, 0], way[r, 1], way[r, 2] = way_direction(
+            xy[r, 0], xy[r, 1], target[r, 0], target[r, 1]
+        )
     for p in range(k):
         if not keep[p]:
             continue
         a = i[p]
         b = j[p]
+        a_way = b_way = True
+        if lane > 0.0:  # each side only against a robot on its way to its target
+            a_way = on_way(
+                xy[a, 0], xy[a, 1], way[a, 0], way[a, 1], way[a, 2], xy[b, 0], xy[b, 1], lane
+            )
+            b_way = on_way(
+                xy[b, 0], xy[b, 1], way[b, 0], way[b, 1], way[b, 2], xy[a, 0], xy[a, 1], lane
+            )
+            if not (a_way or b_way):
+                continue  # both sides 0: the sums never hold -0.0, so adding +0.0 is void
         ok, fix, fiy, fjx, fjy = keep_right_pair(
             xy[b, 0] - xy[a, 0],
             xy[b, 1] - xy[a, 1],
@@ -121,13 +155,12 @@ def _passing_pairs(
             gain,
             distance,
         )
-        if ok and lane > 0.0:  # each side only against a robot on its way to its target
-            if not in_way(xy[a, 0], xy[a, 1], target[a, 0], target[a, 1], xy[b, 0], xy[b, 1], lane):
-                fix = 0.0
-                fiy = 0.0
-            if not in_way(xy[b, 0], xy[b, 1], target[b, 0], target[b, 1], xy[a, 0], xy[a, 1], lane):
-                fjx = 0.0
-                fjy = 0.0
+        if not a_way:
+            fix = 0.0
+            fiy = 0.0
+        if not b_way:
+            fjx = 0.0
+            fjy = 0.0
         if ok:
             acts[p] = True
             out[a, 0] += fix
