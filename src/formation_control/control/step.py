@@ -48,10 +48,10 @@ from formation_control.rules.estimator import blend_pose
 from formation_control.rules.exchange import reassign
 from formation_control.rules.knot import backoff
 from formation_control.rules.openings import DETOUR, relax_openings, squeeze_rest, toward_sides
-from formation_control.rules.orca import reciprocal
+from formation_control.rules.orca import reciprocal_governing
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
-from formation_control.rules.safety_filter import filter_command
+from formation_control.rules.safety_filter import filter_command, join_rows, mark_governed
 from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
 from formation_control.rules.separation import separation_rows
 from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
@@ -383,15 +383,22 @@ def command(
                 bi, bj, bclear, group, n, who, rows, bounds, s.crowd_reach, s.crowd_count,
                 s.crowd_turn, s.crowd_speed, s.half_diagonal, s.lever_arm,
             )  # fmt: skip
-        soft_who, soft_a, soft_b = reciprocal(
+        # the robots the filter governs are known before the ORCA rows are stored, and
+        # only theirs are (reciprocal_governing): the filter decides as with all rows
+        mark_governed(who, rows, bounds, v, omega, governed)
+        sep_who, sep_a, sep_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
+        if s.separation_depth > 0.0:
+            sep_who, sep_a, sep_b = separation_rows(
+                xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
+                s.separation_depth, s.separation_rate, sep_who, sep_a, sep_b,
+            )  # fmt: skip
+            mark_governed(sep_who, sep_a, sep_b, v, omega, governed)
+        soft_who, soft_a, soft_b = reciprocal_governing(
             xy, vel, heading, i, j, slot_xy, group, s.reciprocal_horizon, s.lever_arm,
             s.half_diagonal, s.reciprocal_astray, s.reciprocal_neighbours, s.reciprocal_margin,
+            v, omega, governed,
         )  # fmt: skip
-        if s.separation_depth > 0.0:
-            soft_who, soft_a, soft_b = separation_rows(
-                xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
-                s.separation_depth, s.separation_rate, soft_who, soft_a, soft_b,
-            )  # fmt: skip
+        soft_who, soft_a, soft_b = join_rows(soft_who, soft_a, soft_b, sep_who, sep_a, sep_b)
         box_a, box_b = wheel_box(mem_left, mem_right, *limits)
         v_safe, w_safe, governed = filter_command(
             v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,

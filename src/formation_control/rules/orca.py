@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from formation_control.rules.safety_filter import GOVERN_TOL, row_excess
 from formation_control.rules.safety_qp import by_robot, tightest
 
 Array = NDArray[np.float64]
@@ -166,6 +167,53 @@ def velocity_rows(point: Array, normal: Array, heading: Array, lever: float) -> 
     return a, b
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def pair_rows_of(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    me: int,
+    other: int,
+    radius: float,
+    horizon: float,
+    lever: float,
+) -> tuple[float, float, float, float, float, float]:
+    """The two rows of one pair (me, other) (:func:`orca_half_change` once for both,
+    :func:`velocity_row` each): (a0, a1, b) for ``me`` (relative position x_other -
+    x_me), then (a0, a1, b) for ``other`` (its share (-h, -normal), bit for bit what
+    its own call gives). xy, vel, heading (N, 2) as :func:`reciprocal_rows`."""
+    hx, hy, nx, ny = orca_half_change(
+        xy[other, 0] - xy[me, 0],
+        xy[other, 1] - xy[me, 1],
+        vel[me, 0] - vel[other, 0],
+        vel[me, 1] - vel[other, 1],
+        radius,
+        horizon,
+    )
+    a0, a1, b = velocity_row(
+        vel[me, 0] + hx, vel[me, 1] + hy, nx, ny, heading[me, 0], heading[me, 1], lever
+    )
+    c0, c1, d = velocity_row(
+        vel[other, 0] + -hx,
+        vel[other, 1] + -hy,
+        -nx,
+        -ny,
+        heading[other, 0],
+        heading[other, 1],
+        lever,
+    )
+    return a0, a1, b, c0, c1, d
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def apart(xy: Array, me: int, other: int, radius: float) -> bool:
+    """Whether the discs of robots me and other (centres xy (N, 2) m, combined radius
+    m) are apart, |x_other - x_me|^2 > radius^2: only apart pairs get ORCA rows."""
+    rx = xy[other, 0] - xy[me, 0]
+    ry = xy[other, 1] - xy[me, 1]
+    return rx * rx + ry * ry > radius * radius
+
+
 @njit(cache=True, error_model="numpy")
 def _pair_rows(
     xy: Array,
@@ -180,46 +228,25 @@ def _pair_rows(
 ) -> tuple[Index, Array, Array]:
     """:func:`reciprocal_rows` of the pairs with keep[k] (K,), in one pass that writes
     pair k's row for i at its place among the rows for i and its row for j at the same
-    place among the rows for j (one :func:`orca_half_change` for both)."""
+    place among the rows for j (:func:`pair_rows_of`)."""
     k_pairs = i.shape[0]
-    r_sq = radius * radius
-    apart = np.empty(k_pairs, np.bool_)
+    is_apart = np.empty(k_pairs, np.bool_)
     n_apart = 0
     for k in range(k_pairs):
-        rx = xy[j[k], 0] - xy[i[k], 0]
-        ry = xy[j[k], 1] - xy[i[k], 1]
-        apart[k] = keep[k] and rx * rx + ry * ry > r_sq
-        n_apart += 1 if apart[k] else 0
+        is_apart[k] = keep[k] and apart(xy, i[k], j[k], radius)
+        n_apart += 1 if is_apart[k] else 0
     who = np.empty(2 * n_apart, np.intp)
     a = np.empty((2 * n_apart, 2))
     b = np.empty(2 * n_apart)
     row = 0
     for k in range(k_pairs):
-        if not apart[k]:
+        if not is_apart[k]:
             continue
         me, other = i[k], j[k]
-        hx, hy, nx, ny = orca_half_change(
-            xy[other, 0] - xy[me, 0],
-            xy[other, 1] - xy[me, 1],
-            vel[me, 0] - vel[other, 0],
-            vel[me, 1] - vel[other, 1],
-            radius,
-            horizon,
-        )  # j's share: (-h, -normal), bit for bit what j's own call gives
-        who[row] = me
-        a[row, 0], a[row, 1], b[row] = velocity_row(
-            vel[me, 0] + hx, vel[me, 1] + hy, nx, ny, heading[me, 0], heading[me, 1], lever
-        )
         at = n_apart + row
-        who[at] = other
-        a[at, 0], a[at, 1], b[at] = velocity_row(
-            vel[other, 0] + -hx,
-            vel[other, 1] + -hy,
-            -nx,
-            -ny,
-            heading[other, 0],
-            heading[other, 1],
-            lever,
+        who[row], who[at] = me, other
+        a[row, 0], a[row, 1], b[row], a[at, 0], a[at, 1], b[at] = pair_rows_of(
+            xy, vel, heading, me, other, radius, horizon, lever
         )
         row += 1
     return who, a, b
@@ -248,6 +275,54 @@ def reciprocal_rows(
 
 
 @njit(cache=True, error_model="numpy")
+def reciprocal_pairs(
+    xy: Array,
+    i: Index,
+    j: Index,
+    slot_xy: Array,
+    group: Index,
+    astray: float,
+    nearest: int,
+) -> tuple[Index, Index, NDArray[np.bool_]]:
+    """The pairs whose ORCA rows a robot meets (``FleetController._reciprocal``'s
+    selection): of the neighbour pairs i, j (K,) those whose robots belong to different
+    formations (group (N,)) or of which either robot is more than ``astray`` (m) from
+    its slot (slot_xy (N, 2) m), in pair order, as (mi, mj) (M,); keep (M,) marks those
+    among the ``nearest`` by centre distance (xy (N, 2) m) of either end, ranked as numpy
+    does: once among the pairs sharing their i, once among those sharing their j
+    (np.lexsort, ties by pair order)."""
+    n = xy.shape[0]
+    away = np.empty(n, np.bool_)
+    for r in range(n):
+        dx = xy[r, 0] - slot_xy[r, 0]
+        dy = xy[r, 1] - slot_xy[r, 1]
+        away[r] = math.sqrt(dx * dx + dy * dy) > astray
+    mi = np.empty(i.shape[0], np.intp)  # the pairs met, in pair order
+    mj = np.empty(i.shape[0], np.intp)
+    d = np.empty(i.shape[0])
+    n_met = 0
+    for k in range(i.shape[0]):
+        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
+            mi[n_met], mj[n_met] = i[k], j[k]
+            dx = xy[j[k], 0] - xy[i[k], 0]
+            dy = xy[j[k], 1] - xy[i[k], 1]
+            d[n_met] = math.sqrt(dx * dx + dy * dy)
+            n_met += 1
+    mi, mj, d = mi[:n_met], mj[:n_met], d[:n_met]
+    keep = np.zeros(n_met, np.bool_)
+    if n_met > 0:
+        _rank_keep(mi, d, n, nearest, keep)
+        _rank_keep(mj, d, n, nearest, keep)
+    return mi, mj, keep
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def disc_radius(half_diagonal: float, margin: float) -> float:
+    """Combined ORCA disc radius of two robots, m: 2 (half_diagonal + margin)."""
+    return 2.0 * (half_diagonal + margin)
+
+
+@njit(cache=True, error_model="numpy")
 def reciprocal(
     xy: Array,
     vel: Array,
@@ -269,40 +344,63 @@ def reciprocal(
 
     xy, vel, heading (N, 2) body centres (m), velocities (m/s), unit headings; i, j (K,)
     the neighbour pairs; slot_xy (N, 2) the (relaxed) slots, m; group (N,) formation
-    index; horizon s (0 = off), lever m, half_diagonal m. A pair is met when its robots
-    belong to different formations or either is more than ``astray`` from its slot; of
-    those a pair is kept when it is among the ``nearest`` pairs by centre distance of
-    either end, ranked as numpy does: once among the pairs sharing their i, once among
-    those sharing their j (np.lexsort, ties by pair order). Discs of radius
-    2 (half_diagonal + margin) (:func:`reciprocal_rows`).
+    index; horizon s (0 = off), lever m, half_diagonal m. The pairs met and kept are
+    :func:`reciprocal_pairs`'; discs of radius :func:`disc_radius`
+    (:func:`reciprocal_rows`).
 
     Returns (who (R,) intp, a (R, 2), b (R,)); where numpy returns None (horizon 0, no
     pairs, no pair met) the rows are empty, which ``safety.filter_command`` treats as
     None."""
-    n = xy.shape[0]
     if horizon == 0.0 or i.shape[0] == 0:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    away = np.empty(n, np.bool_)
-    for r in range(n):
-        dx = xy[r, 0] - slot_xy[r, 0]
-        dy = xy[r, 1] - slot_xy[r, 1]
-        away[r] = math.sqrt(dx * dx + dy * dy) > astray
-    mi = np.empty(i.shape[0], np.intp)  # the pairs met, in pair order
-    mj = np.empty(i.shape[0], np.intp)
-    d = np.empty(i.shape[0])
-    n_met = 0
-    for k in range(i.shape[0]):
-        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
-            mi[n_met], mj[n_met] = i[k], j[k]
-            dx = xy[j[k], 0] - xy[i[k], 0]
-            dy = xy[j[k], 1] - xy[i[k], 1]
-            d[n_met] = math.sqrt(dx * dx + dy * dy)
-            n_met += 1
-    if n_met == 0:
+    mi, mj, keep = reciprocal_pairs(xy, i, j, slot_xy, group, astray, nearest)
+    radius = disc_radius(half_diagonal, margin)
+    return _pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
+
+
+@njit(cache=True, error_model="numpy")
+def reciprocal_governing(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    i: Index,
+    j: Index,
+    slot_xy: Array,
+    group: Index,
+    horizon: float,
+    lever: float,
+    half_diagonal: float,
+    astray: float,
+    nearest: int,
+    margin: float,
+    v: Array,
+    omega: Array,
+    governed: NDArray[np.bool_],
+) -> tuple[Index, Array, Array]:
+    """:func:`reciprocal`'s rows, only those the safety filter reads (its arguments, and
+    the wheel-limited command v, omega (N,) m/s, rad/s).
+
+    First every row is made and tested, not stored: a robot whose command breaks one
+    of its rows is marked in governed (N,) bool (in place; :func:`~formation_control.
+    rules.safety_filter.mark_governed`'s test; the robots already marked, by their
+    safety rows, stay marked). Then the rows of the pairs with a governed end are
+    returned, each robot's rows in :func:`reciprocal`'s order. The filter reads only
+    governed robots' rows, and finds no governed robot here that this pass missed, so
+    its command is the one :func:`reciprocal`'s rows give; in a crowd where few robots
+    are governed, few of the rows are written."""
+    if horizon == 0.0 or i.shape[0] == 0:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    mi, mj, d = mi[:n_met], mj[:n_met], d[:n_met]
-    keep = np.zeros(n_met, np.bool_)
-    _rank_keep(mi, d, n, nearest, keep)
-    _rank_keep(mj, d, n, nearest, keep)
-    radius = 2.0 * (half_diagonal + margin)
+    mi, mj, keep = reciprocal_pairs(xy, i, j, slot_xy, group, astray, nearest)
+    radius = disc_radius(half_diagonal, margin)
+    for k in range(mi.shape[0]):
+        me, other = mi[k], mj[k]
+        if not (keep[k] and apart(xy, me, other, radius)):
+            continue
+        a0, a1, b, c0, c1, d = pair_rows_of(xy, vel, heading, me, other, radius, horizon, lever)
+        if row_excess(a0, a1, b, v[me], omega[me]) > GOVERN_TOL:
+            governed[me] = True
+        if row_excess(c0, c1, d, v[other], omega[other]) > GOVERN_TOL:
+            governed[other] = True
+    for k in range(mi.shape[0]):
+        keep[k] = keep[k] and (governed[mi[k]] or governed[mj[k]])
     return _pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)

@@ -104,6 +104,36 @@ def row_excess(a0: float, a1: float, b: float, v: float, omega: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def mark_governed(who: Index, a: Array, b: Array, v: Array, omega: Array, governed: Mask) -> None:
+    """The governed test of the safety filter over rows who (R,), a (R, 2), b (R,):
+    sets governed[who[k]] (governed (N,) bool, in place) where the command (v, omega)
+    (N,) m/s, rad/s of robot who[k] breaks row k by more than GOVERN_TOL
+    (:func:`row_excess`)."""
+    for k in range(who.shape[0]):
+        i = who[k]
+        if row_excess(a[k, 0], a[k, 1], b[k], v[i], omega[i]) > GOVERN_TOL:
+            governed[i] = True
+
+
+@njit(cache=True, error_model="numpy")
+def join_rows(
+    who: Index, a: Array, b: Array, who2: Index, a2: Array, b2: Array
+) -> tuple[Index, Array, Array]:
+    """Rows who (R,), a (R, 2), b (R,) followed by who2 (R2,), a2 (R2, 2), b2 (R2,);
+    the first three themselves when R2 = 0."""
+    if who2.shape[0] == 0:
+        return who, a, b
+    m = who.shape[0]
+    total = m + who2.shape[0]
+    w = np.empty(total, np.intp)
+    aa = np.empty((total, 2))
+    bb = np.empty(total)
+    w[:m], aa[:m], bb[:m] = who, a, b
+    w[m:], aa[m:], bb[m:] = who2, a2, b2
+    return w, aa, bb
+
+
+@njit(cache=True, error_model="numpy")
 def pad_rows(who: Index, a: Array, b: Array, n: int, keep: int) -> tuple[Array, Array, Mask]:
     """``safety.pad_rows``: sparse rows (R,) of robots ``who`` (values in 0..n-1) as
     padded per-robot arrays a (n, K, 2), b (n, K) and a validity mask (n, K), each robot's
@@ -329,14 +359,8 @@ def filter_command(
     omega_lim) (copies)."""
     n = v_req.shape[0]
     governed = np.zeros(n, np.bool_)
-    for k in range(who.shape[0]):
-        i = who[k]
-        if row_excess(a[k, 0], a[k, 1], b[k], v_lim[i], omega_lim[i]) > GOVERN_TOL:
-            governed[i] = True
-    for k in range(soft_who.shape[0]):
-        i = soft_who[k]
-        if row_excess(soft_a[k, 0], soft_a[k, 1], soft_b[k], v_lim[i], omega_lim[i]) > GOVERN_TOL:
-            governed[i] = True
+    mark_governed(who, a, b, v_lim, omega_lim, governed)
+    mark_governed(soft_who, soft_a, soft_b, v_lim, omega_lim, governed)
     v_out, w_out = v_lim.copy(), omega_lim.copy()
     bad = np.flatnonzero(governed)
     if bad.shape[0] == 0:
