@@ -457,6 +457,10 @@ def test_mark_governed_and_join_rows_hand_values() -> None:
     w, aa, bb = sf.join_rows(who[:2], a[:2], b[:2], who[2:], a[2:], b[2:])
     assert w.tolist() == [0, 1, 0] and (aa == a).all() and (bb == b).all()
     assert sf.join_rows(who, a, b, I0, A0, B0)[0] is who
+    # the rows of robot 0 only, in order
+    w, aa, bb = sf.rows_of(who, a, b, np.array([True, False, False]))
+    assert w.tolist() == [0, 0] and (aa == a[[0, 2]]).all() and (bb == b[[0, 2]]).all()
+    assert sf.rows_of(who, a, b, np.zeros(3, np.bool_))[0].shape == (0,)
 
 
 def _orca_crowd(seed: int, n: int = 60) -> tuple:

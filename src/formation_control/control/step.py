@@ -51,7 +51,12 @@ from formation_control.rules.openings import DETOUR, relax_openings, squeeze_res
 from formation_control.rules.orca import reciprocal_governing
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
-from formation_control.rules.safety_filter import filter_command, join_rows, mark_governed
+from formation_control.rules.safety_filter import (
+    filter_command,
+    join_rows,
+    mark_governed,
+    rows_of,
+)
 from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
 from formation_control.rules.separation import separation_rows
 from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
@@ -378,14 +383,17 @@ def command(
             0.5 * s.accel_max, s.governor_margin, s.governor_margin_obstacle, s.dt,
             s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
         )  # fmt: skip
+        # The robots the filter governs are known before the rows are handed to it, and
+        # only theirs are (rows_of; the ORCA rows not even stored, reciprocal_governing):
+        # the filter reads only governed robots' rows, so it decides as with all rows.
+        mark_governed(who, rows, bounds, v, omega, governed)
+        c_who, c_a, c_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
         if s.crowd_speed > 0:
-            who, rows, bounds = crowd_rows(
-                bi, bj, bclear, group, n, who, rows, bounds, s.crowd_reach, s.crowd_count,
+            c_who, c_a, c_b = crowd_rows(
+                bi, bj, bclear, group, n, c_who, c_a, c_b, s.crowd_reach, s.crowd_count,
                 s.crowd_turn, s.crowd_speed, s.half_diagonal, s.lever_arm,
             )  # fmt: skip
-        # the robots the filter governs are known before the ORCA rows are stored, and
-        # only theirs are (reciprocal_governing): the filter decides as with all rows
-        mark_governed(who, rows, bounds, v, omega, governed)
+            mark_governed(c_who, c_a, c_b, v, omega, governed)
         sep_who, sep_a, sep_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
         if s.separation_depth > 0.0:
             sep_who, sep_a, sep_b = separation_rows(
@@ -399,6 +407,9 @@ def command(
             v, omega, governed,
         )  # fmt: skip
         soft_who, soft_a, soft_b = join_rows(soft_who, soft_a, soft_b, sep_who, sep_a, sep_b)
+        who, rows, bounds = join_rows(
+            *rows_of(who, rows, bounds, governed), *rows_of(c_who, c_a, c_b, governed)
+        )
         box_a, box_b = wheel_box(mem_left, mem_right, *limits)
         v_safe, w_safe, governed = filter_command(
             v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,

@@ -134,6 +134,24 @@ def join_rows(
 
 
 @njit(cache=True, error_model="numpy")
+def rows_of(who: Index, a: Array, b: Array, mask: Mask) -> tuple[Index, Array, Array]:
+    """The rows who (R,), a (R, 2), b (R,) of the robots in ``mask`` (N,) bool, in their
+    order (the filter reads only governed robots' rows)."""
+    count = 0
+    for k in range(who.shape[0]):
+        count += 1 if mask[who[k]] else 0
+    w = np.empty(count, np.intp)
+    aa = np.empty((count, 2))
+    bb = np.empty(count)
+    row = 0
+    for k in range(who.shape[0]):
+        if mask[who[k]]:
+            w[row], aa[row, 0], aa[row, 1], bb[row] = who[k], a[k, 0], a[k, 1], b[k]
+            row += 1
+    return w, aa, bb
+
+
+@njit(cache=True, error_model="numpy")
 def pad_rows(who: Index, a: Array, b: Array, n: int, keep: int) -> tuple[Array, Array, Mask]:
     """``safety.pad_rows``: sparse rows (R,) of robots ``who`` (values in 0..n-1) as
     padded per-robot arrays a (n, K, 2), b (n, K) and a validity mask (n, K), each robot's
