@@ -14,7 +14,7 @@ from scipy.spatial import ConvexHull
 
 from formation_control import geometry
 from formation_control.model import DEFAULT, PAPER, ControllerParams, RobotParams
-from formation_control.rules import contacts
+from formation_control.rules import contacts, corner_contacts
 from formation_control.scenario import trap_families as traps
 from numpy_ref import corners
 from numpy_ref.neighbours import neighbour_pairs
@@ -224,7 +224,7 @@ def _compiled_corners(
     oc: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     b = bodies
-    return contacts.corner_contacts(
+    return corner_contacts.corner_contacts(
         body,
         b.i,
         b.j,

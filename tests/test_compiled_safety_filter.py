@@ -13,8 +13,8 @@ from scipy.optimize import linprog
 
 from formation_control.model import DEFAULT, RobotParams
 from formation_control.rules import closest_feasible as safety_kernels
+from formation_control.rules import row_sets, safety_lp
 from formation_control.rules import safety_filter as sf
-from formation_control.rules import safety_lp
 from numpy_ref import safety
 
 PROP = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -57,7 +57,7 @@ def test_lp_tolerance_is_below_the_qp_s() -> None:
 
 def test_row_excess_hand() -> None:
     # 1 * 0.3 + 2 * 0.1 - 0.4 = 0.1
-    assert sf.row_excess(1.0, 2.0, 0.4, 0.3, 0.1) == pytest.approx(0.1, abs=1e-15)
+    assert row_sets.row_excess(1.0, 2.0, 0.4, 0.3, 0.1) == pytest.approx(0.1, abs=1e-15)
 
 
 def test_unit_row_hand_and_zero_row() -> None:
@@ -450,17 +450,17 @@ def test_mark_governed_and_join_rows_hand_values() -> None:
     a = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
     b = np.array([0.1, 0.5, 0.2])
     gov = np.zeros(3, np.bool_)
-    sf.mark_governed(who[:1], a[:1], b[:1], np.array([0.1, 0.0, 0.0]), np.zeros(3), gov)
+    row_sets.mark_governed(who[:1], a[:1], b[:1], np.array([0.1, 0.0, 0.0]), np.zeros(3), gov)
     assert not gov.any()
-    sf.mark_governed(who, a, b, np.array([0.1, 0.0, 0.0]), np.array([0.2, 0.6, 0.0]), gov)
+    row_sets.mark_governed(who, a, b, np.array([0.1, 0.0, 0.0]), np.array([0.2, 0.6, 0.0]), gov)
     assert gov.tolist() == [True, True, False]
-    w, aa, bb = sf.join_rows(who[:2], a[:2], b[:2], who[2:], a[2:], b[2:])
+    w, aa, bb = row_sets.join_rows(who[:2], a[:2], b[:2], who[2:], a[2:], b[2:])
     assert w.tolist() == [0, 1, 0] and (aa == a).all() and (bb == b).all()
-    assert sf.join_rows(who, a, b, I0, A0, B0)[0] is who
+    assert row_sets.join_rows(who, a, b, I0, A0, B0)[0] is who
     # the rows of robot 0 only, in order
-    w, aa, bb = sf.rows_of(who, a, b, np.array([True, False, False]))
+    w, aa, bb = row_sets.rows_of(who, a, b, np.array([True, False, False]))
     assert w.tolist() == [0, 0] and (aa == a[[0, 2]]).all() and (bb == b[[0, 2]]).all()
-    assert sf.rows_of(who, a, b, np.zeros(3, np.bool_))[0].shape == (0,)
+    assert row_sets.rows_of(who, a, b, np.zeros(3, np.bool_))[0].shape == (0,)
 
 
 def _orca_crowd(seed: int, n: int = 60) -> tuple:
@@ -489,7 +489,7 @@ def test_reciprocal_governing_gives_the_filter_the_same_decision(seed: int) -> N
     args, v, w, hard = _orca_crowd(seed)
     full = orca.reciprocal(*args)
     want = hard.copy()
-    sf.mark_governed(*full, v, w, want)
+    row_sets.mark_governed(*full, v, w, want)
     gov = hard.copy()
     got = orca.reciprocal_governing(*args, v, w, gov)
     # the robots governed: those already marked and those an ORCA row governs

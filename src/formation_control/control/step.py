@@ -36,11 +36,12 @@ from formation_control.laws.neighbours import neighbour_forces, rest_lengths
 from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.laws.resultant import resultant
 from formation_control.rules.contact import contact_force
-from formation_control.rules.contacts import (
-    body_pairs,
-    corner_contacts,
-    obstacle_clearance,
-    rect_vertices,
+from formation_control.rules.contacts import body_pairs, obstacle_clearance, rect_vertices
+from formation_control.rules.corner_contacts import (
+    axle_reach,
+    obstacle_corners,
+    pair_corners,
+    quiet_pairs,
 )
 from formation_control.rules.detours import detour_targets
 from formation_control.rules.escape import escape
@@ -51,12 +52,8 @@ from formation_control.rules.openings import DETOUR, relax_openings, squeeze_res
 from formation_control.rules.orca import reciprocal_governing
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
-from formation_control.rules.safety_filter import (
-    filter_command,
-    join_rows,
-    mark_governed,
-    rows_of,
-)
+from formation_control.rules.row_sets import join_rows, mark_governed, rows_of
+from formation_control.rules.safety_filter import filter_command
 from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
 from formation_control.rules.separation import separation_rows
 from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
@@ -370,22 +367,33 @@ def command(
     left, right, v, omega = wheel_command(v_new, w_new, mem_left, mem_right, *limits)
     governed = np.zeros(n, np.bool_)
     if s.governor:
-        ni, nj, nclear, nnormal, npi, npj, ewho, eclear, enormal, epoint = corner_contacts(
-            body, bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, s.radius, s.corner_reach
+        # The filter reads only governed robots' rows, so it decides as with all rows when
+        # it gets theirs alone (rows_of); corners are measured first only for the pairs
+        # whose corner rows can govern (quiet_pairs), the ORCA rows are only tested
+        # (reciprocal_governing), and the governed robots' rows are made once they are known.
+        accel = 0.5 * s.accel_max
+        reach = axle_reach(xy, heading, body, s.radius, s.lever_arm)
+        loud = ~quiet_pairs(
+            bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
+            s.separation_depth,
+        )  # fmt: skip
+        ni, nj, nclear, nnormal, npi, npj = pair_corners(
+            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach,
+            np.ones_like(loud), loud,
+        )  # fmt: skip
+        ewho, eclear, enormal, epoint = obstacle_corners(
+            body, verts, radius, oc, s.radius, s.corner_reach
         )
         oc_f = oc
         if s.pin_speed != 0.0:
             oc_f, eclear = filter_clearance(
                 oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
             )
+        obstacle_rows = (oc_f, on, opa, accel, s.governor_margin, s.governor_margin_obstacle)
         who, rows, bounds = constraints(
-            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
-            0.5 * s.accel_max, s.governor_margin, s.governor_margin_obstacle, s.dt,
-            s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
+            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
+            s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
         )  # fmt: skip
-        # The robots the filter governs are known before the rows are handed to it, and
-        # only theirs are (rows_of; the ORCA rows not even stored, reciprocal_governing):
-        # the filter reads only governed robots' rows, so it decides as with all rows.
         mark_governed(who, rows, bounds, v, omega, governed)
         c_who, c_a, c_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
         if s.crowd_speed > 0:
@@ -395,7 +403,7 @@ def command(
             )  # fmt: skip
             mark_governed(c_who, c_a, c_b, v, omega, governed)
         sep_who, sep_a, sep_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-        if s.separation_depth > 0.0:
+        if s.separation_depth > 0.0:  # quiet pairs have no corner closer than the depth
             sep_who, sep_a, sep_b = separation_rows(
                 xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
                 s.separation_depth, s.separation_rate, sep_who, sep_a, sep_b,
@@ -407,6 +415,14 @@ def command(
             v, omega, governed,
         )  # fmt: skip
         soft_who, soft_a, soft_b = join_rows(soft_who, soft_a, soft_b, sep_who, sep_a, sep_b)
+        near = governed[bi] | governed[bj]  # the governed robots' pairs, all their corners
+        ni, nj, nclear, nnormal, npi, npj = pair_corners(
+            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, near, near
+        )
+        who, rows, bounds = constraints(
+            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
+            s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
+        )  # fmt: skip
         who, rows, bounds = join_rows(
             *rows_of(who, rows, bounds, governed), *rows_of(c_who, c_a, c_b, governed)
         )

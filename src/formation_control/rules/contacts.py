@@ -1,17 +1,18 @@
 """Contacts, compiled: footprints, body-to-obstacle and body-to-body clearances, and the
-corner contacts of the safety filter.
+corner contacts of one pair for the safety filter.
 
 The per-tick geometry of the default controller (``FleetController`` in
 tests/reference_controller.py), one small pure numba function per rule and one
 fleet-level function per numpy function it mirrors:
 
-=======================  ==========================================================
-``rect_vertices``        ``geometry.rect_vertices``: footprints (N, 4, 2)
-``obstacle_clearance``   ``controller.obstacle_clearance``: (N, K) body clearances
-``body_pairs``           ``FleetController._body_pairs``: neighbour pairs' clearances
-``corner_contacts``      ``FleetController._corner_contacts`` with
-                         ``corners.point_polygon`` and ``corners.pair_corner_contacts``
-=======================  ==========================================================
+========================  ========================================================
+``rect_vertices``         ``geometry.rect_vertices``: footprints (N, 4, 2)
+``obstacle_clearance``    ``controller.obstacle_clearance``: (N, K) body clearances
+``body_pairs``            ``FleetController._body_pairs``: neighbour pairs' clearances
+``near_corner_contacts``  ``corners.pair_corner_contacts`` of one pair, the close ones
+========================  ========================================================
+
+The fleet-level corner contacts are in :mod:`formation_control.rules.corner_contacts`.
 
 Clearances of rounded convex polygons run the compiled distance of
 :mod:`formation_control.geometry.kernels` (``clearance_row``, the row kernel behind
@@ -36,7 +37,6 @@ Index = NDArray[np.intp]
 __all__ = [
     "body_pairs",
     "corner_contact",
-    "corner_contacts",
     "enclosing_disc",
     "near_corner_contacts",
     "obstacle_clearance",
@@ -323,121 +323,3 @@ def near_corner_contacts(
             if out[count, 0] < reach:
                 count += 1
     return count
-
-
-@njit(cache=True, error_model="numpy")
-def corner_contacts(
-    body: Array,
-    bi: Index,
-    bj: Index,
-    bclear: Array,
-    bnormal: Array,
-    bpoint_i: Array,
-    bpoint_j: Array,
-    verts: Array,
-    radius: Array,
-    oc: Array,
-    body_radius: float,
-    corner_reach: float,
-) -> tuple[Index, Index, Array, Array, Array, Array, Index, Array, Array, Array]:
-    """The body pairs plus one contact for every corner within ``corner_reach`` (m) of
-    another body, robots and obstacles, for the safety filter, as
-    ``FleetController._corner_contacts``.
-
-    body (N, 4, 2) footprint cores rounded by ``body_radius``; bi .. bpoint_j the body
-    pairs (M,) / (M, 2) of :func:`body_pairs`; verts (K, V, 2), radius (K,) the
-    obstacles; oc (N, K) the body-to-obstacle clearances of :func:`obstacle_clearance`.
-
-    Returns the extended pairs (i, j, clear, normal, point_i, point_j): the M pairs, then
-    for each pair with clear < corner_reach (in order) its 8 corner contacts
-    (:func:`pair_corner_contacts`) closer than corner_reach; and the obstacle corner
-    contacts (who (C,), clear (C,), normal (C, 2) from the obstacle, point (C, 2) on the
-    robot's rounded surface): for each (robot, obstacle) with oc < corner_reach in
-    row-major order, the robot's 4 corners against the obstacle grown by body_radius,
-    kept where closer than corner_reach.
-    """
-    m = bi.shape[0]
-    cap = 8
-    for r in range(m):  # room for 4 contacts a close pair (3.5 in a dense crowd)
-        cap += 4 if bclear[r] < corner_reach else 0
-    buf = np.empty((cap, 7))  # the corner contacts kept, in order, and their pair
-    pair = np.empty(cap, np.intp)
-    one = np.empty((8, 7))
-    extra = 0
-    for r in range(m):
-        if not bclear[r] < corner_reach:
-            continue
-        got = near_corner_contacts(body[bi[r]], body[bj[r]], body_radius, corner_reach, one)
-        if extra + got > cap:
-            cap = 2 * (extra + got)
-            buf2 = np.empty((cap, 7))
-            pair2 = np.empty(cap, np.intp)
-            buf2[:extra] = buf[:extra]
-            pair2[:extra] = pair[:extra]
-            buf, pair = buf2, pair2
-        buf[extra : extra + got] = one[:got]
-        pair[extra : extra + got] = r
-        extra += got
-    tot = m + extra
-    ci = np.empty(tot, dtype=np.intp)
-    cj = np.empty(tot, dtype=np.intp)
-    clear = np.empty(tot)
-    normal = np.empty((tot, 2))
-    pi = np.empty((tot, 2))
-    pj = np.empty((tot, 2))
-    ci[:m] = bi
-    cj[:m] = bj
-    clear[:m] = bclear
-    normal[:m] = bnormal
-    pi[:m] = bpoint_i
-    pj[:m] = bpoint_j
-    for c in range(extra):
-        w, r = m + c, pair[c]
-        ci[w] = bi[r]
-        cj[w] = bj[r]
-        clear[w] = buf[c, 0]
-        normal[w, 0] = buf[c, 1]
-        normal[w, 1] = buf[c, 2]
-        pi[w, 0] = buf[c, 3]
-        pi[w, 1] = buf[c, 4]
-        pj[w, 0] = buf[c, 5]
-        pj[w, 1] = buf[c, 6]
-
-    n, k = oc.shape[0], oc.shape[1]
-    cnt = 0
-    for a in range(n):
-        for o in range(k):
-            if oc[a, o] < corner_reach:
-                cnt += 1
-    owho = np.empty(cnt * 4, dtype=np.intp)
-    obuf = np.empty((cnt * 4, 5))
-    keep = 0
-    for a in range(n):
-        for o in range(k):
-            if not oc[a, o] < corner_reach:
-                continue
-            grown = radius[o] + body_radius
-            for q in range(4):
-                cx = body[a, q, 0]
-                cy = body[a, q, 1]
-                d, nx, ny, _, _ = point_polygon(cx, cy, verts[o], grown)
-                if d < corner_reach:
-                    owho[keep] = a
-                    obuf[keep, 0] = d
-                    obuf[keep, 1] = nx
-                    obuf[keep, 2] = ny
-                    obuf[keep, 3] = cx - body_radius * nx  # on the robot's rounded surface
-                    obuf[keep, 4] = cy - body_radius * ny
-                    keep += 1
-    return (
-        ci,
-        cj,
-        clear,
-        normal,
-        pi,
-        pj,
-        owho[:keep].copy(),
-        obuf[:keep, 0].copy(),
-        obuf[:keep, 1:3].copy(),
-        obuf[:keep, 3:5].copy(),
-    )

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.safety_filter import GOVERN_TOL, row_excess
+from formation_control.rules.row_sets import GOVERN_TOL, row_excess
 from formation_control.rules.safety_qp import by_robot, tightest
 
 Array = NDArray[np.float64]

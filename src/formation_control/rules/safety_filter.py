@@ -2,7 +2,7 @@
 stepped slack ladder.
 
 A robot whose wheel-limited command breaks one of its rows (safety rows from
-:mod:`.safety_rows`, soft rows from :mod:`.orca`) by more than GOVERN_TOL is governed:
+:mod:`.safety_rows`, soft rows from :mod:`.orca`) by more than ``row_sets.GOVERN_TOL`` is governed:
 it gets the command closest to its request u = (v, half_diagonal omega) (both m/s at the
 corners) among those that meet
 
@@ -48,6 +48,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.rules.closest_feasible import closest_feasible_rows
+from formation_control.rules.row_sets import mark_governed
 from formation_control.rules.safety_lp import min_max_violation
 from formation_control.rules.safety_qp import (
     by_robot,
@@ -61,8 +62,6 @@ Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 Mask = NDArray[np.bool_]
 
-GOVERN_TOL = 1e-9
-"""A row broken by more than this (in its own units) governs the robot (numpy's test)."""
 SOFT_TOL = 1e-9
 """m/s: the soft rows are loosened by t* + SOFT_TOL in the second QP, so that the LP's
 round-off (1e-15) never leaves it without a command; the command returned breaks no soft
@@ -94,61 +93,6 @@ def held_turn_cap(box_a: Array, box_b: Array, soft_turn_max: float) -> float:
     lo = (-box_b[3] - box_b[0]) / base  # slowest right wheel minus fastest left
     hi = (box_b[2] + box_b[1]) / base  # fastest right wheel minus slowest left
     return max(soft_turn_max, abs(0.5 * (lo + hi)) + CAP_ROOM)
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def row_excess(a0: float, a1: float, b: float, v: float, omega: float) -> float:
-    """By how much the command (v m/s, omega rad/s) breaks the row a . (v, omega) <= b,
-    in the row's units (numpy's governed test: > GOVERN_TOL governs)."""
-    return a0 * v + a1 * omega - b
-
-
-@njit(cache=True, error_model="numpy")
-def mark_governed(who: Index, a: Array, b: Array, v: Array, omega: Array, governed: Mask) -> None:
-    """The governed test of the safety filter over rows who (R,), a (R, 2), b (R,):
-    sets governed[who[k]] (governed (N,) bool, in place) where the command (v, omega)
-    (N,) m/s, rad/s of robot who[k] breaks row k by more than GOVERN_TOL
-    (:func:`row_excess`)."""
-    for k in range(who.shape[0]):
-        i = who[k]
-        if row_excess(a[k, 0], a[k, 1], b[k], v[i], omega[i]) > GOVERN_TOL:
-            governed[i] = True
-
-
-@njit(cache=True, error_model="numpy")
-def join_rows(
-    who: Index, a: Array, b: Array, who2: Index, a2: Array, b2: Array
-) -> tuple[Index, Array, Array]:
-    """Rows who (R,), a (R, 2), b (R,) followed by who2 (R2,), a2 (R2, 2), b2 (R2,);
-    the first three themselves when R2 = 0."""
-    if who2.shape[0] == 0:
-        return who, a, b
-    m = who.shape[0]
-    total = m + who2.shape[0]
-    w = np.empty(total, np.intp)
-    aa = np.empty((total, 2))
-    bb = np.empty(total)
-    w[:m], aa[:m], bb[:m] = who, a, b
-    w[m:], aa[m:], bb[m:] = who2, a2, b2
-    return w, aa, bb
-
-
-@njit(cache=True, error_model="numpy")
-def rows_of(who: Index, a: Array, b: Array, mask: Mask) -> tuple[Index, Array, Array]:
-    """The rows who (R,), a (R, 2), b (R,) of the robots in ``mask`` (N,) bool, in their
-    order (the filter reads only governed robots' rows)."""
-    count = 0
-    for k in range(who.shape[0]):
-        count += 1 if mask[who[k]] else 0
-    w = np.empty(count, np.intp)
-    aa = np.empty((count, 2))
-    bb = np.empty(count)
-    row = 0
-    for k in range(who.shape[0]):
-        if mask[who[k]]:
-            w[row], aa[row, 0], aa[row, 1], bb[row] = who[k], a[k, 0], a[k, 1], b[k]
-            row += 1
-    return w, aa, bb
 
 
 @njit(cache=True, error_model="numpy")

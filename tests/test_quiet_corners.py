@@ -1,0 +1,142 @@
+"""Corner contacts measured only where they can govern (rules.corner_contacts): the axle
+reach, the quiet-pair bound by hand and against every corner row of random crowds, and
+the masked pair list."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from formation_control.control.pairs import neighbour_pairs
+from formation_control.model import DEFAULT, RobotParams
+from formation_control.rules import contacts, safety_rows
+from formation_control.rules import corner_contacts as cc
+from formation_control.rules.contacts import BOUND_TOL
+from formation_control.rules.row_sets import GOVERN_TOL, row_excess
+
+RB = RobotParams()  # 0.30 x 0.30 m square, accel_max 1.5 m/s^2
+LEVER = DEFAULT.dynamics.lever_arm  # 0.1 m
+ACCEL = 0.5 * RB.accel_max  # what the step passes the safety rows: 0.75 m/s^2
+MARGIN = DEFAULT.safety.robot_reserve  # 0.03 m
+DT = DEFAULT.dt  # 0.05 s
+FLOOR = DEFAULT.safety.separation_depth  # 0.02 m
+
+
+def _pair(gap: float) -> tuple:
+    """Two squares heading +x, centres 0.30 + gap apart on x: body clearance ``gap``."""
+    xy = np.array([[0.0, 0.0], [0.3 + gap, 0.0]])
+    heading = np.array([[1.0, 0.0], [1.0, 0.0]])
+    body = contacts.rect_vertices(xy, np.zeros(2), RB.length, RB.width)
+    bp = contacts.body_pairs(
+        xy, body, np.array([0]), np.array([1]), 0.0, RB.half_diagonal, 0.5, True
+    )
+    return xy, heading, body, bp
+
+
+def test_axle_reach_hand_value() -> None:
+    # axle 0.1 m behind the centre: the front corners (0.15, +-0.15) lie (0.25, 0.15) from it
+    xy, heading, body, _ = _pair(0.3)
+    reach = cc.axle_reach(xy, heading, body, 0.0, LEVER)
+    want = math.hypot(0.25, 0.15)
+    assert reach[0] == pytest.approx(want + BOUND_TOL * (1.0 + 0.1), abs=1e-15)
+    assert reach[1] == pytest.approx(want + BOUND_TOL * (1.0 + 0.5), abs=1e-15)
+    assert cc.axle_reach(xy, heading, body, 0.02, LEVER) - reach == pytest.approx([0.02, 0.02])
+
+
+@pytest.mark.parametrize(
+    ("gap", "v", "omega", "other_speed", "quiet"),
+    [
+        # at rest, 0.3 m apart: every row's b >= sqrt(0.75 (0.3 - 0.03)) = 0.45 m/s
+        (0.3, 0.44, 0.0, 0.0, True),
+        (0.3, 0.46, 0.0, 0.0, False),
+        # the other at 0.5 m/s: two ticks of closing, 0.05 m, off the room: b >= 0.4062
+        (0.3, 0.40, 0.0, 0.5, True),
+        (0.3, 0.41, 0.0, 0.5, False),
+        # turning: demand = reach 0.2915 x |omega|: 1.5 rad/s -> 0.437, 1.6 -> 0.466
+        (0.3, 0.0, 1.5, 0.0, True),
+        (0.3, 0.0, -1.6, 0.0, False),
+        # at rest but 0.01 m apart, inside the separation depth 0.02: corners may be too
+        (0.01, 0.0, 0.0, 0.0, False),
+    ],
+)
+def test_quiet_pairs_hand_values(
+    gap: float, v: float, omega: float, other_speed: float, quiet: bool
+) -> None:
+    xy, heading, body, (bi, bj, bclear, *_) = _pair(gap)
+    assert bclear[0] == pytest.approx(gap, abs=1e-12)
+    vel = np.array([[0.0, 0.0], [-other_speed, 0.0]])
+    reach = cc.axle_reach(xy, heading, body, 0.0, LEVER)
+    got = cc.quiet_pairs(
+        bi, bj, bclear, vel, np.zeros(2), np.array([v, 0.0]), np.array([omega, 0.0]), reach,
+        ACCEL, MARGIN, DT, FLOOR,
+    )  # fmt: skip
+    assert got.tolist() == [quiet]
+
+
+def _crowd(seed: int, n: int = 80) -> tuple:
+    """A random crowd of squares with velocities, turn rates and commands."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, 3.0, (n, 2))
+    theta = rng.uniform(-np.pi, np.pi, n)
+    heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    body = contacts.rect_vertices(xy, theta, RB.length, RB.width)
+    i, j = neighbour_pairs(xy, 2.1)
+    bp = contacts.body_pairs(xy, body, i, j, 0.0, RB.half_diagonal, 0.5, True)
+    vel = rng.normal(0.0, 0.1, (n, 2))
+    omega_m = rng.normal(0.0, 0.3, n)
+    v, omega = rng.normal(0.0, 0.15, n), rng.normal(0.0, 0.6, n)
+    return xy, heading, body, bp, vel, omega_m, v, omega
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_no_corner_row_of_a_quiet_pair_governs(seed: int) -> None:
+    xy, heading, body, bp, vel, omega_m, v, omega = _crowd(seed)
+    bi, bj, bclear, bnormal, bpi, bpj = bp
+    reach = cc.axle_reach(xy, heading, body, 0.0, LEVER)
+    quiet = cc.quiet_pairs(bi, bj, bclear, vel, omega_m, v, omega, reach, ACCEL, MARGIN, DT, FLOOR)
+    assert 20 < quiet.sum() < len(quiet)
+    # every row of the quiet pairs, their bodies' and all their corners', holds
+    ci, cj, clear, normal, pi, pj = cc.pair_corners(
+        body, bi, bj, bclear, bnormal, bpi, bpj, 0.0, DEFAULT.safety.corner_reach, quiet, quiet
+    )
+    assert len(ci) > quiet.sum() + 100  # corners came with them
+    n = len(xy)
+    none = np.zeros((n, 0))
+    who, a, b = safety_rows.constraints(
+        xy, heading, vel, omega_m, ci, cj, clear, normal, pi, pj, none, none[..., None]
+        .repeat(2, -1), none[..., None].repeat(2, -1), ACCEL, MARGIN, 0.06, DT, LEVER, 0.5,
+        0.5, np.zeros(0, np.intp), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)),
+    )  # fmt: skip
+    excess = np.array(
+        [row_excess(a[k, 0], a[k, 1], b[k], v[w], omega[w]) for k, w in enumerate(who)]
+    )
+    assert len(who) == 2 * (clear < 0.5).sum() and excess.max() <= GOVERN_TOL
+    assert clear.min() >= FLOOR
+    assert excess.max() > -0.2  # some quiet row comes within 0.2 m/s of governing
+
+
+def test_pair_corners_masks_keep_the_full_lists_order() -> None:
+    xy, heading, body, bp, *_ = _crowd(9)
+    bi = bp[0]
+    reach = DEFAULT.safety.corner_reach
+    every = np.ones(len(bi), np.bool_)
+    full = cc.pair_corners(body, *bp, 0.0, reach, every, every)
+    rng = np.random.default_rng(3)
+    listed = rng.random(len(bi)) < 0.5
+    cornered = listed & (rng.random(len(bi)) < 0.5)
+    got = cc.pair_corners(body, *bp, 0.0, reach, listed, cornered)
+    # the listed pairs, then the corners of the cornered ones, as in the full list (whose
+    # corner rows come pair by pair, in pair order)
+    m = len(bi)
+    owner, c = [], m
+    for r in range(m):
+        while c < len(full[0]) and (full[0][c], full[1][c]) == (bi[r], bp[1][r]):
+            owner.append(r)
+            c += 1
+    assert c == len(full[0]) and len(owner) > 10
+    keep = np.concatenate([np.flatnonzero(listed), m + np.flatnonzero(cornered[owner])])
+    for g, f in zip(got, full, strict=True):
+        assert_array_equal(g, f[keep])
