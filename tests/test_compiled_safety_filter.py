@@ -442,7 +442,7 @@ def test_min_max_violation_matches_an_exact_lp(seed: int, n_soft: int) -> None:
     assert np.all(ha @ [x, y] - hb <= 1e-10 * np.linalg.norm(ha, axis=1))
 
 
-# ------------------------------------------------- governed robots' ORCA rows only
+# ------------------------------------------------------------------ row sets
 def test_mark_governed_and_join_rows_hand_values() -> None:
     # rows of robots 0, 1, 0: v <= 0.1, omega <= 0.5, v + omega <= 0.2; commands (0.1, 0.2)
     # and (0, 0.6): row 0 met exactly (excess 0), row 1 broken by 0.1, row 2 by 0.1
@@ -461,76 +461,3 @@ def test_mark_governed_and_join_rows_hand_values() -> None:
     w, aa, bb = row_sets.rows_of(who, a, b, np.array([True, False, False]))
     assert w.tolist() == [0, 0] and (aa == a[[0, 2]]).all() and (bb == b[[0, 2]]).all()
     assert row_sets.rows_of(who, a, b, np.zeros(3, np.bool_))[0].shape == (0,)
-
-
-def _orca_crowd(seed: int, n: int = 60) -> tuple:
-    """A random crowd of 20 formations of 3 and its ORCA arguments (as the step passes
-    them), with wheel-limited commands and a random half of the robots pre-governed."""
-    from formation_control.control.pairs import neighbour_pairs
-
-    rng = np.random.default_rng(seed)
-    xy = rng.uniform(0.0, 4.0, (n, 2))
-    vel = rng.uniform(-0.3, 0.3, (n, 2))
-    th = rng.uniform(-np.pi, np.pi, n)
-    heading = np.stack([np.cos(th), np.sin(th)], axis=1)
-    i, j = neighbour_pairs(xy, 2.1)
-    group = np.repeat(np.arange(n // 3), 3).astype(np.intp)
-    rp = DEFAULT.reciprocal
-    args = (xy, vel, heading, i, j, xy + rng.normal(0.0, 0.05, (n, 2)), group)
-    args += (rp.horizon, DEFAULT.dynamics.lever_arm, HD, rp.astray, rp.neighbours, rp.margin)
-    v, w = rng.uniform(-0.2, 0.2, n), rng.uniform(-1.0, 1.0, n)
-    return args, v, w, rng.random(n) < 0.2
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_reciprocal_governing_gives_the_filter_the_same_decision(seed: int) -> None:
-    from formation_control.rules import orca
-
-    args, v, w, hard = _orca_crowd(seed)
-    full = orca.reciprocal(*args)
-    want = hard.copy()
-    row_sets.mark_governed(*full, v, w, want)
-    gov = hard.copy()
-    got = orca.reciprocal_governing(*args, v, w, gov)
-    # the robots governed: those already marked and those an ORCA row governs
-    assert (gov == want).all() and 0 < want.sum() < len(want)
-    # every governed robot's rows, bit for bit and in order; no row of a pair without one
-    for r in np.flatnonzero(want):
-        assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
-        assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
-    assert want[got[0]].sum() == want[full[0]].sum() < len(full[0])
-    assert got[0].shape[0] < full[0].shape[0]
-    # and the filter's command (with the pre-governed robots' rows as safety rows)
-    n = len(v)
-    hw = np.flatnonzero(hard).astype(np.intp)
-    ha, hb = np.tile([[1.0, 0.0]], (len(hw), 1)), v[hw] - 0.05  # v <= v - 0.05: broken
-    ba, bb = safety.wheel_box(v, w, 0.5, 0.5, 2.0, RB.wheel_base, DT)
-    req = (v, w, v, w, hw, ha, hb, ba, bb, HD)
-    one_ = sf.filter_command(*req, *full, *LIMITS)
-    two = sf.filter_command(*req, *got, *LIMITS)
-    for x, y in zip(one_, two, strict=True):
-        assert (x == y).all()
-    assert one_[2].sum() == want.sum() and n == len(one_[0])
-
-
-def test_reciprocal_governing_writes_no_row_when_nobody_is_governed() -> None:
-    from formation_control.rules import orca
-
-    # robots at rest, apart, commanded to stay at rest: standing still is outside every
-    # velocity obstacle, so no ORCA row is broken and none is written
-    args, _, _, _ = _orca_crowd(5)
-    n = args[0].shape[0]
-    args = (args[0], np.zeros((n, 2)), *args[2:])
-    full = orca.reciprocal(*args)
-    z = np.zeros(n)
-    gov = np.zeros(n, np.bool_)
-    got = orca.reciprocal_governing(*args, z, z, gov)
-    assert full[0].shape[0] > 100 and got[0].shape[0] == 0 and not gov.any()
-    # one robot governed by its safety rows: the rows of its pairs, its own as they were
-    r = int(full[0][0])
-    gov[r] = True
-    got = orca.reciprocal_governing(*args, z, z, gov)
-    assert gov.sum() == 1 and 0 < got[0].shape[0] < full[0].shape[0]
-    assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
-    assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
-    assert (got[0] == r).sum() * 2 == got[0].shape[0]

@@ -49,7 +49,8 @@ from formation_control.rules.estimator import blend_pose
 from formation_control.rules.exchange import reassign
 from formation_control.rules.knot import backoff
 from formation_control.rules.openings import DETOUR, relax_openings, squeeze_rest, toward_sides
-from formation_control.rules.orca import reciprocal_governing
+from formation_control.rules.orca import centre_velocity
+from formation_control.rules.orca_governing import reciprocal_governing
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
 from formation_control.rules.row_sets import join_rows, mark_governed, rows_of
@@ -74,14 +75,12 @@ def _headings(theta: Array) -> Array:
 
 @njit(cache=True, error_model="numpy")
 def _body_velocity(heading: Array, v: Array, omega: Array, lever: float) -> Array:
-    """(N, 2) velocity of the body centre, m/s: v h + l omega J h (the centre of mass
-    sits ``lever`` m ahead of the axle; the paper's v_ir is this point's velocity)."""
+    """(N, 2) velocity of the body centre, m/s (:func:`~formation_control.rules.orca.
+    centre_velocity` of each robot's heading (N, 2), v (N,) m/s and omega (N,) rad/s)."""
     n = v.shape[0]
     out = np.empty((n, 2))
     for r in range(n):
-        w = lever * omega[r]
-        out[r, 0] = v[r] * heading[r, 0] - w * heading[r, 1]
-        out[r, 1] = v[r] * heading[r, 1] + w * heading[r, 0]
+        out[r, 0], out[r, 1] = centre_velocity(heading[r, 0], heading[r, 1], v[r], omega[r], lever)
     return out
 
 

@@ -17,7 +17,6 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.row_sets import GOVERN_TOL, row_excess
 from formation_control.rules.safety_qp import by_robot, tightest
 
 Array = NDArray[np.float64]
@@ -41,7 +40,7 @@ def orca_half_change(
     h = u / 2, normal = u / |u| out of the cone. Pairs must be apart (|p| > R); |w| and
     |p|^2 are floored at 1e-12 and 1e-24 as in numpy, so nothing is NaN when they vanish.
     Robot j's share is exactly (-h, -normal): every operation below is odd in (p, v_rel)
-    under round-to-nearest, so :func:`_pair_rows` computes it once for both."""
+    under round-to-nearest, so :func:`kept_pair_rows` computes it once for both."""
     inv_t = 1.0 / horizon
     dist_sq = px * px + py * py
     r_sq = radius * radius
@@ -86,6 +85,17 @@ def orca_half_plane(
     (vx, vy) = v_i m/s). Returns (point_x, point_y, normal_x, normal_y)."""
     hx, hy, nx, ny = orca_half_change(px, py, rvx, rvy, radius, horizon)
     return vx + hx, vy + hy, nx, ny
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def centre_velocity(
+    hx: float, hy: float, v: float, omega: float, lever: float
+) -> tuple[float, float]:
+    """Velocity (m/s) of the body centre, ``lever`` (m) ahead of the axle along the unit
+    heading (hx, hy), of a robot driving at v m/s and turning at omega rad/s:
+    V = v h + lever omega J h, J h = (-hy, hx) (the paper's v_ir is this point's)."""
+    w = lever * omega
+    return v * hx - w * hy, v * hy + w * hx
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -215,7 +225,7 @@ def apart(xy: Array, me: int, other: int, radius: float) -> bool:
 
 
 @njit(cache=True, error_model="numpy")
-def _pair_rows(
+def kept_pair_rows(
     xy: Array,
     vel: Array,
     heading: Array,
@@ -271,26 +281,18 @@ def reciprocal_rows(
     Rows in numpy's order: the apart pairs for i (relative position x_j - x_i), then for
     j (its negation). Returns (who (R,) intp, a (R, 2), b (R,) m/s), R = 2 x apart pairs."""
     keep = np.ones(i.shape[0], np.bool_)
-    return _pair_rows(xy, vel, heading, i, j, keep, radius, horizon, lever)
+    return kept_pair_rows(xy, vel, heading, i, j, keep, radius, horizon, lever)
 
 
 @njit(cache=True, error_model="numpy")
-def reciprocal_pairs(
-    xy: Array,
-    i: Index,
-    j: Index,
-    slot_xy: Array,
-    group: Index,
-    astray: float,
-    nearest: int,
-) -> tuple[Index, Index, NDArray[np.bool_]]:
+def met_pairs(
+    xy: Array, i: Index, j: Index, slot_xy: Array, group: Index, astray: float
+) -> tuple[Index, Index, Array]:
     """The pairs whose ORCA rows a robot meets (``FleetController._reciprocal``'s
     selection): of the neighbour pairs i, j (K,) those whose robots belong to different
     formations (group (N,)) or of which either robot is more than ``astray`` (m) from
-    its slot (slot_xy (N, 2) m), in pair order, as (mi, mj) (M,); keep (M,) marks those
-    among the ``nearest`` by centre distance (xy (N, 2) m) of either end, ranked as numpy
-    does: once among the pairs sharing their i, once among those sharing their j
-    (np.lexsort, ties by pair order)."""
+    its slot (slot_xy (N, 2) m), in pair order: (mi, mj) (M,) and their centre distances
+    d (M,) m (xy (N, 2) m)."""
     n = xy.shape[0]
     away = np.empty(n, np.bool_)
     for r in range(n):
@@ -308,11 +310,28 @@ def reciprocal_pairs(
             dy = xy[j[k], 1] - xy[i[k], 1]
             d[n_met] = math.sqrt(dx * dx + dy * dy)
             n_met += 1
-    mi, mj, d = mi[:n_met], mj[:n_met], d[:n_met]
-    keep = np.zeros(n_met, np.bool_)
-    if n_met > 0:
-        _rank_keep(mi, d, n, nearest, keep)
-        _rank_keep(mj, d, n, nearest, keep)
+    return mi[:n_met], mj[:n_met], d[:n_met]
+
+
+@njit(cache=True, error_model="numpy")
+def reciprocal_pairs(
+    xy: Array,
+    i: Index,
+    j: Index,
+    slot_xy: Array,
+    group: Index,
+    astray: float,
+    nearest: int,
+) -> tuple[Index, Index, NDArray[np.bool_]]:
+    """The pairs met (:func:`met_pairs`: (mi, mj) (M,)) and keep (M,): those among the
+    ``nearest`` by centre distance of either end, ranked as numpy does: once among the
+    pairs sharing their i, once among those sharing their j (np.lexsort, ties by pair
+    order)."""
+    mi, mj, d = met_pairs(xy, i, j, slot_xy, group, astray)
+    keep = np.zeros(mi.shape[0], np.bool_)
+    if mi.shape[0] > 0:
+        _rank_keep(mi, d, xy.shape[0], nearest, keep)
+        _rank_keep(mj, d, xy.shape[0], nearest, keep)
     return mi, mj, keep
 
 
@@ -355,52 +374,4 @@ def reciprocal(
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
     mi, mj, keep = reciprocal_pairs(xy, i, j, slot_xy, group, astray, nearest)
     radius = disc_radius(half_diagonal, margin)
-    return _pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
-
-
-@njit(cache=True, error_model="numpy")
-def reciprocal_governing(
-    xy: Array,
-    vel: Array,
-    heading: Array,
-    i: Index,
-    j: Index,
-    slot_xy: Array,
-    group: Index,
-    horizon: float,
-    lever: float,
-    half_diagonal: float,
-    astray: float,
-    nearest: int,
-    margin: float,
-    v: Array,
-    omega: Array,
-    governed: NDArray[np.bool_],
-) -> tuple[Index, Array, Array]:
-    """:func:`reciprocal`'s rows, only those the safety filter reads (its arguments, and
-    the wheel-limited command v, omega (N,) m/s, rad/s).
-
-    First every row is made and tested, not stored: a robot whose command breaks one
-    of its rows is marked in governed (N,) bool (in place; :func:`~formation_control.
-    rules.safety_filter.mark_governed`'s test; the robots already marked, by their
-    safety rows, stay marked). Then the rows of the pairs with a governed end are
-    returned, each robot's rows in :func:`reciprocal`'s order. The filter reads only
-    governed robots' rows, and finds no governed robot here that this pass missed, so
-    its command is the one :func:`reciprocal`'s rows give; in a crowd where few robots
-    are governed, few of the rows are written."""
-    if horizon == 0.0 or i.shape[0] == 0:
-        return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    mi, mj, keep = reciprocal_pairs(xy, i, j, slot_xy, group, astray, nearest)
-    radius = disc_radius(half_diagonal, margin)
-    for k in range(mi.shape[0]):
-        me, other = mi[k], mj[k]
-        if not (keep[k] and apart(xy, me, other, radius)):
-            continue
-        a0, a1, b, c0, c1, d = pair_rows_of(xy, vel, heading, me, other, radius, horizon, lever)
-        if row_excess(a0, a1, b, v[me], omega[me]) > GOVERN_TOL:
-            governed[me] = True
-        if row_excess(c0, c1, d, v[other], omega[other]) > GOVERN_TOL:
-            governed[other] = True
-    for k in range(mi.shape[0]):
-        keep[k] = keep[k] and (governed[mi[k]] or governed[mj[k]])
-    return _pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
+    return kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
