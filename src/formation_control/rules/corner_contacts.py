@@ -195,10 +195,10 @@ def axle_reach(xy: Array, heading: Array, body: Array, body_radius: float, lever
     for r in range(n):
         ax = xy[r, 0] - lever * heading[r, 0]
         ay = xy[r, 1] - lever * heading[r, 1]
-        far = 0.0
+        far2 = 0.0
         for q in range(nv):
-            far = max(far, math.hypot(body[r, q, 0] - ax, body[r, q, 1] - ay))
-        out[r] = far + body_radius + BOUND_TOL * (1.0 + abs(ax) + abs(ay))
+            far2 = max(far2, (body[r, q, 0] - ax) ** 2 + (body[r, q, 1] - ay) ** 2)
+        out[r] = math.sqrt(far2) + body_radius + BOUND_TOL * (1.0 + abs(ax) + abs(ay))
     return out
 
 
@@ -231,19 +231,25 @@ def quiet_pairs(
     accel / 2, 2 dt closing bound) - QUIET_TOL; a pair is quiet when that holds for both
     robots and bclear >= floor + QUIET_TOL (every corner contact at or beyond floor).
     ``accel`` m/s^2 and ``margin`` m are those the safety rows take."""
+    n = v.shape[0]
+    own = np.empty(n)  # |vel|: how fast a robot's contact point closes, at most
+    theirs = np.empty(n)  # ... and how fast another's, spin included
+    demand = np.empty(n)  # the command's largest |a . (v, omega)|, plus the margin
+    for r in range(n):
+        own[r] = math.sqrt(vel[r, 0] ** 2 + vel[r, 1] ** 2) * (1.0 + QUIET_TOL)
+        theirs[r] = own[r] + abs(omega_m[r]) * reach[r]
+        demand[r] = abs(v[r]) + reach[r] * abs(omega[r]) + 2.0 * QUIET_TOL
     m = bi.shape[0]
     quiet = np.empty(m, np.bool_)
     for k in range(m):
         c = bclear[k]
+        a, b = bi[k], bj[k]
         ok = c >= floor + QUIET_TOL
-        for side in range(2):
-            if not ok:
-                break
-            me, other = (bi[k], bj[k]) if side == 0 else (bj[k], bi[k])
-            own = math.hypot(vel[me, 0], vel[me, 1])
-            theirs = math.hypot(vel[other, 0], vel[other, 1]) + abs(omega_m[other]) * reach[other]
-            low = cap_speed(c - QUIET_TOL, margin, 0.5 * accel, 2.0 * dt * (theirs + own))
-            demand = abs(v[me]) + reach[me] * abs(omega[me])
-            ok = demand + QUIET_TOL <= low - QUIET_TOL
+        if ok:
+            low = cap_speed(c - QUIET_TOL, margin, 0.5 * accel, 2.0 * dt * (theirs[b] + own[a]))
+            ok = demand[a] <= low
+        if ok:
+            low = cap_speed(c - QUIET_TOL, margin, 0.5 * accel, 2.0 * dt * (theirs[a] + own[b]))
+            ok = demand[b] <= low
         quiet[k] = ok
     return quiet

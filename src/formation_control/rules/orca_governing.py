@@ -33,7 +33,7 @@ from formation_control.rules.orca import (
     pair_rows_of,
 )
 from formation_control.rules.row_sets import GOVERN_TOL, row_excess
-from formation_control.rules.safety_qp import by_robot
+from formation_control.rules.safety_qp import by_robot_of
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
@@ -58,7 +58,8 @@ def orca_quiet(
     speed_other outside it. ORCA's line then runs |u| / 2 >= g / 2 from v_me on the side
     away from v_me (RVO2's u, the smallest change out of the obstacle), so a command
     whose velocity moves less than that keeps to the line: quiet when
-    drift + QUIET_TOL <= g / 2 - QUIET_TOL."""
+    drift + QUIET_TOL <= g / 2 - QUIET_TOL. The test is the same for both robots of a
+    pair given the larger drift."""
     gap = (d - radius) / horizon - speed_me - speed_other
     return drift + QUIET_TOL <= 0.5 * gap - QUIET_TOL
 
@@ -113,7 +114,8 @@ def kept(
     (:func:`~formation_control.rules.orca.reciprocal_pairs`' keep, pair by pair): ranked
     by d (M,) m among the pairs sharing its i (mi ascending: the run start_i[mi[k]] ..
     start_i[mi[k] + 1] - 1 of :func:`run_starts`) or among those sharing its j
-    (``safety_qp.by_robot(mj)``: start_j, order_j)."""
+    (``safety_qp.by_robot_of(mj, n, ends)`` with its j among ``ends``: start_j,
+    order_j)."""
     a, b = mi[k], mj[k]
     if _rank_below(k, start_i[a], start_i[a + 1], order_j, True, d, nearest):
         return True
@@ -171,17 +173,21 @@ def reciprocal_governing(
     for r in range(n):
         speed[r] = math.hypot(vel[r, 0], vel[r, 1])
     drift = command_drift(heading, vel, v, omega, lever)
-    start_i = run_starts(mi, n)
-    start_j, order_j = by_robot(mj, n)
+    loud = np.empty(m, np.bool_)  # the pairs not quiet: their rows are looked at
+    ends = np.zeros(n, np.bool_)  # the j ends whose groups are ranked
     for k in range(m):
         me, other = mi[k], mj[k]
-        if orca_quiet(d[k], radius, horizon, speed[me], speed[other], drift[me]) and orca_quiet(
-            d[k], radius, horizon, speed[other], speed[me], drift[other]
-        ):
+        worst = max(drift[me], drift[other])
+        loud[k] = not orca_quiet(d[k], radius, horizon, speed[me], speed[other], worst)
+        if loud[k]:
+            ends[other] = True
+    start_i = run_starts(mi, n)
+    start_j, order_j = by_robot_of(mj, n, ends)
+    for k in range(m):
+        me, other = mi[k], mj[k]
+        if not (loud[k] and apart(xy, me, other, radius)):
             continue
-        if not (
-            kept(k, mi, mj, d, start_i, start_j, order_j, nearest) and apart(xy, me, other, radius)
-        ):
+        if not kept(k, mi, mj, d, start_i, start_j, order_j, nearest):
             continue
         a0, a1, b, c0, c1, e = pair_rows_of(xy, vel, heading, me, other, radius, horizon, lever)
         if row_excess(a0, a1, b, v[me], omega[me]) > GOVERN_TOL:
@@ -189,7 +195,17 @@ def reciprocal_governing(
         if row_excess(c0, c1, e, v[other], omega[other]) > GOVERN_TOL:
             governed[other] = True
     keep = np.zeros(m, np.bool_)
+    any_kept = False
     for k in range(m):
-        if governed[mi[k]] or governed[mj[k]]:
-            keep[k] = kept(k, mi, mj, d, start_i, start_j, order_j, nearest)
+        keep[k] = governed[mi[k]] or governed[mj[k]]
+        any_kept = any_kept or keep[k]
+    if any_kept:
+        ends[:] = False
+        for k in range(m):
+            if keep[k]:
+                ends[mj[k]] = True
+        start_j, order_j = by_robot_of(mj, n, ends)
+        for k in range(m):
+            if keep[k]:
+                keep[k] = kept(k, mi, mj, d, start_i, start_j, order_j, nearest)
     return kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
