@@ -140,3 +140,25 @@ def test_pair_corners_masks_keep_the_full_lists_order() -> None:
     keep = np.concatenate([np.flatnonzero(listed), m + np.flatnonzero(cornered[owner])])
     for g, f in zip(got, full, strict=True):
         assert_array_equal(g, f[keep])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_body_pairs_within_are_exact_near_and_a_lower_bound_beyond(seed: int) -> None:
+    xy, heading, body, full, *_ = _crowd(seed)
+    i, j = neighbour_pairs(xy, 2.1)
+    got = contacts.body_pairs_within(xy, body, i, j, 0.0, RB.half_diagonal, 0.5, True, 0.3)
+    *lists, exact = got
+    assert 0 < exact.sum() < len(exact)
+    for g, f in zip(lists[:2], full[:2], strict=True):
+        assert_array_equal(g, f)  # the same pairs
+    for g, f in zip(lists[2:], full[2:], strict=True):
+        assert_array_equal(g[exact], f[exact])  # measured where near, bit for bit
+    clear = lists[2]
+    assert (clear[~exact] <= full[2][~exact]).all() and (clear[~exact] >= 0.3 - 1e-6).all()
+    assert (full[2][exact] < 0.3 + 2 * RB.half_diagonal).all()
+    # measured on demand, in place: then the lists are body_pairs' own
+    cl, nm, pa, pb = (x.copy() for x in lists[2:])
+    contacts.refine_pairs(body, lists[0], lists[1], 0.0, ~exact, exact, cl, nm, pa, pb)
+    assert exact.all()
+    for g, f in zip((cl, nm, pa, pb), full[2:], strict=True):
+        assert_array_equal(g, f)

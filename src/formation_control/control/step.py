@@ -36,7 +36,12 @@ from formation_control.laws.neighbours import neighbour_forces, rest_lengths
 from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.laws.resultant import resultant
 from formation_control.rules.contact import contact_force
-from formation_control.rules.contacts import body_pairs, obstacle_clearance, rect_vertices
+from formation_control.rules.contacts import (
+    body_pairs_within,
+    obstacle_clearance,
+    rect_vertices,
+    refine_pairs,
+)
 from formation_control.rules.corner_contacts import (
     axle_reach,
     obstacle_corners,
@@ -137,8 +142,9 @@ def plan(
     robots slot exchange leaves out (robot leaders). Returns a tuple:
     xy, theta (the estimate), heading, vel (N, 2), body (N, 4, 2), pairs i, j, assign
     (N,), slot_xy (N, 2) targets after relaxation and detours, relax_side, relax_offset,
-    body pairs (bi, bj, bclear, bnormal, bpi, bpj), oc (N, K), on, opa (N, K, 2), the
-    force parts f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass (N, 2),
+    body pairs (bi, bj, bclear, bnormal, bpi, bpj, bexact; ``body_pairs_within``), oc
+    (N, K), on, opa (N, K, 2), the force parts f_att, f_nb, f_contact, f_obs, f_bar,
+    f_vortex, f_fb, f_pass (N, 2),
     fb_active (N,), side (N,), f_rep, base (N, 2), stuck (N,), hold (N,), draw (N,),
     disturbance (N, 2) (the held part; fresh draws are the caller's).
     """
@@ -204,9 +210,14 @@ def plan(
         )
         rest = squeeze_rest(rest, rest_relaxed, i, j, relax_side)
     f_nb, f_nb_rep = neighbour_forces(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only)
-    bi, bj, bclear, bnormal, bpi, bpj = body_pairs(
-        xy, body, i, j, s.radius, s.half_diagonal, s.body_reach, s.contact_gain > 0 or s.governor
+    # exact where rules other than the safety rows read them (the rest: refine_pairs)
+    exact_reach = max(
+        s.corner_reach, s.crowd_reach, s.contact_distance, s.knot_touch, s.separation_depth
     )
+    bi, bj, bclear, bnormal, bpi, bpj, bexact = body_pairs_within(
+        xy, body, i, j, s.radius, s.half_diagonal, s.body_reach, s.contact_gain > 0 or s.governor,
+        exact_reach,
+    )  # fmt: skip
     f_contact = contact_force(bclear, bnormal, bi, bj, s.contact_gain, s.contact_distance, n)
     # --- eq. 3 ---------------------------------------------------------------------
     oc, on, opa = obstacle_clearance(body, verts, radius, s.radius)
@@ -268,6 +279,7 @@ def plan(
         bnormal,
         bpi,
         bpj,
+        bexact,
         oc,
         on,
         opa,
@@ -309,6 +321,7 @@ def command(
     bnormal: Array,
     bpi: Array,
     bpj: Array,
+    bexact: NDArray[np.bool_],
     verts: Array,
     radius: Array,
     oc: Array,
@@ -376,9 +389,10 @@ def command(
             bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
             s.separation_depth,
         )  # fmt: skip
+        refine_pairs(body, bi, bj, s.radius, loud, bexact, bclear, bnormal, bpi, bpj)
         ni, nj, nclear, nnormal, npi, npj = pair_corners(
-            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach,
-            np.ones_like(loud), loud,
+            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, bexact.copy(),
+            loud,
         )  # fmt: skip
         ewho, eclear, enormal, epoint = obstacle_corners(
             body, verts, radius, oc, s.radius, s.corner_reach
@@ -415,6 +429,7 @@ def command(
         )  # fmt: skip
         soft_who, soft_a, soft_b = join_rows(soft_who, soft_a, soft_b, sep_who, sep_a, sep_b)
         near = governed[bi] | governed[bj]  # the governed robots' pairs, all their corners
+        refine_pairs(body, bi, bj, s.radius, near, bexact, bclear, bnormal, bpi, bpj)
         ni, nj, nclear, nnormal, npi, npj = pair_corners(
             body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, near, near
         )

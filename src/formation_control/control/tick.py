@@ -102,7 +102,7 @@ def control_tick(
     s = cfg[0]
     (
         xy, theta, heading, vel, body, i, j, assign, slot_t, relax_side, relax_offset,
-        bi, bj, bclear, bnormal, bpi, bpj, oc, on, opa,
+        bi, bj, bclear, bnormal, bpi, bpj, bexact, oc, on, opa,
         f_att, f_nb, f_contact, f_obs, f_bar, f_vortex, f_fb, f_pass, fb_active, side,
         f_rep, base, stuck, hold, draw, disturbance,
     ) = plan(
@@ -120,7 +120,7 @@ def control_tick(
                 hold[r] = s.disturbance_hold
     total, left, right, v, omega, governed, left_b, left_e = command(
         cfg, xy, theta, heading, vel, omega_m, body, i, j, slot_t, group,
-        bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, on, opa, base, disturbance,
+        bi, bj, bclear, bnormal, bpi, bpj, bexact, verts, radius, oc, on, opa, base, disturbance,
         stuck, draw, mem1[0], mem1[1], mem1[2], mem1[3], mem1[5], mem1[7],
     )  # fmt: skip
     for r in range(n):

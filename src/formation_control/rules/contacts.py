@@ -36,6 +36,7 @@ Index = NDArray[np.intp]
 
 __all__ = [
     "body_pairs",
+    "body_pairs_within",
     "corner_contact",
     "enclosing_disc",
     "near_corner_contacts",
@@ -44,6 +45,7 @@ __all__ = [
     "point_polygon",
     "point_polygon_rows",
     "rect_vertices",
+    "refine_pairs",
 ]
 
 EPS = 1e-12
@@ -114,17 +116,44 @@ def body_pairs(
 ) -> tuple[Index, Index, Array, Array, Array, Array]:
     """Footprint clearances of the neighbour pairs whose bodies can come within
     ``body_reach`` (the contact barrier's and the safety filter's pairs), as
-    ``FleetController._body_pairs``.
+    ``FleetController._body_pairs``: :func:`body_pairs_within` with every clearance
+    exact. Returns the BodyPairs fields in the pairs' order: i, j (M,), clear (M,) m,
+    normal (M, 2) from j's body towards i's, point_i, point_j (M, 2) the nearest points
+    on each rounded body."""
+    ci, cj, clear, normal, pi, pj, _ = body_pairs_within(
+        xy, body, i, j, body_radius, half_diagonal, body_reach, enabled, np.inf
+    )
+    return ci, cj, clear, normal, pi, pj
+
+
+@njit(cache=True, error_model="numpy")
+def body_pairs_within(
+    xy: Array,
+    body: Array,
+    i: Index,
+    j: Index,
+    body_radius: float,
+    half_diagonal: float,
+    body_reach: float,
+    enabled: bool,
+    exact_reach: float,
+) -> tuple[Index, Index, Array, Array, Array, Array, NDArray[np.bool_]]:
+    """The body pairs of :func:`body_pairs`, their clearances exact only where they can
+    be below ``exact_reach`` (m).
 
     xy (N, 2) centres, body (N, 4, 2) footprint cores rounded by ``body_radius`` (m);
     i, j (P,) the neighbour pairs. A pair is kept when its centres are closer than
     2 half_diagonal + body_reach (squared distances compared); none when ``enabled`` is
-    False (contact_gain == 0 and no governor). Returns the BodyPairs fields in the pairs'
-    order: i, j (M,), clear (M,) m, normal (M, 2) from j's body towards i's, point_i,
-    point_j (M, 2) the nearest points on each rounded body.
-    """
+    False (contact_gain == 0 and no governor). A pair whose centres lie d >= 2
+    half_diagonal + exact_reach apart has a clearance of at least
+    c = d - 2 half_diagonal - BOUND_TOL (1 + |x| + |y|) (the enclosing discs'): it gets c
+    as its clear, normal (1, 0) and its centres as points, and exact False, until
+    :func:`refine_pairs` measures it. Returns (i, j, clear, normal, point_i, point_j,
+    exact (M,) bool)."""
     reach = 2.0 * half_diagonal + body_reach
     reach2 = reach * reach
+    near = 2.0 * half_diagonal + exact_reach
+    near2 = near * near
     p = i.shape[0]
     keep = np.zeros(p, dtype=np.bool_)
     m = 0
@@ -141,23 +170,63 @@ def body_pairs(
     normal = np.empty((m, 2))
     pi = np.empty((m, 2))
     pj = np.empty((m, 2))
+    exact = np.zeros(m, np.bool_)
     r = 0
     for q in range(p):
         if not keep[q]:
             continue
         a, b = i[q], j[q]
-        c, nx, ny, pax, pay, pbx, pby = clearance_row(body[a], body_radius, body[b], body_radius)
         ci[r] = a
         cj[r] = b
-        clear[r] = c
-        normal[r, 0] = nx
-        normal[r, 1] = ny
-        pi[r, 0] = pax
-        pi[r, 1] = pay
-        pj[r, 0] = pbx
-        pj[r, 1] = pby
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        if dx * dx + dy * dy < near2:
+            _measure(body, a, b, body_radius, r, clear, normal, pi, pj)
+            exact[r] = True
+        else:
+            tol = BOUND_TOL * (1.0 + abs(xy[a, 0]) + abs(xy[a, 1]) + abs(xy[b, 0]) + abs(xy[b, 1]))
+            clear[r] = math.sqrt(dx * dx + dy * dy) - 2.0 * half_diagonal - tol
+            normal[r, 0], normal[r, 1] = 1.0, 0.0
+            pi[r, 0], pi[r, 1], pj[r, 0], pj[r, 1] = xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1]
         r += 1
-    return ci, cj, clear, normal, pi, pj
+    return ci, cj, clear, normal, pi, pj, exact
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _measure(
+    body: Array, a: int, b: int, body_radius: float, r: int, clear: Array, normal: Array,
+    pi: Array, pj: Array,
+) -> None:  # fmt: skip
+    """Row r of a body-pair list: the exact clearance of robots a and b (clearance_row)."""
+    c, nx, ny, pax, pay, pbx, pby = clearance_row(body[a], body_radius, body[b], body_radius)
+    clear[r] = c
+    normal[r, 0] = nx
+    normal[r, 1] = ny
+    pi[r, 0] = pax
+    pi[r, 1] = pay
+    pj[r, 0] = pbx
+    pj[r, 1] = pby
+
+
+@njit(cache=True, error_model="numpy")
+def refine_pairs(
+    body: Array,
+    bi: Index,
+    bj: Index,
+    body_radius: float,
+    mask: NDArray[np.bool_],
+    exact: NDArray[np.bool_],
+    clear: Array,
+    normal: Array,
+    pi: Array,
+    pj: Array,
+) -> None:
+    """Measures, in place, the pairs of a :func:`body_pairs_within` list with mask[k]
+    (M,) whose clearance is not exact yet, as :func:`body_pairs` measures them."""
+    for r in range(bi.shape[0]):
+        if mask[r] and not exact[r]:
+            _measure(body, bi[r], bj[r], body_radius, r, clear, normal, pi, pj)
+            exact[r] = True
 
 
 @njit(cache=True, error_model="numpy", inline="always")
