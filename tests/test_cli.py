@@ -247,3 +247,18 @@ def test_plots_without_obstacles(tmp_path, make_setup, make_result):
     assert ks == [5, 10, 15] and labels == ["", "", ""] and focus == 0
     assert plots.plot_trajectory(setup, result, tmp_path / "t.png").stat().st_size > 0
     assert plots.plot_errors(setup, result, tmp_path / "e.png").stat().st_size > 0
+
+
+def test_a_reader_that_leaves_the_pipe_stops_the_command_quietly(monkeypatch, capsys):
+    # `formation params | head -1`: the first write after the reader left raises
+    # BrokenPipeError; the command stops with 128 + SIGPIPE and says nothing
+    class LeftPipe:
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self) -> None:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", LeftPipe())
+    assert main(["params"]) == 141
+    assert capsys.readouterr().err == ""

@@ -11,6 +11,7 @@ adds the full traceback.
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 from collections.abc import Sequence
@@ -34,6 +35,16 @@ def _unexpected(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     what = f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
     return f"internal error: {what} (run with {DEBUG} for the traceback)"
+
+
+def _drop_stdout() -> None:
+    """Points stdout at /dev/null, so that flushing it at exit raises no second
+    BrokenPipeError (the recipe of Python's signal documentation)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor behind stdout
+        pass
 
 
 # verb -> the module registering it, in the order of ``formation --help``
@@ -108,6 +119,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader left (``formation params | head``): stop quietly
+        _drop_stdout()
+        return 141  # 128 + SIGPIPE, as a shell reports a command a pipe killed
     except Exception as exc:  # a failure no verb expected: one line, or the traceback
         if debug:
             traceback.print_exc()
