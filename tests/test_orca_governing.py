@@ -64,13 +64,14 @@ def test_orca_line_lies_half_the_gap_beyond_a_velocity_outside_the_obstacle() ->
     assert count == 200_000 and worst >= -1e-12
 
 
-def _orca_crowd(seed: int, n: int = 60) -> tuple:
-    """A random crowd of 20 formations of 3 and its ORCA arguments (as the step passes
-    them), with wheel-limited commands and a random half of the robots pre-governed."""
+def _orca_crowd(seed: int, n: int = 60, side: float = 4.0) -> tuple:
+    """A random crowd of 20 formations of 3 in a ``side`` m square and its ORCA arguments
+    (as the step passes them), with wheel-limited commands and a fifth of the robots
+    pre-governed."""
     from formation_control.control.pairs import neighbour_pairs
 
     rng = np.random.default_rng(seed)
-    xy = rng.uniform(0.0, 4.0, (n, 2))
+    xy = rng.uniform(0.0, side, (n, 2))
     vel = rng.uniform(-0.3, 0.3, (n, 2))
     th = rng.uniform(-np.pi, np.pi, n)
     heading = np.stack([np.cos(th), np.sin(th)], axis=1)
@@ -85,20 +86,22 @@ def _orca_crowd(seed: int, n: int = 60) -> tuple:
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_reciprocal_governing_gives_the_filter_the_same_decision(seed: int) -> None:
+    # 60 robots in 4 x 4 m with random commands are a crowd: every row is made at once
+    # (the lazy rows: test_reciprocal_governing_in_a_calm_crowd)
     args, v, w, hard = _orca_crowd(seed)
     full = orca.reciprocal(*args)
     want = hard.copy()
     row_sets.mark_governed(*full, v, w, want)
     gov = hard.copy()
     got = og.reciprocal_governing(*args, v, w, gov)
+    assert all((g == f).all() for g, f in zip(got, full, strict=True))
     # the robots governed: those already marked and those an ORCA row governs
-    assert (gov == want).all() and 0 < want.sum() < len(want)
+    assert (gov == want).all() and hard.sum() < want.sum() < len(want)
     # every governed robot's rows, bit for bit and in order; no row of a pair without one
     for r in np.flatnonzero(want):
         assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
         assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
     assert want[got[0]].sum() == want[full[0]].sum() < len(full[0])
-    assert got[0].shape[0] < full[0].shape[0]
     # and the filter's command (with the pre-governed robots' rows as safety rows)
     n = len(v)
     hw = np.flatnonzero(hard).astype(np.intp)
@@ -115,7 +118,7 @@ def test_reciprocal_governing_gives_the_filter_the_same_decision(seed: int) -> N
 def test_reciprocal_governing_writes_no_row_when_nobody_is_governed() -> None:
     # robots at rest, apart, commanded to stay at rest: standing still is outside every
     # velocity obstacle, so no ORCA row is broken and none is written
-    args, _, _, _ = _orca_crowd(5)
+    args, _, _, _ = _orca_crowd(5, side=9.0)  # sparse: no crowd, the rows made lazily
     n = args[0].shape[0]
     args = (args[0], np.zeros((n, 2)), *args[2:])
     full = orca.reciprocal(*args)
@@ -155,17 +158,17 @@ def test_kept_is_reciprocal_pairs_keep(seed: int, nearest: int) -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_reciprocal_governing_in_a_calm_crowd(seed: int) -> None:
-    # robots driving straight at their own speed, commanded to keep it: most pairs are
+    # robots in 9 x 9 m driving straight at their own speed, commanded to keep it: most pairs are
     # quiet and never looked at; the governed robots and their rows are still exactly
     # those of all of reciprocal's rows
-    args, _, _, hard = _orca_crowd(seed)
+    args, _, _, hard = _orca_crowd(seed, side=9.0)
     xy, vel, heading = args[:3]
     n = len(xy)
-    speed = np.random.default_rng(seed).uniform(0.0, 0.3, n)
+    speed = np.random.default_rng(seed).uniform(0.0, 0.1, n)
     vel = heading * speed[:, None]
     args = (xy, vel, *args[2:])
     v, w = speed.copy(), np.zeros(n)
-    v[::7] += 0.4  # a few robots speed up hard
+    v[:3] += 0.3  # three robots speed up hard
     mi, mj, d = orca.met_pairs(xy, args[3], args[4], args[5], args[6], args[10])
     drift = og.command_drift(heading, vel, v, w, args[8])
     sp = np.hypot(vel[:, 0], vel[:, 1])
@@ -181,6 +184,7 @@ def test_reciprocal_governing_in_a_calm_crowd(seed: int) -> None:
     gov = hard.copy()
     got = og.reciprocal_governing(*args, v, w, gov)
     assert (gov == want).all() and want.sum() > hard.sum()
+    assert 0 < got[0].shape[0] < full[0].shape[0]  # only the governed robots' pairs' rows
     for r in np.flatnonzero(want):
         assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
         assert (got[2][got[0] == r] == full[2][full[0] == r]).all()

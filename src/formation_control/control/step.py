@@ -13,9 +13,10 @@ One tick for N robots, in the order of the rules' dependencies:
    the fleet's size (:func:`formation_control.control.tick.control_tick` composes the
    three).
 3. :func:`command` — eq. 4 with the disturbance, eqs. 5-6, the knot back-off, the
-   wall-pin escape, eqs. 7-8 with the wheel limits, then the safety filter (contact and
-   corner rows, crowd and turning caps, ORCA rows between formations, the wheel box, the
-   exact QP / LP).
+   wall-pin escape, eqs. 7-8 with the wheel limits, then the safety filter
+   (:func:`~formation_control.control.safety_stage.safety_command`: contact and corner
+   rows, crowd and turning caps, ORCA rows between formations, the wheel box, the exact
+   QP / LP).
 
 Each stage calls the pure functions of :mod:`formation_control.laws` and
 :mod:`formation_control.rules`; no formula is written here. Settings travel as one
@@ -29,6 +30,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.control.pairs import neighbour_pairs
+from formation_control.control.safety_stage import safety_command
 from formation_control.laws.attraction import attraction_paper, attraction_pd
 from formation_control.laws.conflict import deadlock_mask, repulsion_feedback
 from formation_control.laws.dynamics import force_to_velocity, wheel_command
@@ -40,13 +42,6 @@ from formation_control.rules.contacts import (
     body_pairs_within,
     obstacle_clearance,
     rect_vertices,
-    refine_pairs,
-)
-from formation_control.rules.corner_contacts import (
-    axle_reach,
-    obstacle_corners,
-    pair_corners,
-    quiet_pairs,
 )
 from formation_control.rules.detours import detour_targets
 from formation_control.rules.escape import escape
@@ -55,14 +50,9 @@ from formation_control.rules.exchange import reassign
 from formation_control.rules.knot import backoff
 from formation_control.rules.openings import DETOUR, relax_openings, squeeze_rest, toward_sides
 from formation_control.rules.orca import centre_velocity
-from formation_control.rules.orca_governing import reciprocal_governing
 from formation_control.rules.passing import passing
 from formation_control.rules.relaxation import relax
-from formation_control.rules.row_sets import join_rows, mark_governed, rows_of
-from formation_control.rules.safety_filter import filter_command
-from formation_control.rules.safety_rows import constraints, crowd_rows, wheel_box
-from formation_control.rules.separation import separation_rows
-from formation_control.rules.wall_pin import escape_command, escape_time, filter_clearance
+from formation_control.rules.wall_pin import escape_command, escape_time
 
 Array = NDArray[np.float64]
 
@@ -379,71 +369,10 @@ def command(
     left, right, v, omega = wheel_command(v_new, w_new, mem_left, mem_right, *limits)
     governed = np.zeros(n, np.bool_)
     if s.governor:
-        # The filter reads only governed robots' rows, so it decides as with all rows when
-        # it gets theirs alone (rows_of); corners are measured first only for the pairs
-        # whose corner rows can govern (quiet_pairs), the ORCA rows are only tested
-        # (reciprocal_governing), and the governed robots' rows are made once they are known.
-        accel = 0.5 * s.accel_max
-        reach = axle_reach(xy, heading, body, s.radius, s.lever_arm)
-        loud = ~quiet_pairs(
-            bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
-            s.separation_depth,
-        )  # fmt: skip
-        refine_pairs(body, bi, bj, s.radius, loud, bexact, bclear, bnormal, bpi, bpj)
-        ni, nj, nclear, nnormal, npi, npj = pair_corners(
-            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, bexact.copy(),
-            loud,
-        )  # fmt: skip
-        ewho, eclear, enormal, epoint = obstacle_corners(
-            body, verts, radius, oc, s.radius, s.corner_reach
-        )
-        oc_f = oc
-        if s.pin_speed != 0.0:
-            oc_f, eclear = filter_clearance(
-                oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
-            )
-        obstacle_rows = (oc_f, on, opa, accel, s.governor_margin, s.governor_margin_obstacle)
-        who, rows, bounds = constraints(
-            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
-            s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
-        )  # fmt: skip
-        mark_governed(who, rows, bounds, v, omega, governed)
-        c_who, c_a, c_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-        if s.crowd_speed > 0:
-            c_who, c_a, c_b = crowd_rows(
-                bi, bj, bclear, group, n, c_who, c_a, c_b, s.crowd_reach, s.crowd_count,
-                s.crowd_turn, s.crowd_speed, s.half_diagonal, s.lever_arm,
-            )  # fmt: skip
-            mark_governed(c_who, c_a, c_b, v, omega, governed)
-        sep_who, sep_a, sep_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-        if s.separation_depth > 0.0:  # quiet pairs have no corner closer than the depth
-            sep_who, sep_a, sep_b = separation_rows(
-                xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
-                s.separation_depth, s.separation_rate, sep_who, sep_a, sep_b,
-            )  # fmt: skip
-            mark_governed(sep_who, sep_a, sep_b, v, omega, governed)
-        soft_who, soft_a, soft_b = reciprocal_governing(
-            xy, vel, heading, i, j, slot_xy, group, s.reciprocal_horizon, s.lever_arm,
-            s.half_diagonal, s.reciprocal_astray, s.reciprocal_neighbours, s.reciprocal_margin,
-            v, omega, governed,
-        )  # fmt: skip
-        soft_who, soft_a, soft_b = join_rows(soft_who, soft_a, soft_b, sep_who, sep_a, sep_b)
-        near = governed[bi] | governed[bj]  # the governed robots' pairs, all their corners
-        refine_pairs(body, bi, bj, s.radius, near, bexact, bclear, bnormal, bpi, bpj)
-        ni, nj, nclear, nnormal, npi, npj = pair_corners(
-            body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, near, near
-        )
-        who, rows, bounds = constraints(
-            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
-            s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
-        )  # fmt: skip
-        who, rows, bounds = join_rows(
-            *rows_of(who, rows, bounds, governed), *rows_of(c_who, c_a, c_b, governed)
-        )
-        box_a, box_b = wheel_box(mem_left, mem_right, *limits)
-        v_safe, w_safe, governed = filter_command(
-            v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,
-            soft_a, soft_b, s.max_rows, s.max_soft, s.soft_turn_max,
+        v_safe, w_safe, governed = safety_command(
+            cfg, xy, heading, vel, omega_m, body, i, j, slot_xy, group, bi, bj, bclear,
+            bnormal, bpi, bpj, bexact, verts, radius, oc, on, opa, left_e, v_new, w_new, v,
+            omega, mem_left, mem_right,
         )  # fmt: skip
         if governed.any():
             left, right, v, omega = wheel_command(v_safe, w_safe, mem_left, mem_right, *limits)

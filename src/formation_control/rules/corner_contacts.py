@@ -253,3 +253,18 @@ def quiet_pairs(
             ok = demand[b] <= low
         quiet[k] = ok
     return quiet
+
+
+@njit(cache=True, error_model="numpy")
+def touches_most(bi: Index, bj: Index, mask: Mask, n: int) -> bool:
+    """Whether more than half of the n robots are an end of a pair (bi, bj) (M,) with
+    mask[k] (M,) bool: in such a crowd the filter reads most rows anyway."""
+    hit = np.zeros(n, np.bool_)
+    count = 0
+    for k in range(bi.shape[0]):
+        if mask[k]:
+            for r in (bi[k], bj[k]):
+                if not hit[r]:
+                    hit[r] = True
+                    count += 1
+    return 2 * count > n

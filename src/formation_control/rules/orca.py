@@ -112,7 +112,7 @@ def velocity_row(
 
 
 @njit(cache=True, error_model="numpy")
-def _rank_keep(end: Index, d: Array, n: int, nearest: int, keep: NDArray[np.bool_]) -> None:
+def rank_keep(end: Index, d: Array, n: int, nearest: int, keep: NDArray[np.bool_]) -> None:
     """Marks in ``keep`` (K,) each pair among the ``nearest`` of its ``end`` robot (K,
     values in [0, n)) by distance d (K,): its rank in np.lexsort((d, end)) within its
     end's group is below ``nearest``. The pairs grouped by robot (a stable counting sort,
@@ -330,8 +330,8 @@ def reciprocal_pairs(
     mi, mj, d = met_pairs(xy, i, j, slot_xy, group, astray)
     keep = np.zeros(mi.shape[0], np.bool_)
     if mi.shape[0] > 0:
-        _rank_keep(mi, d, xy.shape[0], nearest, keep)
-        _rank_keep(mj, d, xy.shape[0], nearest, keep)
+        rank_keep(mi, d, xy.shape[0], nearest, keep)
+        rank_keep(mj, d, xy.shape[0], nearest, keep)
     return mi, mj, keep
 
 

@@ -13,6 +13,11 @@ robots, in the same order, while making few rows in a calm crowd:
 3. once every governed robot is known, the rows of the kept pairs with a governed end
    are made (:func:`~formation_control.rules.orca.kept_pair_rows`).
 
+In a crowd, where most pairs are looked at, or most robots are governed by their safety
+rows already or have a pair looked at, the rows are all made at once instead (as
+:func:`~formation_control.rules.orca.reciprocal` makes them) and tested: the same rows
+for every governed robot, each made once.
+
 Lengths in m, speeds in m/s, times in s.
 """
 
@@ -31,8 +36,9 @@ from formation_control.rules.orca import (
     kept_pair_rows,
     met_pairs,
     pair_rows_of,
+    rank_keep,
 )
-from formation_control.rules.row_sets import GOVERN_TOL, row_excess
+from formation_control.rules.row_sets import GOVERN_TOL, mark_governed, row_excess
 from formation_control.rules.safety_qp import by_robot_of
 
 Array = NDArray[np.float64]
@@ -181,6 +187,14 @@ def reciprocal_governing(
         loud[k] = not orca_quiet(d[k], radius, horizon, speed[me], speed[other], worst)
         if loud[k]:
             ends[other] = True
+    crowd = 2 * loud.sum() > m or 2 * governed.sum() > n or 4 * ends.sum() > 3 * n
+    if crowd:  # most rows are read anyway
+        keep = np.zeros(m, np.bool_)  # all of reciprocal's rows, each made once
+        rank_keep(mi, d, n, nearest, keep)
+        rank_keep(mj, d, n, nearest, keep)
+        rows = kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
+        mark_governed(rows[0], rows[1], rows[2], v, omega, governed)
+        return rows
     start_i = run_starts(mi, n)
     start_j, order_j = by_robot_of(mj, n, ends)
     for k in range(m):
