@@ -39,6 +39,7 @@ from formation_control.model.state import FleetState, SlotTargets
 from formation_control.rules import safety_filter
 from formation_control.scenario import experiments
 from formation_control.scenario import trap_families as traps
+from formation_control.scenario.library import load_builtin
 from formation_control.sim.setup import Setup
 from formation_control.sim.simulator import simulate
 from numpy_ref import safety
@@ -61,8 +62,9 @@ SCENARIOS = (
     "simulation",
     *(names[0] for names in traps.FAMILIES.values()),
     "antipodal_8:1",  # trial 1 (seed 1): a knot back-off at t = 29.9 s
+    "crossing_400",  # 400 robots: the safety stage's bounds and second pass (64 or more)
 )
-DURATION = {"entity": 45.0, "antipodal_8": 40.0, "antipodal_8:1": 31.0}
+DURATION = {"entity": 45.0, "antipodal_8": 40.0, "antipodal_8:1": 31.0, "crossing_400": 8.0}
 """s: runs cut short (the rest of the run adds time, not situations)."""
 PIN_SLACK = {"door_3", "corridor_line_5"}
 """Scenarios run with relaxed slots 0.01 m further out (``pin.slack``)."""
@@ -78,6 +80,8 @@ def scenario(name: str) -> tuple[Setup, ControllerParams]:
     colon, ``antipodal_8:1``; the run's seed is the trial's, :func:`trial`)."""
     if name in ("entity", "simulation"):
         setup, params = getattr(experiments, name)(), DEFAULT
+    elif name == "crossing_400":
+        _, setup, params, _ = load_builtin(name)
     else:
         setup, params = traps.trial_setup(name.split(":")[0], trial(name))
     # the numpy reference has the rules without the openings' choice (its squeeze is

@@ -7,7 +7,8 @@ robots, so it decides as with all rows when it gets theirs alone (``row_sets.row
 So the stage first measures corners only for the pairs whose rows can govern
 (``rules.corner_contacts.quiet_pairs``), tests the ORCA rows without storing them
 (``rules.orca_governing``), and makes the governed robots' rows once they are known; in
-a crowd, where most robots have a pair that can govern, it makes every row at once.
+a crowd, where most robots have a pair that can govern, and in a small fleet it makes
+every row at once.
 """
 
 from __future__ import annotations
@@ -19,11 +20,13 @@ from numpy.typing import NDArray
 from formation_control.rules.contacts import refine_pairs
 from formation_control.rules.corner_contacts import (
     axle_reach,
+    corner_contacts,
     obstacle_corners,
     pair_corners,
     quiet_pairs,
     touches_most,
 )
+from formation_control.rules.orca import reciprocal
 from formation_control.rules.orca_governing import reciprocal_governing
 from formation_control.rules.row_sets import join_rows, mark_governed, rows_of
 from formation_control.rules.safety_filter import filter_command
@@ -33,6 +36,11 @@ from formation_control.rules.wall_pin import filter_clearance
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
+
+LAZY_FLEET = 64
+"""Fleets of fewer robots make every row at once, as the filter orders them: for them the
+bounds and the second pass cost more than the rows they spare. Either way the filter
+decides the same, bit for bit."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -77,8 +85,42 @@ def safety_command(
     s = cfg[0]
     n = xy.shape[0]
     limits = (s.speed_max, s.wheel_speed_max, s.accel_max, s.wheel_base, s.dt)
-    governed = np.zeros(n, np.bool_)
     accel = 0.5 * s.accel_max
+    obstacle_rows = (accel, s.governor_margin, s.governor_margin_obstacle, s.dt, s.lever_arm)
+    box_a, box_b = wheel_box(mem_left, mem_right, *limits)
+    caps = (s.half_diagonal, s.max_rows, s.max_soft, s.soft_turn_max)
+    if n < LAZY_FLEET:  # a small fleet: every row at once, in the filter's order
+        refine_pairs(body, bi, bj, s.radius, ~bexact, bexact, bclear, bnormal, bpi, bpj)
+        ni, nj, nclear, nnormal, npi, npj, ewho, eclear, enormal, epoint = corner_contacts(
+            body, bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, s.radius, s.corner_reach
+        )
+        if s.pin_speed != 0.0:
+            oc, eclear = filter_clearance(
+                oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
+            )
+        who, rows, bounds = constraints(
+            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc, on, opa,
+            *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
+        )  # fmt: skip
+        if s.crowd_speed > 0:
+            who, rows, bounds = crowd_rows(
+                bi, bj, bclear, group, n, who, rows, bounds, s.crowd_reach, s.crowd_count,
+                s.crowd_turn, s.crowd_speed, s.half_diagonal, s.lever_arm,
+            )  # fmt: skip
+        soft_who, soft_a, soft_b = reciprocal(
+            xy, vel, heading, i, j, slot_xy, group, s.reciprocal_horizon, s.lever_arm,
+            s.half_diagonal, s.reciprocal_astray, s.reciprocal_neighbours, s.reciprocal_margin,
+        )  # fmt: skip
+        if s.separation_depth > 0.0:
+            soft_who, soft_a, soft_b = separation_rows(
+                xy, heading, ni, nj, nclear, nnormal, npi, npj, s.lever_arm,
+                s.separation_depth, s.separation_rate, soft_who, soft_a, soft_b,
+            )  # fmt: skip
+        return filter_command(
+            v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, caps[0], soft_who,
+            soft_a, soft_b, caps[1], caps[2], caps[3],
+        )  # fmt: skip
+    governed = np.zeros(n, np.bool_)
     reach = axle_reach(xy, heading, body, s.radius, s.lever_arm)
     loud = ~quiet_pairs(
         bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
@@ -100,10 +142,9 @@ def safety_command(
         oc_f, eclear = filter_clearance(
             oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
         )
-    obstacle_rows = (oc_f, on, opa, accel, s.governor_margin, s.governor_margin_obstacle)
     who, rows, bounds = constraints(
-        xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
-        s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
+        xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
+        *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
     )  # fmt: skip
     mark_governed(who, rows, bounds, v, omega, governed)
     c_who, c_a, c_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
@@ -133,14 +174,13 @@ def safety_command(
             body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, near, near
         )
         who, rows, bounds = constraints(
-            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, *obstacle_rows,
-            s.dt, s.lever_arm, 0.5, 0.5, ewho, eclear, enormal, epoint,
+            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
+            *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
         )  # fmt: skip
     who, rows, bounds = join_rows(
         *rows_of(who, rows, bounds, governed), *rows_of(c_who, c_a, c_b, governed)
     )
-    box_a, box_b = wheel_box(mem_left, mem_right, *limits)
     return filter_command(
-        v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, s.half_diagonal, soft_who,
-        soft_a, soft_b, s.max_rows, s.max_soft, s.soft_turn_max,
+        v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, caps[0], soft_who,
+        soft_a, soft_b, caps[1], caps[2], caps[3],
     )  # fmt: skip

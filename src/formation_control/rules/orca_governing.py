@@ -168,7 +168,8 @@ def reciprocal_governing(
     safety rows, stay marked). Returns the rows of the kept pairs with a governed end,
     each governed robot's rows as :func:`~formation_control.rules.orca.reciprocal`
     orders them: the filter finds no governed robot that this pass missed, so its
-    command is the one all of reciprocal's rows give."""
+    command is the one all of reciprocal's rows give. In a crowd every row is made
+    at once, as reciprocal makes them."""
     n = xy.shape[0]
     if horizon == 0.0 or i.shape[0] == 0:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
