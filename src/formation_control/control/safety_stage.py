@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 from formation_control.rules.contacts import refine_pairs
 from formation_control.rules.corner_contacts import (
     axle_reach,
-    corner_contacts,
     obstacle_corners,
     pair_corners,
     quiet_pairs,
@@ -89,19 +88,37 @@ def safety_command(
     obstacle_rows = (accel, s.governor_margin, s.governor_margin_obstacle, s.dt, s.lever_arm)
     box_a, box_b = wheel_box(mem_left, mem_right, *limits)
     caps = (s.half_diagonal, s.max_rows, s.max_soft, s.soft_turn_max)
-    if n < LAZY_FLEET:  # a small fleet: every row at once, in the filter's order
-        refine_pairs(body, bi, bj, s.radius, ~bexact, bexact, bclear, bnormal, bpi, bpj)
-        ni, nj, nclear, nnormal, npi, npj, ewho, eclear, enormal, epoint = corner_contacts(
-            body, bi, bj, bclear, bnormal, bpi, bpj, verts, radius, oc, s.radius, s.corner_reach
-        )
-        if s.pin_speed != 0.0:
-            oc, eclear = filter_clearance(
-                oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
-            )
-        who, rows, bounds = constraints(
-            xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc, on, opa,
-            *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
+    small = n < LAZY_FLEET  # every row at once, in the filter's order
+    governed = np.zeros(n, np.bool_)
+    loud = np.ones(bi.shape[0], np.bool_)
+    eager = small
+    if not small:
+        reach = axle_reach(xy, heading, body, s.radius, s.lever_arm)
+        loud = ~quiet_pairs(
+            bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
+            s.separation_depth,
         )  # fmt: skip
+        eager = touches_most(bi, bj, loud, n)  # a crowd: most rows are read anyway
+        if eager:  # every pair measured and cornered at once, no second pass
+            loud[:] = True
+    refine_pairs(body, bi, bj, s.radius, loud, bexact, bclear, bnormal, bpi, bpj)
+    ni, nj, nclear, nnormal, npi, npj = pair_corners(
+        body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, bexact.copy(),
+        loud,
+    )  # fmt: skip
+    ewho, eclear, enormal, epoint = obstacle_corners(
+        body, verts, radius, oc, s.radius, s.corner_reach
+    )
+    oc_f = oc
+    if s.pin_speed != 0.0:
+        oc_f, eclear = filter_clearance(
+            oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
+        )
+    who, rows, bounds = constraints(
+        xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
+        *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
+    )  # fmt: skip
+    if small:  # the rows as the filter orders them, none tested twice
         if s.crowd_speed > 0:
             who, rows, bounds = crowd_rows(
                 bi, bj, bclear, group, n, who, rows, bounds, s.crowd_reach, s.crowd_count,
@@ -120,32 +137,6 @@ def safety_command(
             v_new, w_new, v, omega, who, rows, bounds, box_a, box_b, caps[0], soft_who,
             soft_a, soft_b, caps[1], caps[2], caps[3],
         )  # fmt: skip
-    governed = np.zeros(n, np.bool_)
-    reach = axle_reach(xy, heading, body, s.radius, s.lever_arm)
-    loud = ~quiet_pairs(
-        bi, bj, bclear, vel, omega_m, v, omega, reach, accel, s.governor_margin, s.dt,
-        s.separation_depth,
-    )  # fmt: skip
-    eager = touches_most(bi, bj, loud, n)  # a crowd: most rows are read anyway
-    if eager:  # every pair measured and cornered at once, no second pass
-        loud[:] = True
-    refine_pairs(body, bi, bj, s.radius, loud, bexact, bclear, bnormal, bpi, bpj)
-    ni, nj, nclear, nnormal, npi, npj = pair_corners(
-        body, bi, bj, bclear, bnormal, bpi, bpj, s.radius, s.corner_reach, bexact.copy(),
-        loud,
-    )  # fmt: skip
-    ewho, eclear, enormal, epoint = obstacle_corners(
-        body, verts, radius, oc, s.radius, s.corner_reach
-    )
-    oc_f = oc
-    if s.pin_speed != 0.0:
-        oc_f, eclear = filter_clearance(
-            oc, ewho, eclear, left_e, s.governor_margin_obstacle, s.pin_floor
-        )
-    who, rows, bounds = constraints(
-        xy, heading, vel, omega_m, ni, nj, nclear, nnormal, npi, npj, oc_f, on, opa,
-        *obstacle_rows, 0.5, 0.5, ewho, eclear, enormal, epoint,
-    )  # fmt: skip
     mark_governed(who, rows, bounds, v, omega, governed)
     c_who, c_a, c_b = np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
     if s.crowd_speed > 0:
