@@ -224,19 +224,13 @@ def _compiled_corners(
     oc: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     b = bodies
-    return corner_contacts.corner_contacts(
-        body,
-        b.i,
-        b.j,
-        b.clear,
-        b.normal,
-        b.point_i,
-        b.point_j,
-        obs.vertices,
-        obs.radius,
-        oc,
-        ctrl.robot.radius,
-        ctrl.params.safety.corner_reach,
+    every = np.ones(len(b.i), np.bool_)
+    reach, radius = ctrl.params.safety.corner_reach, ctrl.robot.radius
+    pairs = corner_contacts.pair_corners(
+        body, b.i, b.j, b.clear, b.normal, b.point_i, b.point_j, radius, reach, every, every
+    )
+    return pairs + corner_contacts.obstacle_corners(
+        body, obs.vertices, obs.radius, oc, radius, reach
     )
 
 

@@ -104,11 +104,11 @@ def test_no_corner_row_of_a_quiet_pair_governs(seed: int) -> None:
     )
     assert len(ci) > quiet.sum() + 100  # corners came with them
     n = len(xy)
-    none = np.zeros((n, 0))
+    none, none2 = np.zeros((n, 0)), np.zeros((n, 0, 2))  # no obstacles
     who, a, b = safety_rows.constraints(
-        xy, heading, vel, omega_m, ci, cj, clear, normal, pi, pj, none, none[..., None]
-        .repeat(2, -1), none[..., None].repeat(2, -1), ACCEL, MARGIN, 0.06, DT, LEVER, 0.5,
-        0.5, np.zeros(0, np.intp), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)),
+        xy, heading, vel, omega_m, ci, cj, clear, normal, pi, pj, none, none2, none2,
+        ACCEL, MARGIN, 0.06, DT, LEVER, 0.5, 0.5,
+        np.zeros(0, np.intp), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)),
     )  # fmt: skip
     excess = np.array(
         [row_excess(a[k, 0], a[k, 1], b[k], v[w], omega[w]) for k, w in enumerate(who)]

@@ -1,10 +1,10 @@
 """Corner contacts of the safety filter, compiled, and the body pairs whose corners cannot
 govern.
 
-:func:`corner_contacts` is ``FleetController._corner_contacts`` (tests/
-reference_controller.py): the body pairs, then one contact for every corner within
-``safety.corner_reach`` of another body (:func:`pair_corners`), and the robots' corners
-near obstacles (:func:`obstacle_corners`).
+``FleetController._corner_contacts`` (tests/reference_controller.py) is
+:func:`pair_corners` of every pair (the body pairs, then one contact for every corner
+within ``safety.corner_reach`` of another body) and :func:`obstacle_corners` (the
+robots' corners near obstacles).
 
 A corner contact only ever adds a safety row (``rules.safety_rows.robot_contact_row``),
 and the filter reads the rows of governed robots only. :func:`quiet_pairs` marks the
@@ -25,15 +25,12 @@ from numba import njit
 from numpy.typing import NDArray
 
 from formation_control.rules.contacts import BOUND_TOL, near_corner_contacts, point_polygon
+from formation_control.rules.row_sets import QUIET_TOL
 from formation_control.rules.safety_rows import cap_speed
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 Mask = NDArray[np.bool_]
-
-QUIET_TOL = 1e-9
-"""m, m/s: the margin by which :func:`quiet_pairs`' bound must hold (round-off of the
-rows, of the clearances and of the filter's own test, ``GOVERN_TOL``, lie far below)."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -150,38 +147,6 @@ def obstacle_corners(
         obuf[:keep, 1:3].copy(),
         obuf[:keep, 3:5].copy(),
     )
-
-
-@njit(cache=True, error_model="numpy")
-def corner_contacts(
-    body: Array,
-    bi: Index,
-    bj: Index,
-    bclear: Array,
-    bnormal: Array,
-    bpoint_i: Array,
-    bpoint_j: Array,
-    verts: Array,
-    radius: Array,
-    oc: Array,
-    body_radius: float,
-    corner_reach: float,
-) -> tuple[Index, Index, Array, Array, Array, Array, Index, Array, Array, Array]:
-    """The body pairs plus one contact for every corner within ``corner_reach`` (m) of
-    another body, robots and obstacles, for the safety filter, as
-    ``FleetController._corner_contacts``: :func:`pair_corners` of every pair, then
-    :func:`obstacle_corners` (obstacles verts (K, V, 2), radius (K,); oc (N, K) the
-    body-to-obstacle clearances of ``contacts.obstacle_clearance``). Returns the extended
-    pairs (i, j, clear, normal, point_i, point_j) and the obstacle contacts (who, clear,
-    normal, point)."""
-    every = np.ones(bi.shape[0], np.bool_)
-    ci, cj, clear, normal, pi, pj = pair_corners(
-        body, bi, bj, bclear, bnormal, bpoint_i, bpoint_j, body_radius, corner_reach, every, every
-    )
-    owho, oclear, onormal, opoint = obstacle_corners(
-        body, verts, radius, oc, body_radius, corner_reach
-    )
-    return ci, cj, clear, normal, pi, pj, owho, oclear, onormal, opoint
 
 
 @njit(cache=True, error_model="numpy")

@@ -38,16 +38,12 @@ from formation_control.rules.orca import (
     pair_rows_of,
     rank_keep,
 )
-from formation_control.rules.row_sets import GOVERN_TOL, mark_governed, row_excess
+from formation_control.rules.row_sets import GOVERN_TOL, QUIET_TOL, mark_governed, row_excess
 from formation_control.rules.safety_qp import by_robot_of
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 Mask = NDArray[np.bool_]
-
-QUIET_TOL = 1e-9
-"""m/s: the margin by which :func:`orca_quiet`'s bound must hold (the rows' round-off
-and the filter's own test, ``GOVERN_TOL``, lie far below)."""
 
 
 @njit(cache=True, error_model="numpy", inline="always")

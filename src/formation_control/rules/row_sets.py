@@ -19,6 +19,10 @@ Mask = NDArray[np.bool_]
 
 GOVERN_TOL = 1e-9
 """A row broken by more than this (in its own units) governs the robot (numpy's test)."""
+QUIET_TOL = 1e-9
+"""m, m/s: the margin by which a bound proving a row idle must hold (the bounds of
+``rules.corner_contacts`` and ``rules.orca_governing``; the rows' round-off and
+GOVERN_TOL lie far below)."""
 
 
 @njit(cache=True, error_model="numpy", inline="always")
