@@ -68,6 +68,7 @@ def control_scenes(
     2), out_i8 (B, 2, N), out_b (B, 4, N), out_assign (B, N) and history[b, head] (the pose
     estimates).
     """
+    no_buf, no_at = np.zeros((2, 0), np.intp), np.zeros((0, 2))  # no neighbour list
     for b in range(xy_m.shape[0]):
         verts, radius, centroid = shapes[b]
         origin, index, tiles, nodes, dist, clearance = roads[b]
@@ -76,7 +77,7 @@ def control_scenes(
             slot_xy, slot_vel, slot_acc, slot_heading, verts, radius, centroid,
             origin, index, tiles, nodes, dist, clearance, offsets, group, keeps,
             mem1[b], mem2[b], mem_i8[b], mem_b[b], assign[b], history[b],
-            filled, head, est_started, ctrl_rngs[b],
+            filled, head, est_started, ctrl_rngs[b], no_buf, no_at,
             out1[b], out2[b], out_i8[b], out_b[b], out_assign[b],
         )  # fmt: skip
         history[b, head] = out2[b, 3]

@@ -25,9 +25,11 @@ from formation_control import geometry
 from formation_control.control.memory import (
     ControllerMemory,
     Diagnostics,
+    PairList,
     advance_history,
     packed,
 )
+from formation_control.control.pairs import LIST_FLEET
 from formation_control.control.settings import as_record, settings
 from formation_control.model import ControllerParams, RobotParams
 from formation_control.model.state import FleetState, SlotTargets, WheelCommand
@@ -47,6 +49,31 @@ _NO_ROADMAP: Road = (
     np.zeros((0, 0)),
     0.0,
 )
+
+_NO_LIST: PairList = (np.zeros((2, 0), np.intp), np.zeros((0, 2)))
+"""The neighbour list of a fleet that keeps none (fewer than ``LIST_FLEET`` robots)."""
+LIST_PAIRS = 20
+"""Pairs a robot the neighbour list has room for at first (it grows when a tick needs
+more)."""
+
+
+def pair_list(memory: ControllerMemory, n: int) -> PairList:
+    """The neighbour list a tick of n robots from ``memory`` keeps: none below
+    ``LIST_FLEET`` robots, else memory's, grown to 1.25 times the pairs its last search
+    found when they did not fit, or a new one."""
+    if n < LIST_FLEET:
+        return _NO_LIST
+    pl = memory.pairs
+    if pl is not None and pl[1].shape[0] == n + 1:
+        buf, at = pl
+        if buf[0, 0] >= 0 or buf[1, 0] <= buf.shape[1] - 1:
+            return pl
+        cap = int(1.25 * buf[1, 0]) + 1
+    else:
+        cap, at = LIST_PAIRS * n, np.zeros((n + 1, 2))
+    buf = np.zeros((2, cap + 1), np.intp)
+    buf[0, 0] = -1
+    return buf, at
 
 
 @dataclass(frozen=True)
@@ -192,7 +219,8 @@ class FleetController:
             memory.est_xy is not None and memory.est_theta is not None,
         )  # fmt: skip
         outs = (out1, out2, out_i8, out_b, out_assign)
-        tick.control_tick(*args, rng, *outs)
+        pairs = pair_list(memory, n)
+        tick.control_tick(*args, rng, pairs[0], pairs[1], *outs)
         out_hist, window = advance_history(memory, out2[3])
         estimating = p.estimator.gain < 1.0
         new_memory = ControllerMemory(
@@ -219,6 +247,7 @@ class FleetController:
             escape=out1[7] if p.pin.speed != 0.0 else None,
             packed=(out1, out2, out_i8, out_b, out_assign),
             window=window,
+            pairs=pairs if pairs is not _NO_LIST else None,
         )
         diag = Diagnostics(
             attraction=out2[4],

@@ -41,6 +41,10 @@ class ControllerMemory:
         are rows of, as the tick wrote them (None: :func:`packed` builds them).
     window : the buffer ``history`` is a window of (see :func:`advance_history`; None:
         a buffer of its own).
+    pairs : the neighbour list (buf, at) of
+        :func:`formation_control.control.pairs.listed_pairs`, shared with the memories
+        that follow and updated in place by their ticks (None: no list yet). A cache: it
+        never changes the pairs a tick finds, only how fast it finds them.
     """
 
     v: Array
@@ -66,11 +70,16 @@ class ControllerMemory:
     escape: Array | None = None
     packed: Packed | None = field(default=None, repr=False, compare=False)
     window: Window | None = field(default=None, repr=False, compare=False)
+    pairs: PairList | None = field(default=None, repr=False, compare=False)
 
 
 Packed = tuple[Array, Array, NDArray[np.int8], NDArray[np.bool_], Index]
 """The packed memory of :func:`formation_control.control.tick.control_tick`: (8, N)
 floats, (>= 4, N, 2) floats, (2, N) int8, (>= 1, N) bool and (N,) slot indices."""
+
+
+PairList = tuple[NDArray[np.intp], Array]
+"""A neighbour list: buf (2, C + 1) and at (N + 1, 2) (see ``control.pairs.listed_pairs``)."""
 
 
 Window = tuple[Array, NDArray[np.intp], int]

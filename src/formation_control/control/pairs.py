@@ -110,3 +110,80 @@ def neighbour_pairs(xy: Array, radius: float) -> tuple[Index, Index]:
             pj[k] = found[q]
             k += 1
     return pi[:k], pj[:k]
+
+
+SKIN = 0.2
+"""m: the neighbour list of :func:`listed_pairs` holds the pairs closer than radius +
+SKIN, so it stays a superset of the pairs closer than radius until some robot has moved
+SKIN / 2 (at 0.1 m/s, 20 ticks of 50 ms)."""
+LIST_FLEET = 64
+"""Fleets of fewer robots find their pairs afresh every tick: for them the list's
+bookkeeping costs more than the search it spares."""
+_SAFE = 0.999
+"""Share of SKIN / 2 a robot may move before the list is rebuilt: the rest (0.1 mm)
+covers the rounding of the distances compared."""
+
+
+@njit(cache=True, error_model="numpy")
+def pairs_within(xy: Array, ci: Index, cj: Index, count: int, radius: float) -> tuple[Index, Index]:
+    """The pairs among the first ``count`` of (ci, cj) whose centres are closer than
+    ``radius`` (m), in their order, compared as :func:`neighbour_pairs` compares them
+    (xy (N, 2) m)."""
+    r2 = radius * radius
+    oi = np.empty(count, np.intp)
+    oj = np.empty(count, np.intp)
+    k = 0
+    for q in range(count):
+        a, b = ci[q], cj[q]
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        oi[k], oj[k] = a, b
+        k += 1 if dx * dx + dy * dy < r2 else 0
+    return oi[:k], oj[:k]
+
+
+@njit(cache=True, error_model="numpy")
+def list_holds(xy: Array, at: Array, radius: float, skin: float) -> bool:
+    """Whether a list built at positions at[:N] (rows of (N + 1, 2), m; row N holds the
+    list's radius and skin) with that radius and skin still holds every pair of xy (N, 2)
+    closer than ``radius``: no robot moved _SAFE * skin / 2 or more, or is not finite."""
+    n = xy.shape[0]
+    if at.shape[0] != n + 1 or at[n, 0] != radius or at[n, 1] != skin:
+        return False
+    lim = (0.5 * _SAFE * skin) ** 2
+    for r in range(n):
+        dx = xy[r, 0] - at[r, 0]
+        dy = xy[r, 1] - at[r, 1]
+        if not dx * dx + dy * dy < lim:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def listed_pairs(
+    xy: Array, radius: float, skin: float, buf: Index, at: Array
+) -> tuple[Index, Index]:
+    """:func:`neighbour_pairs` (xy (N, 2) m, radius m), the same pairs in the same order,
+    from a neighbour list kept between calls (a Verlet list).
+
+    buf (2, C + 1) intp holds the list: column 0 is (count, pairs needed), columns
+    1..count its pairs i, j, those closer than radius + skin (m) at positions at[:N] (at
+    (N + 1, 2) m; row N: radius, skin). While :func:`list_holds`, the pairs are picked
+    from the list (:func:`pairs_within`); else they are searched afresh with radius +
+    skin and stored when C is enough (else buf[0, 0] = -1 and buf[1, 0] the count needed,
+    for the caller to grow buf). A buf of no column (C = -1) keeps no list."""
+    cap = buf.shape[1] - 1
+    if cap < 0:
+        return neighbour_pairs(xy, radius)
+    if buf[0, 0] >= 0 and list_holds(xy, at, radius, skin):
+        return pairs_within(xy, buf[0, 1:], buf[1, 1:], buf[0, 0], radius)
+    ci, cj = neighbour_pairs(xy, radius + skin)
+    k = ci.shape[0]
+    buf[0, 0], buf[1, 0] = -1, k
+    if k <= cap and at.shape[0] == xy.shape[0] + 1:
+        buf[0, 1 : k + 1] = ci
+        buf[1, 1 : k + 1] = cj
+        at[:-1] = xy
+        at[-1, 0], at[-1, 1] = radius, skin
+        buf[0, 0] = k
+    return pairs_within(xy, ci, cj, k, radius)

@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.control.pairs import neighbour_pairs
+from formation_control.control.pairs import SKIN, listed_pairs
 from formation_control.control.safety_stage import safety_command
 from formation_control.laws.attraction import attraction_paper, attraction_pd
 from formation_control.laws.conflict import deadlock_mask, repulsion_feedback
@@ -125,11 +125,15 @@ def plan(
     head: int,
     hold_prev: Array,
     disturbance_prev: Array,
+    pair_buf: NDArray[np.intp],
+    pair_at: Array,
 ):
     """Stage 1 of a tick (see the module docstring): the forces before eq. 9's draw.
 
     Shapes: N robots, K obstacles of V vertices, W window rows; keeps (N,) bool the
-    robots slot exchange leaves out (robot leaders). Returns a tuple:
+    robots slot exchange leaves out (robot leaders); pair_buf, pair_at the neighbour list
+    of :func:`~formation_control.control.pairs.listed_pairs` (updated in place; a buf of
+    no column keeps none). Returns a tuple:
     xy, theta (the estimate), heading, vel (N, 2), body (N, 4, 2), pairs i, j, assign
     (N,), slot_xy (N, 2) targets after relaxation and detours, relax_side, relax_offset,
     body pairs (bi, bj, bclear, bnormal, bpi, bpj, bexact; ``body_pairs_within``), oc
@@ -151,7 +155,7 @@ def plan(
     vel = _body_velocity(heading, v_m, omega_m, s.lever_arm)
     body = rect_vertices(xy, theta, s.length, s.width)
     # --- targets: slot exchange, relaxation, detours --------------------------------
-    i, j = neighbour_pairs(xy, s.P)
+    i, j = listed_pairs(xy, s.P, SKIN, pair_buf, pair_at)
     assign = assign_prev.copy()
     if s.reassign_slots and i.shape[0] > 0:
         assign = reassign(xy, slot_xy, i, j, assign_prev, group, keeps, s.reassign_gain)

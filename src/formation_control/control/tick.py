@@ -81,6 +81,8 @@ def control_tick(
     head: int,
     est_started: bool,
     rng: np.random.Generator,
+    pair_buf: NDArray[np.intp],
+    pair_at: Array,
     out1: Array,
     out2: Array,
     out_i8: NDArray[np.int8],
@@ -95,7 +97,9 @@ def control_tick(
     :func:`~formation_control.rules.detours.detour_targets`); offsets (N, 2) m; group (N,);
     keeps (N,) bool, the robots that keep their slot (robot leaders). Memory in the packed
     layout (mem1 (8, N), mem2 (>= 4, N, 2), mem_i8 (2, N), mem_b (>= 1, N), assign_prev
-    (N,), history (W, N, 2) m with ``filled`` rows and ``head`` the next to write). Writes
+    (N,), history (W, N, 2) m with ``filled`` rows and ``head`` the next to write), and
+    the neighbour list pair_buf, pair_at (:func:`~formation_control.control.pairs.
+    listed_pairs`, updated in place; a buf of no column keeps none). Writes
     out1 (8, N), out2 (9, N, 2), out_i8 (2, N), out_b (4, N) and out_assign (N,); the caller
     writes the pose estimate out2[3] into history row ``head``.
     """
@@ -109,7 +113,8 @@ def control_tick(
         cfg, xy_m, theta_m, v_m, omega_m, slot_xy, slot_vel, slot_acc, slot_heading,
         verts, radius, centroid, rm_origin, rm_index, rm_tiles, rm_nodes, rm_dist,
         rm_clearance, offsets, group, keeps, mem2[3], mem1[6], est_started, assign_prev,
-        mem_i8[1], mem2[2], mem_i8[0], mem2[0], history, filled, head, mem1[4], mem2[1],
+        mem_i8[1], mem2[2], mem_i8[0], mem2[0], history, filled, head, mem1[4], mem2[1], pair_buf,
+        pair_at,
     )  # fmt: skip
     n = xy.shape[0]
     if draw.any():
