@@ -171,6 +171,7 @@ def body_pairs_within(
     pi = np.empty((m, 2))
     pj = np.empty((m, 2))
     exact = np.zeros(m, np.bool_)
+    near_pair = np.zeros(m, np.bool_)  # measured below, by refine_pairs
     r = 0
     for q in range(p):
         if not keep[q]:
@@ -181,31 +182,15 @@ def body_pairs_within(
         dx = xy[b, 0] - xy[a, 0]
         dy = xy[b, 1] - xy[a, 1]
         if dx * dx + dy * dy < near2:
-            _measure(body, a, b, body_radius, r, clear, normal, pi, pj)
-            exact[r] = True
+            near_pair[r] = True
         else:
             tol = BOUND_TOL * (1.0 + abs(xy[a, 0]) + abs(xy[a, 1]) + abs(xy[b, 0]) + abs(xy[b, 1]))
             clear[r] = math.sqrt(dx * dx + dy * dy) - 2.0 * half_diagonal - tol
             normal[r, 0], normal[r, 1] = 1.0, 0.0
             pi[r, 0], pi[r, 1], pj[r, 0], pj[r, 1] = xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1]
         r += 1
+    refine_pairs(body, ci, cj, body_radius, near_pair, exact, clear, normal, pi, pj)
     return ci, cj, clear, normal, pi, pj, exact
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _measure(
-    body: Array, a: int, b: int, body_radius: float, r: int, clear: Array, normal: Array,
-    pi: Array, pj: Array,
-) -> None:  # fmt: skip
-    """Row r of a body-pair list: the exact clearance of robots a and b (clearance_row)."""
-    c, nx, ny, pax, pay, pbx, pby = clearance_row(body[a], body_radius, body[b], body_radius)
-    clear[r] = c
-    normal[r, 0] = nx
-    normal[r, 1] = ny
-    pi[r, 0] = pax
-    pi[r, 1] = pay
-    pj[r, 0] = pbx
-    pj[r, 1] = pby
 
 
 @njit(cache=True, error_model="numpy")
@@ -222,10 +207,18 @@ def refine_pairs(
     pj: Array,
 ) -> None:
     """Measures, in place, the pairs of a :func:`body_pairs_within` list with mask[k]
-    (M,) whose clearance is not exact yet, as :func:`body_pairs` measures them."""
+    (M,) whose clearance is not exact yet, as :func:`body_pairs` measures them
+    (``clearance_row``). The rows are written here, in the loop: an inlined helper taking
+    the output arrays would cost a reference count of each a pair."""
     for r in range(bi.shape[0]):
         if mask[r] and not exact[r]:
-            _measure(body, bi[r], bj[r], body_radius, r, clear, normal, pi, pj)
+            c, nx, ny, pax, pay, pbx, pby = clearance_row(
+                body[bi[r]], body_radius, body[bj[r]], body_radius
+            )
+            clear[r] = c
+            normal[r, 0], normal[r, 1] = nx, ny
+            pi[r, 0], pi[r, 1] = pax, pay
+            pj[r, 0], pj[r, 1] = pbx, pby
             exact[r] = True
 
 
