@@ -43,25 +43,34 @@ def test_enclosing_disc_hand() -> None:
     assert abs(r - (np.sqrt(2.0) + 3.0 * BOUND_TOL)) < 1e-15
 
 
-def test_near_corner_contacts_are_the_close_ones_of_all_eight() -> None:
-    from formation_control.rules.contacts import near_corner_contacts, pair_corner_contacts
+def test_pair_corners_are_the_close_ones_of_all_eight() -> None:
+    from formation_control.rules.contacts import pair_corner_contacts
+    from formation_control.rules.corner_contacts import pair_corners
 
     rng = np.random.default_rng(8)
     sq = np.array([[-0.15, -0.15], [0.15, -0.15], [0.15, 0.15], [-0.15, 0.15]])
     kept = 0
+    one = np.array([0], np.intp), np.array([1], np.intp)
+    yes = np.array([True])
     for _ in range(400):
         th_i, th_j = rng.uniform(-np.pi, np.pi, 2)
         rot = lambda t: np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])  # noqa: E731
         bi = sq @ rot(th_i).T
         bj = sq @ rot(th_j).T + rng.uniform(-0.7, 0.7, 2)
         radius, reach = float(rng.choice([0.0, 0.02])), 0.3
-        all8, near = np.empty((8, 7)), np.empty((8, 7))
+        all8 = np.empty((8, 7))
         pair_corner_contacts(bi, bj, radius, all8)
-        got = near_corner_contacts(bi, bj, radius, reach, near)
         want = all8[all8[:, 0] < reach]
-        assert got == len(want)
-        assert np.array_equal(near[:got], want)
-        kept += got
+        # the pair itself (its row as given), then its corners closer than the reach
+        ci, cj, clear, normal, pa, pb = pair_corners(
+            np.stack([bi, bj]), *one, np.array([-1.0]), np.array([[1.0, 0.0]]),
+            np.zeros((1, 2)), np.zeros((1, 2)), radius, reach, yes, yes,
+        )  # fmt: skip
+        assert ci.tolist() == [0] * (1 + len(want)) and cj.tolist() == [1] * (1 + len(want))
+        assert clear[0] == -1.0
+        got = np.concatenate([clear[1:, None], normal[1:], pa[1:], pb[1:]], axis=1)
+        assert np.array_equal(got, want)
+        kept += len(want)
     assert 0 < kept < 8 * 400
 
 

@@ -9,7 +9,7 @@ fleet-level function per numpy function it mirrors:
 ``rect_vertices``         ``geometry.rect_vertices``: footprints (N, 4, 2)
 ``obstacle_clearance``    ``controller.obstacle_clearance``: (N, K) body clearances
 ``body_pairs``            ``FleetController._body_pairs``: neighbour pairs' clearances
-``near_corner_contacts``  ``corners.pair_corner_contacts`` of one pair, the close ones
+``corner_row``            ``corners.pair_corner_contacts``: one corner contact
 ========================  ========================================================
 
 The fleet-level corner contacts are in :mod:`formation_control.rules.corner_contacts`.
@@ -38,8 +38,8 @@ __all__ = [
     "body_pairs",
     "body_pairs_within",
     "corner_contact",
+    "corner_row",
     "enclosing_disc",
-    "near_corner_contacts",
     "obstacle_clearance",
     "pair_corner_contacts",
     "point_polygon",
@@ -313,23 +313,27 @@ def point_polygon_rows(points: Array, poly: Array, radius: Array) -> tuple[Array
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def corner_row(
+    cx: float, cy: float, other: Array, radius: float, of_i: bool
+) -> tuple[float, float, float, float, float, float, float]:
+    """One corner contact (``corners.pair_corner_contacts``): the corner (cx, cy) of one
+    body of a pair against the other's rounded core ``other`` (4, 2); ``of_i``: the
+    corner is i's (else j's). Returns the clearance (m), the normal from j's body towards
+    i's (2), the point on i (2) and the point on j (2)."""
+    d, nx, ny, qx, qy = point_polygon(cx, cy, other, radius)
+    if of_i:  # normal from j towards the corner
+        return d, nx, ny, cx - radius * nx, cy - radius * ny, qx, qy
+    return d, -nx, -ny, qx, qy, cx - radius * nx, cy - radius * ny  # from i, reversed
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def corner_contact(
     cx: float, cy: float, other: Array, radius: float, of_i: bool, out: Array, row: int
 ) -> None:
-    """One corner contact (``corners.pair_corner_contacts``): the corner (cx, cy) of one
-    body of a pair against the other's rounded core ``other`` (4, 2), written to
-    out[row] (7,): the clearance (m), the normal from j's body towards i's (2), the point
-    on i (2) and the point on j (2); ``of_i``: the corner is i's (else j's)."""
-    d, nx, ny, qx, qy = point_polygon(cx, cy, other, radius)
-    out[row, 0] = d
-    if of_i:  # normal from j towards the corner
-        out[row, 1], out[row, 2] = nx, ny
-        out[row, 3], out[row, 4] = cx - radius * nx, cy - radius * ny
-        out[row, 5], out[row, 6] = qx, qy
-    else:  # normal from i towards j's corner, reversed
-        out[row, 1], out[row, 2] = -nx, -ny
-        out[row, 3], out[row, 4] = qx, qy
-        out[row, 5], out[row, 6] = cx - radius * nx, cy - radius * ny
+    """:func:`corner_row` written to out[row] (7,)."""
+    c = corner_row(cx, cy, other, radius, of_i)
+    for k in range(7):
+        out[row, k] = c[k]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -362,26 +366,3 @@ def enclosing_disc(poly: Array) -> tuple[float, float, float]:
     for v in range(nv):
         r2 = max(r2, (poly[v, 0] - cx) ** 2 + (poly[v, 1] - cy) ** 2)
     return cx, cy, math.sqrt(r2) + BOUND_TOL * (1.0 + abs(cx) + abs(cy))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def near_corner_contacts(
-    body_i: Array, body_j: Array, radius: float, reach: float, out: Array
-) -> int:
-    """The corner contacts of one pair closer than ``reach`` (m), in the order of
-    :func:`pair_corner_contacts`, written to out[:count] (out (8, 7)); returns count. A
-    corner farther than reach from the other's enclosing disc (:func:`enclosing_disc`)
-    grown by ``radius`` is farther than reach from its body and is not measured."""
-    count = 0
-    for side in range(2):
-        mine, other = (body_i, body_j) if side == 0 else (body_j, body_i)
-        ox, oy, orad = enclosing_disc(other)
-        far = reach + orad + radius
-        for q in range(4):
-            cx, cy = mine[q, 0], mine[q, 1]
-            if (cx - ox) ** 2 + (cy - oy) ** 2 > far * far:
-                continue
-            corner_contact(cx, cy, other, radius, side == 0, out, count)
-            if out[count, 0] < reach:
-                count += 1
-    return count

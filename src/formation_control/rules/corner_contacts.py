@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from formation_control.rules.contacts import BOUND_TOL, near_corner_contacts, point_polygon
+from formation_control.rules.contacts import BOUND_TOL, corner_row, enclosing_disc, point_polygon
 from formation_control.rules.row_sets import QUIET_TOL
 from formation_control.rules.safety_rows import cap_speed
 
@@ -53,9 +53,11 @@ def pair_corners(
     pairs (M,) / (M, 2) of ``contacts.body_pairs``; listed, cornered (M,) bool. Returns
     (i, j, clear, normal, point_i, point_j): the pairs with listed[r] in order, then for
     each of them (in order) with cornered[r] and clear < corner_reach its corner contacts
-    (``contacts.near_corner_contacts``: the 8 corners of ``corners.pair_corner_contacts``
-    closer than corner_reach). All True masks give ``FleetController._corner_contacts``'
-    robot part."""
+    (the 8 corners of ``corners.pair_corner_contacts`` closer than corner_reach, in that
+    order; a corner farther than the reach from the other body's
+    ``contacts.enclosing_disc`` grown by the radius is not measured). All True masks
+    give ``FleetController._corner_contacts``' robot part. The rows are written in the
+    loop: an inlined helper taking arrays would cost a reference count of each a pair."""
     m = bi.shape[0]
     n_list = 0
     cap = 8
@@ -65,22 +67,33 @@ def pair_corners(
             cap += 4 if cornered[r] and bclear[r] < corner_reach else 0
     buf = np.empty((cap, 7))  # the corner contacts kept, in order, and their pair
     pair = np.empty(cap, np.intp)
-    one = np.empty((8, 7))
     extra = 0
     for r in range(m):
         if not (listed[r] and cornered[r] and bclear[r] < corner_reach):
             continue
-        got = near_corner_contacts(body[bi[r]], body[bj[r]], body_radius, corner_reach, one)
-        if extra + got > cap:
-            cap = 2 * (extra + got)
+        if extra + 8 > cap:
+            cap = 2 * (extra + 8)
             buf2 = np.empty((cap, 7))
             pair2 = np.empty(cap, np.intp)
             buf2[:extra] = buf[:extra]
             pair2[:extra] = pair[:extra]
             buf, pair = buf2, pair2
-        buf[extra : extra + got] = one[:got]
-        pair[extra : extra + got] = r
-        extra += got
+        # i's corners against j's body, then j's against i's; a corner farther than the
+        # reach from the other's enclosing disc grown by the radius is not measured
+        for side in range(2):
+            mine, other = (body[bi[r]], body[bj[r]]) if side == 0 else (body[bj[r]], body[bi[r]])
+            ox, oy, orad = enclosing_disc(other)
+            far = corner_reach + orad + body_radius
+            for q in range(4):
+                cx, cy = mine[q, 0], mine[q, 1]
+                if (cx - ox) ** 2 + (cy - oy) ** 2 > far * far:
+                    continue
+                c = corner_row(cx, cy, other, body_radius, side == 0)
+                if c[0] < corner_reach:
+                    for k in range(7):
+                        buf[extra, k] = c[k]
+                    pair[extra] = r
+                    extra += 1
     tot = n_list + extra
     ci = np.empty(tot, dtype=np.intp)
     cj = np.empty(tot, dtype=np.intp)
