@@ -81,7 +81,8 @@ def profile_tick(name: str, repeats: int = 2000) -> None:
         c._settings, st.xy, st.theta, st.v, st.omega, sl.xy, sl.vel, sl.acc, sl.heading,
         np.ascontiguousarray(ob.vertices), ob.radius, ob.centroid, *road, c.offsets,
         c._group, c.keeps_mask, *packed(mem), mem.history, mem.filled, mem.head, True,
-        np.random.default_rng(0), np.empty((8, n)), np.empty((9, n, 2)), np.empty((2, n), np.int8),
+        np.random.default_rng(0), np.zeros((2, 0), np.intp), np.zeros((0, 2)),  # no pair list
+        np.empty((8, n)), np.empty((9, n, 2)), np.empty((2, n), np.int8),
         np.empty((4, n), np.bool_), np.empty(n, np.intp),
     )  # fmt: skip
 

@@ -205,6 +205,8 @@ def reciprocal_governing(
             governed[me] = True
         if row_excess(c0, c1, e, v[other], omega[other]) > GOVERN_TOL:
             governed[other] = True
+    if not governed.any():  # the filter reads no ORCA row (kept_pair_rows would make none)
+        return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
     keep = np.zeros(m, np.bool_)
     any_kept = False
     for k in range(m):
