@@ -25,6 +25,8 @@ Each stage calls the pure functions of :mod:`formation_control.laws` and
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -33,7 +35,7 @@ from formation_control.control.pairs import SKIN, listed_pairs
 from formation_control.control.safety_stage import safety_command
 from formation_control.laws.attraction import attraction_paper, attraction_pd
 from formation_control.laws.conflict import deadlock_mask, repulsion_feedback
-from formation_control.laws.dynamics import force_to_velocity, wheel_command
+from formation_control.laws.dynamics import force_to_velocity_along, wheel_command
 from formation_control.laws.neighbours import neighbour_forces, rest_lengths
 from formation_control.laws.obstacles import obstacle_barrier, obstacle_force
 from formation_control.laws.resultant import resultant
@@ -41,7 +43,7 @@ from formation_control.rules.contact import contact_force
 from formation_control.rules.contacts import (
     body_pairs_within,
     obstacle_clearance,
-    rect_vertices,
+    rect_vertices_along,
 )
 from formation_control.rules.detours import detour_targets
 from formation_control.rules.escape import escape
@@ -63,8 +65,8 @@ def _headings(theta: Array) -> Array:
     n = theta.shape[0]
     out = np.empty((n, 2))
     for r in range(n):
-        out[r, 0] = np.cos(theta[r])
-        out[r, 1] = np.sin(theta[r])
+        out[r, 0] = math.cos(theta[r])
+        out[r, 1] = math.sin(theta[r])
     return out
 
 
@@ -153,7 +155,7 @@ def plan(
         )
     heading = _headings(theta)
     vel = _body_velocity(heading, v_m, omega_m, s.lever_arm)
-    body = rect_vertices(xy, theta, s.length, s.width)
+    body = rect_vertices_along(xy, heading, s.length, s.width)
     # --- targets: slot exchange, relaxation, detours --------------------------------
     i, j = listed_pairs(xy, s.P, SKIN, pair_buf, pair_at)
     assign = assign_prev.copy()
@@ -341,8 +343,8 @@ def command(
     parts = np.empty((2, n, 2))
     parts[0], parts[1] = base, disturbance
     total = resultant(parts)
-    v_new, w_new = force_to_velocity(
-        total, theta, mem_v, mem_omega, s.mass, s.inertia, s.lever_arm, s.dt,
+    v_new, w_new = force_to_velocity_along(
+        total, heading, mem_v, mem_omega, s.mass, s.inertia, s.lever_arm, s.dt,
         s.exact_linearisation, s.damping,
     )  # fmt: skip
     left_b = np.zeros(n)

@@ -5,7 +5,8 @@ Per element (one robot, scalars in, scalars out): :func:`force_to_velocity_robot
 torque comes from the force's lateral component), :func:`wheel_speeds_robot` and
 :func:`body_velocity_robot` (eqs. 7-8 and their inverse), :func:`limit_wheels_robot`
 (speed, wheel-speed and acceleration limits) and :func:`wheel_command_robot` (the last
-three composed). Fleet level: :func:`force_to_velocity`, :func:`wheel_speeds`,
+three composed). Fleet level: :func:`force_to_velocity` (:func:`force_to_velocity_along`
+with the headings given), :func:`wheel_speeds`,
 :func:`body_velocity`, :func:`limit_wheels` and :func:`wheel_command`, mirroring the
 functions of the same names in ``numpy_ref.dynamics``.
 
@@ -166,15 +167,39 @@ def force_to_velocity(
     lever_arm m, dt s, damping N s/m. Returns (v, omega) at t + dt, (N,) each.
     """
     n = theta.shape[0]
+    heading = np.empty((n, 2))
+    for r in range(n):
+        heading[r, 0] = math.cos(theta[r])
+        heading[r, 1] = math.sin(theta[r])
+    return force_to_velocity_along(
+        force, heading, v, omega, mass, inertia, lever_arm, dt, exact, damping
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def force_to_velocity_along(
+    force: Array,
+    heading: Array,
+    v: Array,
+    omega: Array,
+    mass: float,
+    inertia: float,
+    lever_arm: float,
+    dt: float,
+    exact: bool = False,
+    damping: float = 0.0,
+) -> tuple[Array, Array]:
+    """:func:`force_to_velocity` with the unit headings (cos theta, sin theta) (N, 2)
+    given, as the fleet step has them (no second cos and sin a robot)."""
+    n = heading.shape[0]
     v_out = np.empty(n)
     w_out = np.empty(n)
     for r in range(n):
-        th = theta[r]
         v_out[r], w_out[r] = force_to_velocity_robot(
             force[r, 0],
             force[r, 1],
-            math.cos(th),
-            math.sin(th),
+            heading[r, 0],
+            heading[r, 1],
             v[r],
             omega[r],
             mass,

@@ -45,6 +45,7 @@ __all__ = [
     "point_polygon",
     "point_polygon_rows",
     "rect_vertices",
+    "rect_vertices_along",
     "refine_pairs",
 ]
 
@@ -59,14 +60,27 @@ skipped only when it is farther than its reach by more than any round-off."""
 def rect_vertices(center: Array, theta: Array, length: float, width: float) -> Array:
     """Footprints: corners (N, 4, 2) of rectangles ``length`` x ``width`` (m) centred at
     ``center`` (N, 2) and turned by ``theta`` (N,) rad, CCW from the rear-right corner
-    (rear-right, front-right, front-left, rear-left), as ``geometry.rect_vertices``."""
+    (rear-right, front-right, front-left, rear-left), as ``geometry.rect_vertices``
+    (:func:`rect_vertices_along` of the unit headings)."""
+    n = center.shape[0]
+    heading = np.empty((n, 2))
+    for r in range(n):
+        heading[r, 0] = math.cos(theta[r])
+        heading[r, 1] = math.sin(theta[r])
+    return rect_vertices_along(center, heading, length, width)
+
+
+@njit(cache=True, error_model="numpy")
+def rect_vertices_along(center: Array, heading: Array, length: float, width: float) -> Array:
+    """:func:`rect_vertices` with the unit headings (cos theta, sin theta) (N, 2) given,
+    as the fleet step has them (no second cos and sin a robot)."""
     n = center.shape[0]
     out = np.empty((n, 4, 2))
     hl = 0.5 * length
     hw = 0.5 * width
     for r in range(n):
-        c = math.cos(theta[r])
-        s = math.sin(theta[r])
+        c = heading[r, 0]
+        s = heading[r, 1]
         for q in range(4):
             lx = (-1.0 if q == 0 or q == 3 else 1.0) * hl
             ly = (-1.0 if q < 2 else 1.0) * hw
