@@ -88,10 +88,10 @@ def pair_corners(
                 cx, cy = mine[q, 0], mine[q, 1]
                 if (cx - ox) ** 2 + (cy - oy) ** 2 > far * far:
                     continue
-                c = corner_row(cx, cy, other, body_radius, side == 0)
-                if c[0] < corner_reach:
+                got = corner_row(cx, cy, other, body_radius, side == 0)
+                if got[0] < corner_reach:
                     for k in range(7):
-                        buf[extra, k] = c[k]
+                        buf[extra, k] = got[k]
                     pair[extra] = r
                     extra += 1
     tot = n_list + extra
