@@ -32,7 +32,7 @@ __all__ = ["clearance_row", "clearance_rows", "polygon_distance_rows"]
 _TINY = 2.2250738585072014e-308
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _closest_vertex_edge(p: Array, q: Array) -> tuple[float, int, float, float]:
     """Closest pair between the vertices of ``p`` (P, 2) and the edges of ``q`` (Q, 2).
 
@@ -84,7 +84,7 @@ def _closest_vertex_edge(p: Array, q: Array) -> tuple[float, int, float, float]:
     return best_d2, best_i, best_x, best_y
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _project_range(v: Array, nx: float, ny: float) -> tuple[float, float]:
     """(min, max) over the vertices ``v`` (V, 2) of their projection on (nx, ny), m."""
     lo = v[0, 0] * nx + v[0, 1] * ny
@@ -98,7 +98,7 @@ def _project_range(v: Array, nx: float, ny: float) -> tuple[float, float]:
     return lo, hi
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _edge_normal(v: Array, i: int) -> tuple[float, float, bool]:
     """Unit normal (nx, ny) of the edge v[i] -> v[(i + 1) % V] of ``v`` (V, 2) and whether
     the edge has non-zero length (else the normal is (1, 0))."""
@@ -112,7 +112,7 @@ def _edge_normal(v: Array, i: int) -> tuple[float, float, bool]:
     return 1.0, 0.0, False
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _row_distance(a: Array, b: Array) -> tuple[float, float, float, float, float, float, float]:
     """Signed distance of one row: polygons ``a`` (Va, 2) and ``b`` (Vb, 2).
 
