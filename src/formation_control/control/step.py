@@ -302,7 +302,6 @@ def plan(
 def command(
     cfg: np.ndarray,
     xy: Array,
-    theta: Array,
     heading: Array,
     vel: Array,
     omega_m: Array,

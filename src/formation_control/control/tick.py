@@ -124,7 +124,7 @@ def control_tick(
             if draw[r]:
                 hold[r] = s.disturbance_hold
     total, left, right, v, omega, governed, left_b, left_e = command(
-        cfg, xy, theta, heading, vel, omega_m, body, i, j, slot_t, group,
+        cfg, xy, heading, vel, omega_m, body, i, j, slot_t, group,
         bi, bj, bclear, bnormal, bpi, bpj, bexact, verts, radius, oc, on, opa, base, disturbance,
         stuck, draw, mem1[0], mem1[1], mem1[2], mem1[3], mem1[5], mem1[7],
     )  # fmt: skip
