@@ -188,3 +188,77 @@ def test_reciprocal_governing_in_a_calm_crowd(seed: int) -> None:
     for r in np.flatnonzero(want):
         assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
         assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
+
+
+def test_surely_quiet_implies_orca_quiet_up_to_its_threshold() -> None:
+    # random pairs, half of them within 1e-6 m of the bound: whenever the division-free
+    # test passes, orca_quiet passes; just beyond the bound both pass, well inside neither
+    rng = np.random.default_rng(4)
+    k = 100_000
+    speed = rng.uniform(0.0, 0.5, (k, 2))
+    drift = rng.uniform(0.0, 0.3, (k, 2))
+    reach = np.stack([og.quiet_reach(HORIZON, speed[:, c], drift[:, c]) for c in (0, 1)], 1)
+    bound = RADIUS + reach[:, 0] + reach[:, 1]
+    d = np.where(rng.random(k) < 0.5, bound + rng.uniform(-1e-6, 1e-6, k), rng.uniform(0, 4, k))
+    sure = [og.surely_quiet(x * x, RADIUS, ra, rb) for x, (ra, rb) in zip(d, reach, strict=True)]
+    quiet = [
+        og.orca_quiet(x, RADIUS, HORIZON, sa, sb, max(wa, wb))
+        for x, (sa, sb), (wa, wb) in zip(d, speed, drift, strict=True)
+    ]
+    sure, quiet = np.array(sure), np.array(quiet)
+    assert (quiet[sure]).all() and 0.2 * k < sure.sum() < 0.8 * k
+    # hand value: at rest with no drift the bound is R + 4 horizon QUIET_TOL (+ the pad)
+    z = np.zeros(1)
+    (r0,) = og.quiet_reach(2.0, z, z)
+    assert r0 == pytest.approx(4e-9, rel=1e-12)
+    assert og.surely_quiet((RADIUS + 1e-6) ** 2, RADIUS, r0, r0)
+    assert not og.surely_quiet((RADIUS + 1e-9) ** 2, RADIUS, r0, r0)
+    assert not og.surely_quiet(np.nan, RADIUS, r0, r0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_loud_pairs_are_the_met_pairs_orca_quiet_leaves(seed: int) -> None:
+    # one pass over the neighbour pairs finds exactly the met pairs (orca.met_pairs) that
+    # orca_quiet does not settle, in pair order, and their j ends
+    args, v, w, _ = _orca_crowd(seed, side=9.0)
+    xy, vel, heading, i, j, slot, group = args[:7]
+    n = len(xy)
+    mi, mj, d = orca.met_pairs(xy, i, j, slot, group, args[10])
+    sp = np.hypot(vel[:, 0], vel[:, 1])
+    drift = og.command_drift(heading, vel, v, w, args[8])
+    quiet = np.array([
+        og.orca_quiet(d[k], RADIUS, HORIZON, sp[a], sp[b], max(drift[a], drift[b]))
+        for k, (a, b) in enumerate(zip(mi, mj, strict=True))
+    ])  # fmt: skip
+    away = orca.astray_robots(xy, slot, args[10])
+    ends = np.zeros(n, np.bool_)
+    loud, m = og.loud_pairs(xy, i, j, group, away, RADIUS, HORIZON, sp, drift, ends)
+    assert m == len(mi) and 0 < len(loud) < m
+    assert (i[loud] == mi[~quiet]).all() and (j[loud] == mj[~quiet]).all()
+    want = np.zeros(n, np.bool_)
+    want[mj[~quiet]] = True
+    assert (ends == want).all()
+
+
+@pytest.mark.parametrize(("seed", "nearest"), [(0, 10), (1, 3), (2, 2), (3, 5)])
+def test_met_rank_below_ranks_as_kept(seed: int, nearest: int) -> None:
+    # the ranking among the met pairs, read from the neighbour pairs (ties at 1 cm)
+    rng = np.random.default_rng(seed)
+    n = 70
+    xy = np.round(rng.uniform(0.0, 3.0, (n, 2)), 2)
+    i, j = neighbour_pairs(xy, 2.1)
+    group = np.repeat(np.arange(n // 2 + 1), 2)[:n].astype(np.intp)
+    slot = xy + rng.normal(0.0, 0.05, (n, 2))
+    mi, mj, keep = orca.reciprocal_pairs(xy, i, j, slot, group, 0.1, nearest)
+    away = orca.astray_robots(xy, slot, 0.1)
+    met = np.array([orca.meets(group[a], group[b], away[a], away[b]) for a, b in zip(i, j)])
+    start_i = np.searchsorted(i, np.arange(n + 1))
+    start_j, order_j = by_robot(j, n)
+    got = [
+        og.met_rank_below(k, start_i[i[k]], start_i[i[k] + 1], order_j, True, xy, i, j,
+                          group, away, nearest)
+        or og.met_rank_below(k, start_j[j[k]], start_j[j[k] + 1], order_j, False, xy, i, j,
+                             group, away, nearest)
+        for k in np.flatnonzero(met)
+    ]  # fmt: skip
+    assert (np.array(got) == keep).all() and 0 < keep.sum() < len(keep)

@@ -285,29 +285,45 @@ def reciprocal_rows(
 
 
 @njit(cache=True, error_model="numpy")
-def met_pairs(
-    xy: Array, i: Index, j: Index, slot_xy: Array, group: Index, astray: float
-) -> tuple[Index, Index, Array]:
-    """The pairs whose ORCA rows a robot meets (``FleetController._reciprocal``'s
-    selection): of the neighbour pairs i, j (K,) those whose robots belong to different
-    formations (group (N,)) or of which either robot is more than ``astray`` (m) from
-    its slot (slot_xy (N, 2) m), in pair order: (mi, mj) (M,) and their centre distances
-    d (M,) m (xy (N, 2) m)."""
+def astray_robots(xy: Array, slot_xy: Array, astray: float) -> NDArray[np.bool_]:
+    """(N,) bool: the robots more than ``astray`` (m) from their slots (xy, slot_xy
+    (N, 2) m), whose ORCA rows every neighbour meets (:func:`meets`)."""
     n = xy.shape[0]
     away = np.empty(n, np.bool_)
     for r in range(n):
         dx = xy[r, 0] - slot_xy[r, 0]
         dy = xy[r, 1] - slot_xy[r, 1]
         away[r] = math.sqrt(dx * dx + dy * dy) > astray
+    return away
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def meets(group_a: int, group_b: int, away_a: bool, away_b: bool) -> bool:
+    """Whether robots a and b meet each other's ORCA rows (``FleetController._reciprocal``'s
+    selection): they belong to different formations (group_a != group_b), or either is
+    astray from its slot (:func:`astray_robots`)."""
+    return group_a != group_b or away_a or away_b
+
+
+@njit(cache=True, error_model="numpy")
+def met_pairs(
+    xy: Array, i: Index, j: Index, slot_xy: Array, group: Index, astray: float
+) -> tuple[Index, Index, Array]:
+    """The pairs whose ORCA rows a robot meets (:func:`meets`): of the neighbour pairs
+    i, j (K,) those whose robots belong to different formations (group (N,)) or of which
+    either robot is more than ``astray`` (m) from its slot (slot_xy (N, 2) m), in pair
+    order: (mi, mj) (M,) and their centre distances d (M,) m (xy (N, 2) m)."""
+    away = astray_robots(xy, slot_xy, astray)
     mi = np.empty(i.shape[0], np.intp)  # the pairs met, in pair order
     mj = np.empty(i.shape[0], np.intp)
     d = np.empty(i.shape[0])
     n_met = 0
     for k in range(i.shape[0]):
-        if group[i[k]] != group[j[k]] or away[i[k]] or away[j[k]]:
-            mi[n_met], mj[n_met] = i[k], j[k]
-            dx = xy[j[k], 0] - xy[i[k], 0]
-            dy = xy[j[k], 1] - xy[i[k], 1]
+        a, b = i[k], j[k]
+        if meets(group[a], group[b], away[a], away[b]):
+            mi[n_met], mj[n_met] = a, b
+            dx = xy[b, 0] - xy[a, 0]
+            dy = xy[b, 1] - xy[a, 1]
             d[n_met] = math.sqrt(dx * dx + dy * dy)
             n_met += 1
     return mi[:n_met], mj[:n_met], d[:n_met]

@@ -6,12 +6,14 @@ robots, in the same order, while making few rows in a calm crowd:
 
 1. a pair whose two rows provably hold at the robots' commands (:func:`orca_quiet`: the
    relative velocity lies far enough outside the velocity obstacle, and neither command
-   moves its robot's velocity that far) is not looked at;
-2. of the other pairs, those kept (:func:`kept`: among the ``nearest`` of either end,
-   ranked as numpy ranks them, found per pair from its end's group) get their rows made
-   and tested: a robot whose command breaks one is governed;
-3. once every governed robot is known, the rows of the kept pairs with a governed end
-   are made (:func:`~formation_control.rules.orca.kept_pair_rows`).
+   moves its robot's velocity that far) is not looked at: one pass over the neighbour
+   pairs finds the others (:func:`loud_pairs`) without storing the pairs met;
+2. of the other pairs, those kept (:func:`met_rank_below`: among the ``nearest`` of
+   either end, ranked as numpy ranks them, found per pair from its end's group) get
+   their rows made and tested: a robot whose command breaks one is governed;
+3. once every governed robot is known, the pairs met are listed and the rows of the
+   kept ones with a governed end are made (:func:`kept`,
+   :func:`~formation_control.rules.orca.kept_pair_rows`).
 
 In a crowd, where most pairs are looked at, or most robots are governed by their safety
 rows already or have a pair looked at, the rows are all made at once instead (as
@@ -31,9 +33,11 @@ from numpy.typing import NDArray
 
 from formation_control.rules.orca import (
     apart,
+    astray_robots,
     centre_velocity,
     disc_radius,
     kept_pair_rows,
+    meets,
     met_pairs,
     pair_rows_of,
     rank_keep,
@@ -136,6 +140,156 @@ def run_starts(who: Index, n: int) -> Index:
     return start
 
 
+QUIET_PAD = 1e-9
+"""Relative margin of :func:`surely_quiet` over the round-off of its sums and of
+:func:`orca_quiet`'s (about 1e-15 relative): the bound it adds lies far above both."""
+
+
+@njit(cache=True, error_model="numpy")
+def quiet_reach(horizon: float, speed: Array, drift: Array) -> Array:
+    """(N,) m: each robot's share of the centre distance beyond which its pairs are
+    surely quiet (:func:`surely_quiet`), horizon (2 drift + speed + 2 QUIET_TOL) from
+    its body-centre speed (N,) m/s and its command's drift (N,) m/s
+    (:func:`command_drift`); horizon s."""
+    n = speed.shape[0]
+    out = np.empty(n)
+    for r in range(n):
+        out[r] = horizon * (2.0 * drift[r] + speed[r] + 2.0 * QUIET_TOL)
+    return out
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def surely_quiet(d2: float, radius: float, reach_a: float, reach_b: float) -> bool:
+    """A test that implies :func:`orca_quiet` for a pair with centres sqrt(d2) m apart,
+    combined disc radius m and the ends' :func:`quiet_reach` (m), without its division:
+    d >= radius + reach_a + reach_b (padded by QUIET_PAD) gives
+    (d - radius) / horizon - speed_a - speed_b >= 2 max(drift_a, drift_b) + 4 QUIET_TOL,
+    which is orca_quiet's test. A NaN never passes."""
+    t = radius + reach_a + reach_b
+    t = t + QUIET_PAD * (1.0 + t)
+    return d2 >= t * t
+
+
+@njit(cache=True, error_model="numpy")
+def loud_pairs(
+    xy: Array,
+    i: Index,
+    j: Index,
+    group: Index,
+    away: Mask,
+    radius: float,
+    horizon: float,
+    speed: Array,
+    drift: Array,
+    ends: Mask,
+) -> tuple[Index, int]:
+    """One pass over the neighbour pairs i, j (K,): the met pairs (``orca.meets``, from
+    group (N,) and away (N,) bool, ``orca.astray_robots``) that :func:`orca_quiet` does
+    not settle, without storing the met pairs; :func:`surely_quiet` settles most at once.
+
+    xy (N, 2) m; radius m, horizon s; speed (N,) m/s the body-centre speeds; drift (N,)
+    m/s (:func:`command_drift`). Returns (loud (L,) the indices into i, j of those pairs,
+    in pair order; M the number of met pairs) and marks ends[j[k]] (N,) bool of every
+    loud pair k."""
+    reach = quiet_reach(horizon, speed, drift)
+    loud = np.empty(i.shape[0], np.intp)
+    n_loud = 0
+    m = 0
+    for k in range(i.shape[0]):
+        a, b = i[k], j[k]
+        if not meets(group[a], group[b], away[a], away[b]):
+            continue
+        m += 1
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        d2 = dx * dx + dy * dy
+        if surely_quiet(d2, radius, reach[a], reach[b]):
+            continue
+        if not orca_quiet(
+            math.sqrt(d2), radius, horizon, speed[a], speed[b], max(drift[a], drift[b])
+        ):
+            loud[n_loud] = k
+            n_loud += 1
+            ends[b] = True
+    return loud[:n_loud], m
+
+
+@njit(cache=True, error_model="numpy")
+def met_rank_below(
+    k: int,
+    lo: int,
+    hi: int,
+    order: Index,
+    direct: bool,
+    xy: Array,
+    i: Index,
+    j: Index,
+    group: Index,
+    away: Mask,
+    nearest: int,
+) -> bool:
+    """:func:`_rank_below` over the neighbour pairs (i, j (K,)) instead of the met pairs:
+    whether met pair k ranks below ``nearest`` by centre distance (xy (N, 2) m, as
+    ``orca.met_pairs`` computes it), ties by pair order, among the met pairs
+    (``orca.meets``) of order[lo:hi] (or, with ``direct``, of lo .. hi - 1). The met
+    pairs keep the neighbour pairs' order, so the ranks are those among the met pairs
+    alone: fewer than ``nearest`` of them are closer, or as close and earlier."""
+    ahead = 0
+    dx = xy[j[k], 0] - xy[i[k], 0]
+    dy = xy[j[k], 1] - xy[i[k], 1]
+    dk = math.sqrt(dx * dx + dy * dy)
+    for s in range(lo, hi):
+        q = s if direct else order[s]
+        a, b = i[q], j[q]
+        if not meets(group[a], group[b], away[a], away[b]):
+            continue
+        dx = xy[b, 0] - xy[a, 0]
+        dy = xy[b, 1] - xy[a, 1]
+        dq = math.sqrt(dx * dx + dy * dy)
+        if dq < dk or (dq == dk and q < k):
+            ahead += 1
+            if ahead >= nearest:
+                return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _governed_rows(
+    xy: Array,
+    vel: Array,
+    heading: Array,
+    i: Index,
+    j: Index,
+    slot_xy: Array,
+    group: Index,
+    astray: float,
+    radius: float,
+    horizon: float,
+    lever: float,
+    nearest: int,
+    governed: Mask,
+) -> tuple[Index, Array, Array]:
+    """The rows of the kept met pairs with a governed end (governed (N,) bool), each
+    governed robot's rows in ``orca.reciprocal``'s order (:func:`reciprocal_governing`'s
+    last step)."""
+    n = xy.shape[0]
+    mi, mj, d = met_pairs(xy, i, j, slot_xy, group, astray)
+    m = mi.shape[0]
+    keep = np.zeros(m, np.bool_)
+    ends = np.zeros(n, np.bool_)
+    for k in range(m):
+        keep[k] = governed[mi[k]] or governed[mj[k]]
+        if keep[k]:
+            ends[mj[k]] = True
+    if keep.any():
+        start_i = run_starts(mi, n)
+        start_j, order_j = by_robot_of(mj, n, ends)
+        for k in range(m):
+            if keep[k]:
+                keep[k] = kept(k, mi, mj, d, start_i, start_j, order_j, nearest)
+    return kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
+
+
 @njit(cache=True, error_model="numpy")
 def reciprocal_governing(
     xy: Array,
@@ -156,8 +310,8 @@ def reciprocal_governing(
     governed: Mask,
 ) -> tuple[Index, Array, Array]:
     """:func:`~formation_control.rules.orca.reciprocal`'s rows, only those the safety
-    filter reads (its arguments, and the wheel-limited command v, omega (N,) m/s,
-    rad/s; see the module docstring).
+    filter reads (its arguments, i ascending, and the wheel-limited command v, omega
+    (N,) m/s, rad/s; see the module docstring).
 
     A robot whose command breaks one of its rows is marked in governed (N,) bool (in
     place, the test of ``row_sets.mark_governed``; robots already marked, by their
@@ -169,36 +323,47 @@ def reciprocal_governing(
     n = xy.shape[0]
     if horizon == 0.0 or i.shape[0] == 0:
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    mi, mj, d = met_pairs(xy, i, j, slot_xy, group, astray)
-    m = mi.shape[0]
     radius = disc_radius(half_diagonal, margin)
-    speed = np.empty(n)
-    for r in range(n):
-        speed[r] = math.hypot(vel[r, 0], vel[r, 1])
-    drift = command_drift(heading, vel, v, omega, lever)
-    loud = np.empty(m, np.bool_)  # the pairs not quiet: their rows are looked at
-    ends = np.zeros(n, np.bool_)  # the j ends whose groups are ranked
-    for k in range(m):
-        me, other = mi[k], mj[k]
-        worst = max(drift[me], drift[other])
-        loud[k] = not orca_quiet(d[k], radius, horizon, speed[me], speed[other], worst)
-        if loud[k]:
-            ends[other] = True
-    crowd = 2 * loud.sum() > m or 2 * governed.sum() > n or 4 * ends.sum() > 3 * n
-    if crowd:  # most rows are read anyway
-        keep = np.zeros(m, np.bool_)  # all of reciprocal's rows, each made once
-        rank_keep(mi, d, n, nearest, keep)
-        rank_keep(mj, d, n, nearest, keep)
+    crowd = 2 * governed.sum() > n
+    loud, m = np.zeros(0, np.intp), 0
+    away = ends = np.zeros(n, np.bool_)  # the j ends whose groups are ranked
+    if not crowd:
+        speed = np.empty(n)
+        for r in range(n):
+            speed[r] = math.hypot(vel[r, 0], vel[r, 1])
+        drift = command_drift(heading, vel, v, omega, lever)
+        away = astray_robots(xy, slot_xy, astray)
+        loud, m = loud_pairs(xy, i, j, group, away, radius, horizon, speed, drift, ends)
+        crowd = 2 * loud.shape[0] > m or 4 * ends.sum() > 3 * n
+    if crowd:  # most rows are read anyway: all of reciprocal's rows, each made once
+        mi, mj, dm = met_pairs(xy, i, j, slot_xy, group, astray)
+        keep = np.zeros(mi.shape[0], np.bool_)
+        rank_keep(mi, dm, n, nearest, keep)
+        rank_keep(mj, dm, n, nearest, keep)
         rows = kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
         mark_governed(rows[0], rows[1], rows[2], v, omega, governed)
         return rows
-    start_i = run_starts(mi, n)
-    start_j, order_j = by_robot_of(mj, n, ends)
-    for k in range(m):
-        me, other = mi[k], mj[k]
-        if not (loud[k] and apart(xy, me, other, radius)):
+    if loud.shape[0] > 0:
+        start_j, order_j = by_robot_of(j, n, ends)
+    else:
+        start_j, order_j = np.zeros(n + 1, np.intp), np.zeros(0, np.intp)
+    for t in range(loud.shape[0]):
+        k = loud[t]
+        me, other = i[k], j[k]
+        if not apart(xy, me, other, radius):
             continue
-        if not kept(k, mi, mj, d, start_i, start_j, order_j, nearest):
+        lo, hi = k, k + 1  # the run of pairs sharing i (i ascending)
+        while lo > 0 and i[lo - 1] == me:
+            lo -= 1
+        while hi < i.shape[0] and i[hi] == me:
+            hi += 1
+        if not (
+            met_rank_below(k, lo, hi, order_j, True, xy, i, j, group, away, nearest)
+            or met_rank_below(
+                k, start_j[other], start_j[other + 1], order_j, False, xy, i, j, group, away,
+                nearest,
+            )
+        ):  # fmt: skip
             continue
         a0, a1, b, c0, c1, e = pair_rows_of(xy, vel, heading, me, other, radius, horizon, lever)
         if row_excess(a0, a1, b, v[me], omega[me]) > GOVERN_TOL:
@@ -207,18 +372,7 @@ def reciprocal_governing(
             governed[other] = True
     if not governed.any():  # the filter reads no ORCA row (kept_pair_rows would make none)
         return np.zeros(0, np.intp), np.zeros((0, 2)), np.zeros(0)
-    keep = np.zeros(m, np.bool_)
-    any_kept = False
-    for k in range(m):
-        keep[k] = governed[mi[k]] or governed[mj[k]]
-        any_kept = any_kept or keep[k]
-    if any_kept:
-        ends[:] = False
-        for k in range(m):
-            if keep[k]:
-                ends[mj[k]] = True
-        start_j, order_j = by_robot_of(mj, n, ends)
-        for k in range(m):
-            if keep[k]:
-                keep[k] = kept(k, mi, mj, d, start_i, start_j, order_j, nearest)
-    return kept_pair_rows(xy, vel, heading, mi, mj, keep, radius, horizon, lever)
+    return _governed_rows(
+        xy, vel, heading, i, j, slot_xy, group, astray, radius, horizon, lever, nearest,
+        governed,
+    )  # fmt: skip
