@@ -251,7 +251,9 @@ def test_met_rank_below_ranks_as_kept(seed: int, nearest: int) -> None:
     slot = xy + rng.normal(0.0, 0.05, (n, 2))
     mi, mj, keep = orca.reciprocal_pairs(xy, i, j, slot, group, 0.1, nearest)
     away = orca.astray_robots(xy, slot, 0.1)
-    met = np.array([orca.meets(group[a], group[b], away[a], away[b]) for a, b in zip(i, j)])
+    met = np.array(
+        [orca.meets(group[a], group[b], away[a], away[b]) for a, b in zip(i, j, strict=True)]
+    )
     start_i = np.searchsorted(i, np.arange(n + 1))
     start_j, order_j = by_robot(j, n)
     got = [
