@@ -208,6 +208,28 @@ def test_way_direction_hand_values() -> None:
     assert not passing.on_way(1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.3)
 
 
+def test_way_reach_bounds_every_robot_on_the_way() -> None:
+    # span 2 m, lane 0.3: nothing on the way lies 2.6 m or more away; no way, no reach
+    assert passing.way_reach(2.0, 0.3) == pytest.approx(2.6, rel=1e-8)
+    assert passing.way_reach(2.0, 0.3) > 2.6
+    assert passing.way_reach(0.0, 0.3) == -1.0 and passing.way_reach(np.nan, 0.3) == np.inf
+    # random robots, targets and others, many near the way's far corners: on_way implies
+    # closer than way_reach (the keep-right rule skips pairs beyond both ends' reach)
+    rng = np.random.default_rng(7)
+    lane = 0.464
+    hits = 0
+    for _ in range(50_000):
+        p, t = rng.uniform(-3.0, 3.0, 2), rng.uniform(-3.0, 3.0, 2)
+        span, ux, uy = passing.way_direction(p[0], p[1], t[0], t[1])
+        along = rng.uniform(-0.1, span + lane + 1e-12)
+        across = rng.choice([-1.0, 1.0]) * rng.uniform(0.0, lane + 1e-12)
+        q = p + along * np.array([ux, uy]) + across * np.array([uy, -ux])
+        if passing.on_way(p[0], p[1], span, ux, uy, q[0], q[1], lane):
+            hits += 1
+            assert float(np.sum((q - p) ** 2)) < passing.way_reach(span, lane) ** 2
+    assert hits > 20_000
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_passing_matches_numpy(seed: int) -> None:
     rng = np.random.default_rng(seed)

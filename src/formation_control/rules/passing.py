@@ -15,10 +15,13 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
-Bool = NDArray[np.bool_]
 
 PASS_EPS = 1e-9
 """m: robots closer than this have no line between them and get no keep-right force."""
+
+WAY_PAD = 1e-9
+"""Relative margin of :func:`way_reach` over the round-off of :func:`on_way` (about 1e-15
+relative)."""
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -92,6 +95,20 @@ def on_way(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def way_reach(span: float, lane: float) -> float:
+    """m: how far from a robot another robot can be and still lie on its way
+    (:func:`on_way` with the way's length ``span`` and ``lane``, m): within lane of the
+    line and less than span + lane along it, so closer than span + 2 lane (padded by
+    WAY_PAD). -1 when span <= PASS_EPS (no way: nothing is on it); +inf for a NaN span,
+    whose way :func:`on_way` may still find a robot on."""
+    if span <= PASS_EPS:
+        return -1.0
+    reach = span + 2.0 * lane
+    reach = reach + WAY_PAD * reach
+    return reach if reach < np.inf else np.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def in_way(px: float, py: float, sx: float, sy: float, qx: float, qy: float, lane: float) -> bool:
     """Whether a robot centred at (qx, qy) lies on the way of a robot at (px, py) to its
     target (sx, sy), all m: within ``lane`` (m) of the straight line between them, ahead
@@ -109,13 +126,15 @@ def _passing_pairs(
     attraction: Array,
     i: Index,
     j: Index,
-    keep: Bool,
+    group: Index,
+    others_only: bool,
     gain: float,
     distance: float,
     target: Array,
     lane: float,
 ) -> Array:
-    """Keep-right summed per robot over the pairs with keep[p] (see passing_force).
+    """Keep-right summed per robot over the pairs (see passing_force); with
+    ``others_only`` over those of different formations only (group (N,), else unread).
     With lane > 0 (m) a robot's side of a pair acts only when the other robot is on its
     way to its target (N, 2) m (:func:`in_way`); lane 0 (target unread) keeps every pair
     closer than ``distance``. As numpy's np.add.at, all i-side terms are added (in pair
@@ -125,18 +144,24 @@ def _passing_pairs(
     out = np.zeros((n, 2))
     acts = np.zeros(k, np.bool_)
     fj = np.empty((k, 2))  # read only where acts
-    way = np.empty((n if lane > 0.0 else 0, 3))  # each robot's way, once (way_direction)
+    way = np.empty((n if lane > 0.0 else 0, 4))  # each robot's way, once (way_direction)
     for r in range(way.shape[0]):
         way[r, 0], way[r, 1], way[r, 2] = way_direction(
             xy[r, 0], xy[r, 1], target[r, 0], target[r, 1]
         )
+        way[r, 3] = way_reach(way[r, 0], lane)
     for p in range(k):
-        if not keep[p]:
-            continue
         a = i[p]
         b = j[p]
+        if others_only and group[a] == group[b]:
+            continue
         a_way = b_way = True
         if lane > 0.0:  # each side only against a robot on its way to its target
+            dx = xy[b, 0] - xy[a, 0]
+            dy = xy[b, 1] - xy[a, 1]
+            reach = max(way[a, 3], way[b, 3])
+            if reach < 0.0 or dx * dx + dy * dy >= reach * reach:
+                continue  # neither on the other's way (way_reach): both sides 0, as below
             a_way = on_way(
                 xy[a, 0], xy[a, 1], way[a, 0], way[a, 1], way[a, 2], xy[b, 0], xy[b, 1], lane
             )
@@ -195,8 +220,8 @@ def passing_force(
     """
     if i.shape[0] == 0 or gain == 0.0:
         return np.zeros((xy.shape[0], 2))
-    keep = np.ones(i.shape[0], np.bool_)
-    return _passing_pairs(xy, attraction, i, j, keep, gain, distance, target, lane)
+    no_group = np.zeros(0, np.intp)
+    return _passing_pairs(xy, attraction, i, j, no_group, False, gain, distance, target, lane)
 
 
 @njit(cache=True, error_model="numpy")
@@ -222,7 +247,4 @@ def passing(
     k = i.shape[0]
     if k == 0 or gain == 0.0:
         return np.zeros((xy.shape[0], 2))
-    keep = np.empty(k, np.bool_)
-    for p in range(k):
-        keep[p] = group[i[p]] != group[j[p]]
-    return _passing_pairs(xy, f_att, i, j, keep, gain, distance, target, lane)
+    return _passing_pairs(xy, f_att, i, j, group, True, gain, distance, target, lane)
