@@ -146,16 +146,42 @@ def test_pair_corners_masks_keep_the_full_lists_order() -> None:
 def test_body_pairs_within_are_exact_near_and_a_lower_bound_beyond(seed: int) -> None:
     xy, heading, body, full, *_ = _crowd(seed)
     i, j = neighbour_pairs(xy, 2.1)
-    got = contacts.body_pairs_within(xy, body, i, j, 0.0, RB.half_diagonal, 0.5, True, 0.3)
+    n = len(xy)
+    group = np.repeat(np.arange(n // 2), 2).astype(np.intp)  # formations of two
+    value, other = 0.06, 0.15
+    args = (xy, body, i, j, 0.0, RB.half_diagonal, 0.5, True, 0.3, group, value, other)
+    got = contacts.body_pairs_within(*args)
     *lists, exact = got
     assert 0 < exact.sum() < len(exact)
     for g, f in zip(lists[:2], full[:2], strict=True):
         assert_array_equal(g, f)  # the same pairs
     for g, f in zip(lists[2:], full[2:], strict=True):
-        assert_array_equal(g[exact], f[exact])  # measured where near, bit for bit
+        assert_array_equal(g[exact], f[exact])  # measured where read, bit for bit
     clear = lists[2]
-    assert (clear[~exact] <= full[2][~exact]).all() and (clear[~exact] >= 0.3 - 1e-6).all()
-    assert (full[2][exact] < 0.3 + 2 * RB.half_diagonal).all()
+    # elsewhere a lower bound, at or beyond every reach a rule compares it with
+    across = group[lists[0]] != group[lists[1]]
+    assert (clear[~exact] <= full[2][~exact]).all() and (clear[~exact] >= value).all()
+    assert (clear[~exact & across] >= other).all()
+    # every clearance a rule reads is measured: below value, or below other across
+    assert exact[full[2] < value].all() and exact[(full[2] < other) & across].all()
+    # the projection bound spares pairs inside the corner reach: fewer measured than
+    # the pairs whose discs come within it
+    d = np.hypot(*(xy[lists[1]] - xy[lists[0]]).T)
+    within = d < 2 * RB.half_diagonal + 0.3
+    assert exact.sum() < within.sum() and exact[~within].sum() == 0
+    # aligned squares side by side 0.1 m apart: the bound is the gap, no measuring
+    two = np.array([[0.0, 0.0], [0.4, 0.0]])
+    sq = contacts.rect_vertices(two, np.zeros(2), RB.length, RB.width)
+    pair = np.array([0], np.intp), np.array([1], np.intp)
+    one = contacts.body_pairs_within(
+        two, sq, *pair, 0.0, RB.half_diagonal, 0.5, True, 0.3, np.zeros(2, np.intp), 0.06, 0.15
+    )
+    assert not one[6][0] and one[2][0] == pytest.approx(0.1, abs=1e-6) and one[2][0] < 0.1
+    # ... unless the rules read 0.1 m: then measured
+    one = contacts.body_pairs_within(
+        two, sq, *pair, 0.0, RB.half_diagonal, 0.5, True, 0.3, np.zeros(2, np.intp), 0.11, 0.15
+    )
+    assert one[6][0] and one[2][0] == pytest.approx(0.1, abs=1e-15)
     # measured on demand, in place: then the lists are body_pairs' own
     cl, nm, pa, pb = (x.copy() for x in lists[2:])
     contacts.refine_pairs(body, lists[0], lists[1], 0.0, ~exact, exact, cl, nm, pa, pb)

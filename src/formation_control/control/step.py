@@ -206,13 +206,16 @@ def plan(
         )
         rest = squeeze_rest(rest, rest_relaxed, i, j, relax_side)
     f_nb, f_nb_rep = neighbour_forces(xy, vel, i, j, rest, s.I2, s.rho, s.neighbour_repulsive_only)
-    # exact where rules other than the safety rows read them (the rest: refine_pairs)
+    # exact where rules other than the safety rows read them (the rest: refine_pairs):
+    # the contact barrier, the knot and the separation depth; the crowd caps across
+    # formations. Beyond the corner reach the discs' bound does.
     exact_reach = max(
         s.corner_reach, s.crowd_reach, s.contact_distance, s.knot_touch, s.separation_depth
     )
+    value_reach = max(s.contact_distance, s.knot_touch, s.separation_depth)
     bi, bj, bclear, bnormal, bpi, bpj, bexact = body_pairs_within(
         xy, body, i, j, s.radius, s.half_diagonal, s.body_reach, s.contact_gain > 0 or s.governor,
-        exact_reach,
+        exact_reach, group, value_reach, s.crowd_reach,
     )  # fmt: skip
     f_contact = contact_force(bclear, bnormal, bi, bj, s.contact_gain, s.contact_distance, n)
     # --- eq. 3 ---------------------------------------------------------------------

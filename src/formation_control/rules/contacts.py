@@ -134,9 +134,11 @@ def body_pairs(
     exact. Returns the BodyPairs fields in the pairs' order: i, j (M,), clear (M,) m,
     normal (M, 2) from j's body towards i's, point_i, point_j (M, 2) the nearest points
     on each rounded body."""
+    no_group = np.zeros(xy.shape[0], np.intp)
     ci, cj, clear, normal, pi, pj, _ = body_pairs_within(
-        xy, body, i, j, body_radius, half_diagonal, body_reach, enabled, np.inf
-    )
+        xy, body, i, j, body_radius, half_diagonal, body_reach, enabled, np.inf, no_group,
+        np.inf, np.inf,
+    )  # fmt: skip
     return ci, cj, clear, normal, pi, pj
 
 
@@ -151,32 +153,43 @@ def body_pairs_within(
     body_reach: float,
     enabled: bool,
     exact_reach: float,
+    group: Index,
+    value_reach: float,
+    other_reach: float,
 ) -> tuple[Index, Index, Array, Array, Array, Array, NDArray[np.bool_]]:
-    """The body pairs of :func:`body_pairs`, their clearances exact only where they can
-    be below ``exact_reach`` (m).
+    """The body pairs of :func:`body_pairs`, their clearances exact only where a rule
+    reads them: below ``value_reach`` (m), or below ``other_reach`` (m) for robots of
+    different formations (group (N,)).
 
     xy (N, 2) centres, body (N, 4, 2) footprint cores rounded by ``body_radius`` (m);
     i, j (P,) the neighbour pairs. A pair is kept when its centres are closer than
     2 half_diagonal + body_reach (squared distances compared); none when ``enabled`` is
-    False (contact_gain == 0 and no governor). A pair whose centres lie d >= 2
-    half_diagonal + exact_reach apart has a clearance of at least
-    c = d - 2 half_diagonal - BOUND_TOL (1 + |x| + |y|) (the enclosing discs'): it gets c
-    as its clear, normal (1, 0) and its centres as points, and exact False, until
-    :func:`refine_pairs` measures it. Returns (i, j, clear, normal, point_i, point_j,
-    exact (M,) bool)."""
+    False (contact_gain == 0 and no governor). A pair whose clearance is at least c,
+    where c lies at or beyond the reaches, gets c as its clear, normal (1, 0) and its
+    centres as points, and exact False, until :func:`refine_pairs` measures it:
+
+    - centres d >= 2 half_diagonal + exact_reach apart (exact_reach >= both reaches):
+      c = d - 2 half_diagonal - tol, the enclosing discs' bound;
+    - closer ones: c = the gap of the cores' projections on the centres' direction,
+      less 2 body_radius and tol, when c >= value_reach (and >= other_reach across
+      formations); the others are measured (:func:`refine_pairs`).
+
+    tol = BOUND_TOL (1 + |x_i| + |y_i| + |x_j| + |y_j|) covers the round-off of both
+    bounds and of the measured clearance. Returns (i, j, clear, normal, point_i,
+    point_j, exact (M,) bool)."""
     reach = 2.0 * half_diagonal + body_reach
     reach2 = reach * reach
     near = 2.0 * half_diagonal + exact_reach
     near2 = near * near
     p = i.shape[0]
-    keep = np.zeros(p, dtype=np.bool_)
+    kept = np.empty(p, dtype=np.intp)  # the pairs kept, in order
     m = 0
     if enabled:
         for q in range(p):
             dx = xy[j[q], 0] - xy[i[q], 0]
             dy = xy[j[q], 1] - xy[i[q], 1]
             if dx * dx + dy * dy < reach2:
-                keep[q] = True
+                kept[m] = q
                 m += 1
     ci = np.empty(m, dtype=np.intp)
     cj = np.empty(m, dtype=np.intp)
@@ -186,23 +199,34 @@ def body_pairs_within(
     pj = np.empty((m, 2))
     exact = np.zeros(m, np.bool_)
     near_pair = np.zeros(m, np.bool_)  # measured below, by refine_pairs
-    r = 0
-    for q in range(p):
-        if not keep[q]:
-            continue
-        a, b = i[q], j[q]
+    for r in range(m):
+        a, b = i[kept[r]], j[kept[r]]
         ci[r] = a
         cj[r] = b
         dx = xy[b, 0] - xy[a, 0]
         dy = xy[b, 1] - xy[a, 1]
-        if dx * dx + dy * dy < near2:
-            near_pair[r] = True
+        d2 = dx * dx + dy * dy
+        tol = BOUND_TOL * (1.0 + abs(xy[a, 0]) + abs(xy[a, 1]) + abs(xy[b, 0]) + abs(xy[b, 1]))
+        if d2 < near2:
+            # the cores' gap along u = (dx, dy) / d: min over b's corners of u . corner
+            # less max over a's (written here: a helper taking body costs a count a pair)
+            d = math.sqrt(d2)
+            ux, uy = dx / d, dy / d
+            top = -np.inf
+            low = np.inf
+            for q in range(body.shape[1]):
+                top = max(top, body[a, q, 0] * ux + body[a, q, 1] * uy)
+                low = min(low, body[b, q, 0] * ux + body[b, q, 1] * uy)
+            c = low - top - 2.0 * body_radius - tol
+            floor = value_reach if group[a] == group[b] else max(value_reach, other_reach)
+            if not c >= floor:  # (NaN too) the clearance may be read: measured
+                near_pair[r] = True
+                continue
         else:
-            tol = BOUND_TOL * (1.0 + abs(xy[a, 0]) + abs(xy[a, 1]) + abs(xy[b, 0]) + abs(xy[b, 1]))
-            clear[r] = math.sqrt(dx * dx + dy * dy) - 2.0 * half_diagonal - tol
-            normal[r, 0], normal[r, 1] = 1.0, 0.0
-            pi[r, 0], pi[r, 1], pj[r, 0], pj[r, 1] = xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1]
-        r += 1
+            c = math.sqrt(d2) - 2.0 * half_diagonal - tol
+        clear[r] = c
+        normal[r, 0], normal[r, 1] = 1.0, 0.0
+        pi[r, 0], pi[r, 1], pj[r, 0], pj[r, 1] = xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1]
     refine_pairs(body, ci, cj, body_radius, near_pair, exact, clear, normal, pi, pj)
     return ci, cj, clear, normal, pi, pj, exact
 
