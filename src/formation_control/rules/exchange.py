@@ -78,36 +78,33 @@ def swap_gain(xy: Array, target: Array, i: Index, j: Index) -> Array:
 
 
 @njit(cache=True, error_model="numpy")
-def _greedy(assign: Index, i: Index, j: Index, gain: Array, threshold: float, keep: Bool) -> Index:
-    """greedy_swaps over the pairs with keep[p]."""
-    n = assign.shape[0]
-    k = i.shape[0]
+def _greedy(assign: Index, i: Index, j: Index, cand: Index, gain: Array) -> Index:
+    """greedy_swaps over the candidate pairs cand (C,) (indices into i, j, ascending),
+    whose gains gain (C,) exceed the threshold."""
     out = assign.copy()
-    ok = np.zeros(k, np.bool_)
-    best = np.full(n, -np.inf)
-    found = False
-    for p in range(k):
-        g = gain[p]
-        if keep[p] and g > threshold:
-            ok[p] = True
-            found = True
-            if g > best[i[p]]:
-                best[i[p]] = g
-            if g > best[j[p]]:
-                best[j[p]] = g
-    if not found:
+    if cand.shape[0] == 0:
         return out
-    win = np.zeros(k, np.bool_)
+    n = assign.shape[0]
+    best = np.full(n, -np.inf)
+    for c in range(cand.shape[0]):
+        a, b, g = i[cand[c]], j[cand[c]], gain[c]
+        if g > best[a]:
+            best[a] = g
+        if g > best[b]:
+            best[b] = g
+    win = np.zeros(cand.shape[0], np.bool_)
     count = np.zeros(n, np.intp)
-    for p in range(k):
-        if ok[p] and gain[p] >= best[i[p]] and gain[p] >= best[j[p]]:
-            win[p] = True
-            count[i[p]] += 1
-            count[j[p]] += 1
-    for p in range(k):
-        if win[p] and count[i[p]] == 1 and count[j[p]] == 1:
-            out[i[p]] = assign[j[p]]
-            out[j[p]] = assign[i[p]]
+    for c in range(cand.shape[0]):
+        a, b = i[cand[c]], j[cand[c]]
+        if gain[c] >= best[a] and gain[c] >= best[b]:
+            win[c] = True
+            count[a] += 1
+            count[b] += 1
+    for c in range(cand.shape[0]):
+        a, b = i[cand[c]], j[cand[c]]
+        if win[c] and count[a] == 1 and count[b] == 1:
+            out[a] = assign[b]
+            out[b] = assign[a]
     return out
 
 
@@ -120,8 +117,8 @@ def greedy_swaps(assign: Index, i: Index, j: Index, gain: Array, threshold: floa
     (K,) m^2 (:func:`swap_gain`); threshold m^2. Returns a new array (a permutation when
     ``assign`` is one); unchanged values when no gain exceeds the threshold.
     """
-    keep = np.ones(i.shape[0], np.bool_)
-    return _greedy(assign, i, j, gain, threshold, keep)
+    cand = np.flatnonzero(gain > threshold)
+    return _greedy(assign, i, j, cand, gain[cand])
 
 
 @njit(cache=True, error_model="numpy")
@@ -148,16 +145,16 @@ def reassign(
     None). Returns a new array.
     """
     k = i.shape[0]
-    keep = np.empty(k, np.bool_)
-    gain = np.zeros(k)
+    cand = np.empty(k, np.intp)  # the pairs whose gain exceeds the threshold, in order
+    gain = np.empty(k)
+    c = 0
     for p in range(k):
         a = i[p]
         b = j[p]
-        keep[p] = group[a] == group[b] and not keeps[a] and not keeps[b]
-        if keep[p]:
+        if group[a] == group[b] and not keeps[a] and not keeps[b]:
             sa = current[a]
             sb = current[b]
-            gain[p] = pair_swap_gain(
+            g = pair_swap_gain(
                 xy[a, 0],
                 xy[a, 1],
                 xy[b, 0],
@@ -167,4 +164,8 @@ def reassign(
                 slot_xy[sb, 0],
                 slot_xy[sb, 1],
             )
-    return _greedy(current, i, j, gain, threshold, keep)
+            if g > threshold:
+                cand[c] = p
+                gain[c] = g
+                c += 1
+    return _greedy(current, i, j, cand[:c], gain[:c])
