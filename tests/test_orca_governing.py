@@ -28,12 +28,14 @@ HORIZON = DEFAULT.reciprocal.horizon
 def test_orca_quiet_and_drift_hand_values() -> None:
     # 1.464 m apart, R 0.464, horizon 2: closing 1 m in 2 s needs 0.5 m/s; at 0.1 + 0.1
     # m/s the relative velocity lies >= 0.3 outside: a drift below 0.15 keeps the row
-    assert og.orca_quiet(1.464, 0.464, 2.0, 0.1, 0.1, 0.1499)
-    assert not og.orca_quiet(1.464, 0.464, 2.0, 0.1, 0.1, 0.1501)
+    assert og.orca_quiet(1.464, 0.464, 2.0, 0.2, 0.1499)
+    assert not og.orca_quiet(1.464, 0.464, 2.0, 0.2, 0.1501)
     # 0.5 m apart: 0.018 m/s closes the gap, so at rest a drift below 0.009 keeps it
-    assert og.orca_quiet(0.5, 0.464, 2.0, 0.0, 0.0, 0.0089)
-    assert not og.orca_quiet(0.5, 0.464, 2.0, 0.0, 0.0, 0.0091)
-    assert not og.orca_quiet(0.4, 0.464, 2.0, 0.0, 0.0, 0.0)  # discs overlap: never quiet
+    assert og.orca_quiet(0.5, 0.464, 2.0, 0.0, 0.0089)
+    assert not og.orca_quiet(0.5, 0.464, 2.0, 0.0, 0.0091)
+    assert not og.orca_quiet(0.4, 0.464, 2.0, 0.0, 0.0)  # discs overlap: never quiet
+    # ... and so do two robots driving side by side at any speed (relative speed 0)
+    assert og.orca_quiet(0.5, 0.464, 2.0, 0.0, 0.0089)
     # heading +y, v 0.2, omega 1, lever 0.1: V = (-0.1, 0.2); from vel (0, 0.2): 0.1
     drift = og.command_drift(
         np.array([[0.0, 1.0]]), np.array([[0.0, 0.2]]), np.array([0.2]), np.array([1.0]), 0.1
@@ -173,8 +175,8 @@ def test_reciprocal_governing_in_a_calm_crowd(seed: int) -> None:
     drift = og.command_drift(heading, vel, v, w, args[8])
     sp = np.hypot(vel[:, 0], vel[:, 1])
     quiet = [
-        og.orca_quiet(d[k], RADIUS, HORIZON, sp[a], sp[b], drift[a])
-        and og.orca_quiet(d[k], RADIUS, HORIZON, sp[b], sp[a], drift[b])
+        og.orca_quiet(d[k], RADIUS, HORIZON, sp[a] + sp[b], drift[a])
+        and og.orca_quiet(d[k], RADIUS, HORIZON, sp[b] + sp[a], drift[b])
         for k, (a, b) in enumerate(zip(mi, mj, strict=True))
     ]
     assert 0.3 * len(quiet) < sum(quiet) < len(quiet)
@@ -202,7 +204,7 @@ def test_surely_quiet_implies_orca_quiet_up_to_its_threshold() -> None:
     d = np.where(rng.random(k) < 0.5, bound + rng.uniform(-1e-6, 1e-6, k), rng.uniform(0, 4, k))
     sure = [og.surely_quiet(x * x, RADIUS, ra, rb) for x, (ra, rb) in zip(d, reach, strict=True)]
     quiet = [
-        og.orca_quiet(x, RADIUS, HORIZON, sa, sb, max(wa, wb))
+        og.orca_quiet(x, RADIUS, HORIZON, sa + sb, max(wa, wb))
         for x, (sa, sb), (wa, wb) in zip(d, speed, drift, strict=True)
     ]
     sure, quiet = np.array(sure), np.array(quiet)
@@ -225,14 +227,15 @@ def test_loud_pairs_are_the_met_pairs_orca_quiet_leaves(seed: int) -> None:
     n = len(xy)
     mi, mj, d = orca.met_pairs(xy, i, j, slot, group, args[10])
     sp = np.hypot(vel[:, 0], vel[:, 1])
+    rel = np.hypot(*(vel[mi] - vel[mj]).T)
     drift = og.command_drift(heading, vel, v, w, args[8])
     quiet = np.array([
-        og.orca_quiet(d[k], RADIUS, HORIZON, sp[a], sp[b], max(drift[a], drift[b]))
+        og.orca_quiet(d[k], RADIUS, HORIZON, rel[k], max(drift[a], drift[b]))
         for k, (a, b) in enumerate(zip(mi, mj, strict=True))
     ])  # fmt: skip
     away = orca.astray_robots(xy, slot, args[10])
     ends = np.zeros(n, np.bool_)
-    loud, m = og.loud_pairs(xy, i, j, group, away, RADIUS, HORIZON, sp, drift, ends)
+    loud, m = og.loud_pairs(xy, vel, i, j, group, away, RADIUS, HORIZON, sp, drift, ends)
     assert m == len(mi) and 0 < len(loud) < m
     assert (i[loud] == mi[~quiet]).all() and (j[loud] == mj[~quiet]).all()
     want = np.zeros(n, np.bool_)
@@ -264,3 +267,40 @@ def test_met_rank_below_ranks_as_kept(seed: int, nearest: int) -> None:
         for k in np.flatnonzero(met)
     ]  # fmt: skip
     assert (np.array(got) == keep).all() and 0 < keep.sum() < len(keep)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_reciprocal_governing_in_a_crowd_moving_together(seed: int) -> None:
+    # robots in 9 x 9 m all driving along +x at 0.3 m/s (a few mm/s of scatter), commanded
+    # to keep it: their speeds would make most close pairs loud, their relative speeds
+    # leave them quiet; a few robots brake hard and are governed, exactly as by all of
+    # reciprocal's rows
+    args, _, _, hard = _orca_crowd(seed, side=9.0)
+    xy = args[0]
+    n = len(xy)
+    rng = np.random.default_rng(seed)
+    heading = np.tile([[1.0, 0.0]], (n, 1))
+    vel = heading * 0.3 + rng.normal(0.0, 0.003, (n, 2))
+    args = (xy, vel, heading, *args[3:])
+    v, w = np.hypot(vel[:, 0], vel[:, 1]), np.zeros(n)
+    v[:4] = 0.0  # four robots stop dead
+    i, j = args[3], args[4]
+    mi, mj, d = orca.met_pairs(xy, i, j, args[5], args[6], args[10])
+    drift = og.command_drift(heading, vel, v, w, args[8])
+    sp = np.hypot(vel[:, 0], vel[:, 1])
+    worst = np.maximum(drift[mi], drift[mj])
+    by_speeds = [og.orca_quiet(x, RADIUS, HORIZON, sp[a] + sp[b], t)
+                 for x, a, b, t in zip(d, mi, mj, worst, strict=True)]  # fmt: skip
+    away = orca.astray_robots(xy, args[5], args[10])
+    loud, m = og.loud_pairs(xy, vel, i, j, args[6], away, RADIUS, HORIZON, sp, drift,
+                            np.zeros(n, np.bool_))  # fmt: skip
+    assert m == len(mi) and 0 < len(loud) < 0.3 * (m - sum(by_speeds))
+    full = orca.reciprocal(*args)
+    want = hard.copy()
+    row_sets.mark_governed(*full, v, w, want)
+    gov = hard.copy()
+    got = og.reciprocal_governing(*args, v, w, gov)
+    assert (gov == want).all() and want.sum() > hard.sum()
+    for r in np.flatnonzero(want):
+        assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
+        assert (got[2][got[0] == r] == full[2][full[0] == r]).all()

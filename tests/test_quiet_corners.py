@@ -94,6 +94,39 @@ def _crowd(seed: int, n: int = 80) -> tuple:
 @pytest.mark.parametrize("seed", range(6))
 def test_no_corner_row_of_a_quiet_pair_governs(seed: int) -> None:
     xy, heading, body, bp, vel, omega_m, v, omega = _crowd(seed)
+    _quiet_rows_hold(xy, heading, body, bp, vel, omega_m, v, omega)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_robots_moving_together_are_quiet_by_their_relative_speed(seed: int) -> None:
+    # the crowd driving along +x at 0.4 m/s with 5 mm/s of scatter, commanded to keep
+    # it: by their speeds (0.8 m/s closing) few close pairs are quiet, by their
+    # relative speed most are; still no quiet pair's row governs
+    xy, _, _, _, _, _, _, _ = _crowd(seed)
+    n = len(xy)
+    rng = np.random.default_rng(seed)
+    theta = rng.normal(0.0, 0.02, n)
+    heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    body = contacts.rect_vertices(xy, theta, RB.length, RB.width)
+    i, j = neighbour_pairs(xy, 2.1)
+    bp = contacts.body_pairs(xy, body, i, j, 0.0, RB.half_diagonal, 0.5, True)
+    vel = heading * 0.4 + rng.normal(0.0, 0.005, (n, 2))
+    omega_m, omega = rng.normal(0.0, 0.01, n), np.zeros(n)
+    v = np.hypot(vel[:, 0], vel[:, 1])
+    quiet = _quiet_rows_hold(xy, heading, body, bp, vel, omega_m, v, omega)
+    # by the speeds alone (no relative bound: velocities whose difference is their sum)
+    reach = cc.axle_reach(xy, heading, body, 0.0, LEVER)
+    bi, bj, bclear = bp[0], bp[1], bp[2]
+    speed = np.hypot(vel[:, 0], vel[:, 1])
+    closing = speed[bi] + speed[bj] + np.abs(omega_m)[bj] * reach[bj]
+    cap = np.sqrt(np.maximum(bclear - MARGIN - 2 * DT * closing, 0.0) * ACCEL)
+    by_speeds = (bclear >= FLOOR) & (v[bi] <= cap)
+    assert quiet.sum() > by_speeds.sum() + 30
+
+
+def _quiet_rows_hold(xy, heading, body, bp, vel, omega_m, v, omega) -> np.ndarray:
+    """quiet_pairs of the body pairs bp, after checking that every row of the quiet
+    pairs holds at the command (v, omega)."""
     bi, bj, bclear, bnormal, bpi, bpj = bp
     reach = cc.axle_reach(xy, heading, body, 0.0, LEVER)
     quiet = cc.quiet_pairs(bi, bj, bclear, vel, omega_m, v, omega, reach, ACCEL, MARGIN, DT, FLOOR)
@@ -116,6 +149,7 @@ def test_no_corner_row_of_a_quiet_pair_governs(seed: int) -> None:
     assert len(who) == 2 * (clear < 0.5).sum() and excess.max() <= GOVERN_TOL
     assert clear.min() >= FLOOR
     assert excess.max() > -0.2  # some quiet row comes within 0.2 m/s of governing
+    return quiet
 
 
 def test_pair_corners_masks_keep_the_full_lists_order() -> None:

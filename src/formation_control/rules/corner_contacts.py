@@ -202,34 +202,49 @@ def quiet_pairs(
     (``safety_rows.robot_contact_row``) is a . (v, omega) <= b with |a0| <= 1 and
     |a1| <= reach[me] (its contact point's distance from the axle, reach (N,) of
     :func:`axle_reach`), and b = cap_speed(clear, margin, accel / 2, 2 dt closing) with
-    the corner's clear >= the bodies' bclear and closing <= |vel_other| + |omega_m,other|
-    reach[other] + |vel_me| (vel (N, 2) body-centre velocities m/s, omega_m (N,) rad/s,
-    as the rows read them). So the row holds at the command (v, omega) (N,) when
-    |v_me| + reach[me] |omega_me| + QUIET_TOL <= cap_speed(bclear - QUIET_TOL, margin,
-    accel / 2, 2 dt closing bound) - QUIET_TOL; a pair is quiet when that holds for both
-    robots and bclear >= floor + QUIET_TOL (every corner contact at or beyond floor).
+    the corner's clear >= the bodies' bclear and closing = (vel_other - vel_me) . n +
+    omega_m,other (J r_other) . n (vel (N, 2) body-centre velocities m/s, omega_m (N,)
+    rad/s, as the rows read them), so closing <= |vel_other| + |vel_me| + spin and
+    closing <= |vel_other - vel_me| + spin, spin = |omega_m,other| reach[other]. So the
+    row holds at the command (v, omega) (N,) when |v_me| + reach[me] |omega_me| +
+    QUIET_TOL <= cap_speed(bclear - QUIET_TOL, margin, accel / 2, 2 dt closing bound) -
+    QUIET_TOL, the bound either of the two (the second, for robots moving together,
+    taken where the first fails; QUIET_TOL (|vel_other| + spin + |vel_me|) added for the
+    round-off of the row's closing); a pair is quiet when that holds for both robots and
+    bclear >= floor + QUIET_TOL (every corner contact at or beyond floor).
     ``accel`` m/s^2 and ``margin`` m are those the safety rows take."""
     n = v.shape[0]
     own = np.empty(n)  # |vel|: how fast a robot's contact point closes, at most
     theirs = np.empty(n)  # ... and how fast another's, spin included
+    spin = np.empty(n)  # |omega_m| reach: the spin's share of another's
     demand = np.empty(n)  # the command's largest |a . (v, omega)|, plus the margin
     for r in range(n):
         own[r] = math.sqrt(vel[r, 0] ** 2 + vel[r, 1] ** 2) * (1.0 + QUIET_TOL)
-        theirs[r] = own[r] + abs(omega_m[r]) * reach[r]
+        spin[r] = abs(omega_m[r]) * reach[r]
+        theirs[r] = own[r] + spin[r]
         demand[r] = abs(v[r]) + reach[r] * abs(omega[r]) + 2.0 * QUIET_TOL
     m = bi.shape[0]
     quiet = np.empty(m, np.bool_)
+    half = 0.5 * accel
     for k in range(m):
         c = bclear[k]
         a, b = bi[k], bj[k]
-        ok = c >= floor + QUIET_TOL
-        if ok:
-            low = cap_speed(c - QUIET_TOL, margin, 0.5 * accel, 2.0 * dt * (theirs[b] + own[a]))
-            ok = demand[a] <= low
-        if ok:
-            low = cap_speed(c - QUIET_TOL, margin, 0.5 * accel, 2.0 * dt * (theirs[a] + own[b]))
-            ok = demand[b] <= low
-        quiet[k] = ok
+        if not c >= floor + QUIET_TOL:
+            quiet[k] = False
+            continue
+        ok_a = demand[a] <= cap_speed(c - QUIET_TOL, margin, half, 2.0 * dt * (theirs[b] + own[a]))
+        ok_b = demand[b] <= cap_speed(c - QUIET_TOL, margin, half, 2.0 * dt * (theirs[a] + own[b]))
+        if not (ok_a and ok_b):  # the relative velocity's bound
+            rx = vel[a, 0] - vel[b, 0]
+            ry = vel[a, 1] - vel[b, 1]
+            rel = math.sqrt(rx * rx + ry * ry)
+            if not ok_a:
+                close = rel + spin[b] + QUIET_TOL * (theirs[b] + own[a])
+                ok_a = demand[a] <= cap_speed(c - QUIET_TOL, margin, half, 2.0 * dt * close)
+            if ok_a and not ok_b:
+                close = rel + spin[a] + QUIET_TOL * (theirs[a] + own[b])
+                ok_b = demand[b] <= cap_speed(c - QUIET_TOL, margin, half, 2.0 * dt * close)
+        quiet[k] = ok_a and ok_b
     return quiet
 
 

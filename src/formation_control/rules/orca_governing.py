@@ -51,22 +51,20 @@ Mask = NDArray[np.bool_]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def orca_quiet(
-    d: float, radius: float, horizon: float, speed_me: float, speed_other: float, drift: float
-) -> bool:
+def orca_quiet(d: float, radius: float, horizon: float, rel_speed: float, drift: float) -> bool:
     """Whether robot me's ORCA row against other holds at me's command, whatever the
-    row: centres d m apart, combined disc radius m, horizon s, the robots' body-centre
-    speeds m/s and ``drift`` = |V(command) - v_me| (m/s, :func:`command_drift`).
+    row: centres d m apart, combined disc radius m, horizon s, ``rel_speed`` (m/s) at
+    least |v_me - v_other| (their body-centre velocities; |v_me| + |v_other| will do)
+    and ``drift`` = |V(command) - v_me| (m/s, :func:`command_drift`).
 
     Every relative velocity in the velocity obstacle is at least (d - radius) / horizon
     long (it closes d - radius within the horizon), so the relative velocity, at most
-    speed_me + speed_other long, lies at least g = (d - radius) / horizon - speed_me -
-    speed_other outside it. ORCA's line then runs |u| / 2 >= g / 2 from v_me on the side
-    away from v_me (RVO2's u, the smallest change out of the obstacle), so a command
-    whose velocity moves less than that keeps to the line: quiet when
-    drift + QUIET_TOL <= g / 2 - QUIET_TOL. The test is the same for both robots of a
-    pair given the larger drift."""
-    gap = (d - radius) / horizon - speed_me - speed_other
+    rel_speed long, lies at least g = (d - radius) / horizon - rel_speed outside it.
+    ORCA's line then runs |u| / 2 >= g / 2 from v_me on the side away from v_me (RVO2's
+    u, the smallest change out of the obstacle), so a command whose velocity moves less
+    than that keeps to the line: quiet when drift + QUIET_TOL <= g / 2 - QUIET_TOL. The
+    test is the same for both robots of a pair given the larger drift."""
+    gap = (d - radius) / horizon - rel_speed
     return drift + QUIET_TOL <= 0.5 * gap - QUIET_TOL
 
 
@@ -173,6 +171,7 @@ def surely_quiet(d2: float, radius: float, reach_a: float, reach_b: float) -> bo
 @njit(cache=True, error_model="numpy")
 def loud_pairs(
     xy: Array,
+    vel: Array,
     i: Index,
     j: Index,
     group: Index,
@@ -187,10 +186,12 @@ def loud_pairs(
     group (N,) and away (N,) bool, ``orca.astray_robots``) that :func:`orca_quiet` does
     not settle, without storing the met pairs; :func:`surely_quiet` settles most at once.
 
-    xy (N, 2) m; radius m, horizon s; speed (N,) m/s the body-centre speeds; drift (N,)
-    m/s (:func:`command_drift`). Returns (loud (L,) the indices into i, j of those pairs,
-    in pair order; M the number of met pairs) and marks ends[j[k]] (N,) bool of every
-    loud pair k."""
+    xy (N, 2) m; vel (N, 2) m/s the body-centre velocities and speed (N,) m/s their
+    lengths; radius m, horizon s; drift (N,) m/s (:func:`command_drift`). The pairs
+    :func:`surely_quiet` (from the speeds) leaves get :func:`orca_quiet` with their
+    relative speed |v_i - v_j|: robots moving together are quiet however fast. Returns
+    (loud (L,) the indices into i, j of those pairs, in pair order; M the number of met
+    pairs) and marks ends[j[k]] (N,) bool of every loud pair k."""
     reach = quiet_reach(horizon, speed, drift)
     loud = np.empty(i.shape[0], np.intp)
     n_loud = 0
@@ -205,9 +206,10 @@ def loud_pairs(
         d2 = dx * dx + dy * dy
         if surely_quiet(d2, radius, reach[a], reach[b]):
             continue
-        if not orca_quiet(
-            math.sqrt(d2), radius, horizon, speed[a], speed[b], max(drift[a], drift[b])
-        ):
+        rvx = vel[a, 0] - vel[b, 0]
+        rvy = vel[a, 1] - vel[b, 1]
+        rel = math.sqrt(rvx * rvx + rvy * rvy)
+        if not orca_quiet(math.sqrt(d2), radius, horizon, rel, max(drift[a], drift[b])):
             loud[n_loud] = k
             n_loud += 1
             ends[b] = True
@@ -333,7 +335,7 @@ def reciprocal_governing(
             speed[r] = math.hypot(vel[r, 0], vel[r, 1])
         drift = command_drift(heading, vel, v, omega, lever)
         away = astray_robots(xy, slot_xy, astray)
-        loud, m = loud_pairs(xy, i, j, group, away, radius, horizon, speed, drift, ends)
+        loud, m = loud_pairs(xy, vel, i, j, group, away, radius, horizon, speed, drift, ends)
         crowd = 2 * loud.shape[0] > m or 4 * ends.sum() > 3 * n
     if crowd:  # most rows are read anyway: all of reciprocal's rows, each made once
         mi, mj, dm = met_pairs(xy, i, j, slot_xy, group, astray)
