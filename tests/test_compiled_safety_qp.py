@@ -153,3 +153,60 @@ def test_by_robot_and_by_robot_of_are_a_stable_sort(seed: int, r: int, n: int) -
         assert order.tolist() == sel.tolist()
         counts = np.bincount(w, minlength=n) * mask
         assert start.tolist() == [0, *np.cumsum(counts).tolist()]
+
+
+def _sorted_choice(u, a, b, valid):
+    """closest_feasible_rows' choice as the stable sort orders it: each robot's cheapest
+    finite candidate that meets every row (the sorted loop, in plain numpy)."""
+    from formation_control.rules import closest_feasible as cf
+
+    m, k = b.shape
+    out, ok, rank = u.copy(), np.zeros(m, np.bool_), np.full(m, -1)
+    for r in range(m):
+        nn = np.sqrt(np.maximum((a[r] ** 2).sum(1), 1e-24))
+        an, bn = a[r] / nn[:, None], b[r] / nn
+        cand = [(u[r, 0], u[r, 1], 0.0)]
+        for q in range(k):
+            if valid[r, q]:
+                viol = an[q, 0] * u[r, 0] + an[q, 1] * u[r, 1] - bn[q]
+                cand.append((u[r, 0] - viol * an[q, 0], u[r, 1] - viol * an[q, 1], 0.0))
+            else:
+                cand.append((np.nan, np.nan, np.inf))
+        for p in range(k):
+            for q in range(p + 1, k):
+                det = an[p, 0] * an[q, 1] - an[p, 1] * an[q, 0]
+                if not (valid[r, p] and valid[r, q]) or abs(det) <= 1e-9:
+                    cand.append((np.nan, np.nan, np.inf))
+                    continue
+                x = (bn[p] * an[q, 1] - bn[q] * an[p, 1]) / det
+                y = (an[p, 0] * bn[q] - an[q, 0] * bn[p]) / det
+                cand.append((x, y, 0.0))
+        cost = np.array([
+            np.inf if c[2] else (c[0] - u[r, 0]) ** 2 + (c[1] - u[r, 1]) ** 2 for c in cand
+        ])  # fmt: skip
+        for t, c in enumerate(np.argsort(cost, kind="mergesort")):
+            if not cost[c] < np.inf:
+                break
+            if cf._meets.py_func(cand[c][0], cand[c][1], an, bn, valid[r]):
+                out[r], ok[r], rank[r] = cand[c][:2], True, t
+                break
+    return out, ok, rank
+
+
+def test_closest_feasible_rows_picks_as_the_sorted_candidates() -> None:
+    # random robots with 9 rows rounded to make ties and many infeasible candidates: the
+    # compiled QP gives, bit for bit, the stable sort's first feasible candidate, also
+    # where many cheaper ones break a row
+    from formation_control.rules import closest_feasible as cf
+
+    rng = np.random.default_rng(11)
+    m, k = 400, 9
+    u = np.round(rng.uniform(-1.0, 1.0, (m, 2)), 1)
+    a = np.round(rng.normal(size=(m, k, 2)), 1)
+    b = np.round(rng.uniform(-0.3, 0.6, (m, k)), 1)
+    valid = rng.random((m, k)) < 0.85
+    got, ok = cf.closest_feasible_rows(u, a, b, valid, np.zeros(k, np.bool_), False)
+    want, ok_want, rank = _sorted_choice(u, a, b, valid)
+    assert (ok == ok_want).all() and 50 < ok.sum() < m
+    assert np.array_equal(got[ok].view(np.int64), want[ok].view(np.int64))
+    assert (rank[ok] < 4).sum() > 20 and (rank[ok] >= 8).sum() > 20
