@@ -216,6 +216,17 @@ def test_body_pairs_within_are_exact_near_and_a_lower_bound_beyond(seed: int) ->
         two, sq, *pair, 0.0, RB.half_diagonal, 0.5, True, 0.3, np.zeros(2, np.intp), 0.11, 0.15
     )
     assert one[6][0] and one[2][0] == pytest.approx(0.1, abs=1e-15)
+    # coincident centres (no direction) and a corner that is not finite: measured
+    same = np.zeros((2, 2))
+    sq0 = contacts.rect_vertices(same, np.zeros(2), RB.length, RB.width)
+    for pts, cores in ((same, sq0), (two, np.where([[[True]], [[False]]], np.nan, sq))):
+        got = contacts.body_pairs_within(
+            pts, cores, *pair, 0.0, RB.half_diagonal, 0.5, True, 0.3, np.zeros(2, np.intp),
+            0.06, 0.15,
+        )  # fmt: skip
+        want = contacts.body_pairs(pts, cores, *pair, 0.0, RB.half_diagonal, 0.5, True)
+        assert got[6][0] and np.array_equal(got[2], want[2], equal_nan=True)
+        assert pts is not same or got[2][0] == pytest.approx(-0.3)  # full overlap
     # measured on demand, in place: then the lists are body_pairs' own
     cl, nm, pa, pb = (x.copy() for x in lists[2:])
     contacts.refine_pairs(body, lists[0], lists[1], 0.0, ~exact, exact, cl, nm, pa, pb)

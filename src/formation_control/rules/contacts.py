@@ -172,7 +172,8 @@ def body_pairs_within(
       c = d - 2 half_diagonal - tol, the enclosing discs' bound;
     - closer ones: c = the gap of the cores' projections on the centres' direction,
       less 2 body_radius and tol, when c >= value_reach (and >= other_reach across
-      formations); the others are measured (:func:`refine_pairs`).
+      formations); the others are measured (:func:`refine_pairs`), as are coincident
+      centres and cores with a non-finite corner.
 
     tol = BOUND_TOL (1 + |x_i| + |y_i| + |x_j| + |y_j|) covers the round-off of both
     bounds and of the measured clearance. Returns (i, j, clear, normal, point_i,
@@ -214,12 +215,16 @@ def body_pairs_within(
             ux, uy = dx / d, dy / d
             top = -np.inf
             low = np.inf
+            every = 0.0  # the projections' sum: not finite when one is not (or d = 0)
             for q in range(body.shape[1]):
-                top = max(top, body[a, q, 0] * ux + body[a, q, 1] * uy)
-                low = min(low, body[b, q, 0] * ux + body[b, q, 1] * uy)
+                sa = body[a, q, 0] * ux + body[a, q, 1] * uy
+                sb = body[b, q, 0] * ux + body[b, q, 1] * uy
+                top = max(top, sa)
+                low = min(low, sb)
+                every += sa + sb
             c = low - top - 2.0 * body_radius - tol
             floor = value_reach if group[a] == group[b] else max(value_reach, other_reach)
-            if not c >= floor:  # (NaN too) the clearance may be read: measured
+            if not (c >= floor and math.isfinite(every)):  # the clearance may be read
                 near_pair[r] = True
                 continue
         else:
