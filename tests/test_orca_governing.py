@@ -138,17 +138,24 @@ def test_reciprocal_governing_writes_no_row_when_nobody_is_governed() -> None:
     assert (got[0] == r).sum() * 2 == got[0].shape[0]
 
 
-@pytest.mark.parametrize(("seed", "nearest"), [(0, 10), (1, 3), (2, 2), (3, 5)])
-def test_kept_is_reciprocal_pairs_keep(seed: int, nearest: int) -> None:
-    # per pair, from its ends' groups, the ranking numpy does (np.lexsort) over all pairs;
-    # distances rounded to 1 cm make ties, which go by pair order
+def _ranked_field(seed: int, nearest: int) -> tuple:
+    """70 robots in 3 x 3 m at 1 cm (so distances tie), formations of two, slots a few
+    cm off, their neighbour pairs and reciprocal_pairs' (mi, mj, keep)."""
     rng = np.random.default_rng(seed)
     n = 70
     xy = np.round(rng.uniform(0.0, 3.0, (n, 2)), 2)
     i, j = neighbour_pairs(xy, 2.1)
     group = np.repeat(np.arange(n // 2 + 1), 2)[:n].astype(np.intp)
     slot = xy + rng.normal(0.0, 0.05, (n, 2))
-    mi, mj, keep = orca.reciprocal_pairs(xy, i, j, slot, group, 0.1, nearest)
+    return xy, i, j, group, slot, orca.reciprocal_pairs(xy, i, j, slot, group, 0.1, nearest)
+
+
+@pytest.mark.parametrize(("seed", "nearest"), [(0, 10), (1, 3), (2, 2), (3, 5)])
+def test_kept_is_reciprocal_pairs_keep(seed: int, nearest: int) -> None:
+    # per pair, from its ends' groups, the ranking numpy does (np.lexsort) over all pairs;
+    # distances rounded to 1 cm make ties, which go by pair order
+    xy, i, j, group, slot, (mi, mj, keep) = _ranked_field(seed, nearest)
+    n = len(xy)
     _, _, d = orca.met_pairs(xy, i, j, slot, group, 0.1)
     assert len(np.unique(d)) < len(d)  # ties
     start_i = og.run_starts(mi, n)
@@ -246,13 +253,8 @@ def test_loud_pairs_are_the_met_pairs_orca_quiet_leaves(seed: int) -> None:
 @pytest.mark.parametrize(("seed", "nearest"), [(0, 10), (1, 3), (2, 2), (3, 5)])
 def test_met_rank_below_ranks_as_kept(seed: int, nearest: int) -> None:
     # the ranking among the met pairs, read from the neighbour pairs (ties at 1 cm)
-    rng = np.random.default_rng(seed)
-    n = 70
-    xy = np.round(rng.uniform(0.0, 3.0, (n, 2)), 2)
-    i, j = neighbour_pairs(xy, 2.1)
-    group = np.repeat(np.arange(n // 2 + 1), 2)[:n].astype(np.intp)
-    slot = xy + rng.normal(0.0, 0.05, (n, 2))
-    mi, mj, keep = orca.reciprocal_pairs(xy, i, j, slot, group, 0.1, nearest)
+    xy, i, j, group, slot, (_, _, keep) = _ranked_field(seed, nearest)
+    n = len(xy)
     away = orca.astray_robots(xy, slot, 0.1)
     met = np.array(
         [orca.meets(group[a], group[b], away[a], away[b]) for a, b in zip(i, j, strict=True)]
