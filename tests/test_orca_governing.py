@@ -187,16 +187,24 @@ def test_reciprocal_governing_in_a_calm_crowd(seed: int) -> None:
         for k, (a, b) in enumerate(zip(mi, mj, strict=True))
     ]
     assert 0.3 * len(quiet) < sum(quiet) < len(quiet)
+    got, full = _governs_as_reciprocal(args, v, w, hard)
+    assert 0 < got[0].shape[0] < full[0].shape[0]  # only the governed robots' pairs' rows
+
+
+def _governs_as_reciprocal(args: tuple, v: np.ndarray, w: np.ndarray, hard: np.ndarray):
+    """reciprocal_governing's rows and all of reciprocal's, after checking that it marks
+    the robots those rows govern (beyond the pre-governed ``hard``, at least one more)
+    and gives each of them its rows, bit for bit and in order."""
     full = orca.reciprocal(*args)
     want = hard.copy()
     row_sets.mark_governed(*full, v, w, want)
     gov = hard.copy()
     got = og.reciprocal_governing(*args, v, w, gov)
     assert (gov == want).all() and want.sum() > hard.sum()
-    assert 0 < got[0].shape[0] < full[0].shape[0]  # only the governed robots' pairs' rows
     for r in np.flatnonzero(want):
         assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
         assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
+    return got, full
 
 
 def test_surely_quiet_implies_orca_quiet_up_to_its_threshold() -> None:
@@ -297,12 +305,4 @@ def test_reciprocal_governing_in_a_crowd_moving_together(seed: int) -> None:
     loud, m = og.loud_pairs(xy, vel, i, j, args[6], away, RADIUS, HORIZON, sp, drift,
                             np.zeros(n, np.bool_))  # fmt: skip
     assert m == len(mi) and 0 < len(loud) < 0.3 * (m - sum(by_speeds))
-    full = orca.reciprocal(*args)
-    want = hard.copy()
-    row_sets.mark_governed(*full, v, w, want)
-    gov = hard.copy()
-    got = og.reciprocal_governing(*args, v, w, gov)
-    assert (gov == want).all() and want.sum() > hard.sum()
-    for r in np.flatnonzero(want):
-        assert (got[1][got[0] == r] == full[1][full[0] == r]).all()
-        assert (got[2][got[0] == r] == full[2][full[0] == r]).all()
+    _governs_as_reciprocal(args, v, w, hard)
